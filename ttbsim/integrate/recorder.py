@@ -1,0 +1,92 @@
+"""What a run keeps: decimated histories and peaks over every step of the analysis window.
+
+Channels (MODEL.md §8), SI units, z positive downward:
+    ground/acceleration            (n,)              m/s^2, down-positive
+    train/carbody_acceleration     (n, n_cars)       m/s^2, absolute, at the car-body centre
+    train/wheel_rail_force         (n, n_wheelsets)  N, compression positive
+    train/load_reduction_ratio     (n, n_wheelsets)  1, (P0 - P) / P0
+    bridge/midspan_displacement    (n, n_spans)      m, relative to the ground
+    bridge/midspan_acceleration    (n, n_spans)      m/s^2, absolute
+Peaks are taken from full-resolution values, a chunk at a time, so memory stays small.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+CHUNK_STEPS = 2048
+
+
+class Recorder:
+    def __init__(self, n_steps: int, output_every: int, window_start_step: int,
+                 n_cars: int | None, n_wheelsets: int, n_spans: int, static_axle_load_n: np.ndarray) -> None:
+        self.output_every = output_every
+        self.window_start = window_start_step
+        self.p0 = static_axle_load_n
+        widths = {"ground/acceleration": 0, "train/wheel_rail_force": n_wheelsets,
+                  "train/load_reduction_ratio": n_wheelsets, "bridge/midspan_displacement": n_spans,
+                  "bridge/midspan_acceleration": n_spans}
+        if n_cars is not None:
+            widths["train/carbody_acceleration"] = n_cars
+        self.names = list(widths)
+        n_out = n_steps // output_every + 1
+        self.histories = {k: np.zeros((n_out,) if w == 0 else (n_out, w)) for k, w in widths.items()}
+        self.buffers = {k: np.zeros((CHUNK_STEPS,) if w == 0 else (CHUNK_STEPS, w)) for k, w in widths.items()}
+        self.time_step_index = np.arange(n_out) * output_every
+        self.peaks: dict[str, np.ndarray] = {}
+        self._chunk_start = 0
+        self._fill = 0
+
+    def record(self, step: int, ground: float, carbody: np.ndarray | None, force: np.ndarray,
+               mid_u: np.ndarray, mid_a: np.ndarray) -> None:
+        i = self._fill
+        b = self.buffers
+        b["ground/acceleration"][i] = ground
+        b["train/wheel_rail_force"][i] = force
+        b["bridge/midspan_displacement"][i] = mid_u
+        b["bridge/midspan_acceleration"][i] = mid_a
+        if carbody is not None:
+            b["train/carbody_acceleration"][i] = carbody
+        self._fill += 1
+        if self._fill == CHUNK_STEPS:
+            self._flush()
+
+    def _flush(self) -> None:
+        n, first = self._fill, self._chunk_start
+        if n == 0:
+            return
+        b = {k: v[:n] for k, v in self.buffers.items()}
+        b["train/load_reduction_ratio"][:] = (self.p0 - b["train/wheel_rail_force"]) / self.p0
+        steps = first + np.arange(n)
+        keep = steps % self.output_every == 0
+        rows = steps[keep] // self.output_every
+        for k, v in b.items():
+            self.histories[k][rows] = v[keep]
+        in_window = steps >= self.window_start
+        if np.any(in_window):
+            self._update_peaks({k: v[in_window] for k, v in b.items()})
+        self._chunk_start += n
+        self._fill = 0
+
+    def _update_peaks(self, b: dict[str, np.ndarray]) -> None:
+        new = {
+            "wheel_rail_force_max": b["train/wheel_rail_force"].max(axis=0),
+            "wheel_rail_force_min": b["train/wheel_rail_force"].min(axis=0),
+            "load_reduction_ratio_max": b["train/load_reduction_ratio"].max(axis=0),
+            "midspan_displacement_max_abs": np.abs(b["bridge/midspan_displacement"]).max(axis=0),
+            "midspan_acceleration_max_abs": np.abs(b["bridge/midspan_acceleration"]).max(axis=0),
+        }
+        if "train/carbody_acceleration" in b:
+            new["carbody_acceleration_max_abs"] = np.abs(b["train/carbody_acceleration"]).max(axis=0)
+        for k, v in new.items():
+            old = self.peaks.get(k)
+            if old is None:
+                self.peaks[k] = v
+            elif k.endswith("_min"):
+                self.peaks[k] = np.minimum(old, v)
+            else:
+                self.peaks[k] = np.maximum(old, v)
+
+    def finish(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        self._flush()
+        return self.histories, self.peaks

@@ -1,0 +1,269 @@
+"""One Newmark step of the coupled train–track–bridge system (MODEL.md §7).
+
+Equations, relative coordinates, z positive downward:
+    M_b a_b + C_b v_b + K_b u_b = N(x)^T F - M_b iota a_g          (track–bridge)
+    M_v a_v + C_v v_v + K_v u_v = g_v - B^T F - M_v iota a_g         (train)
+    F = contact(Zw - N(x) u_b - r(x))                                (axle forces, N)
+N(x) holds the Hermite shape functions of the rail element under each wheel (zero off the bridge),
+B picks the wheelset DOFs, g_v is the vehicles' weight.
+
+The effective matrices K + a0 M + a1 C are constant: factored once (banded Cholesky for the
+track–bridge, a dense inverse for the block-diagonal train). Per step the contact forces are the
+only coupling, so the step condenses onto them: with predictors u_b0 = Kb^-1 R_b, u_v0 = Kv^-1 R_v,
+    u_b = u_b0 + Kb^-1 N^T F,   u_v = u_v0 - Kv^-1 B^T F,
+    F = f(delta0 - D F),  delta0 = B u_v0 - N u_b0 - r,  D = B Kv^-1 B^T + N Kb^-1 N^T,
+a small dense Newton problem per step. N Kb^-1 N^T needs Kb^-1 only at rail DOFs: those columns are
+cached (:class:`RailCompliance`).
+
+The stepper knows nothing of outputs: it owns the state and the status; a driver records.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from ttbsim.constants import GRAVITY_M_S2
+from ttbsim.contact.hertz import AxleContact
+from ttbsim.errors import SimulationError
+from ttbsim.excitation.irregularity import Profile
+from ttbsim.integrate.banded import BandedCholesky
+from ttbsim.model.track_bridge import RAIL, TrackBridge, dof
+from ttbsim.model.vehicle import Train
+
+
+@dataclass(frozen=True)
+class NewmarkCoefficients:
+    """Newmark integration constants (Bathe, Finite Element Procedures, Table 9.3)."""
+
+    dt: float
+    gamma: float
+    beta: float
+
+    @property
+    def a0(self) -> float:
+        return 1.0 / (self.beta * self.dt**2)
+
+    @property
+    def a1(self) -> float:
+        return self.gamma / (self.beta * self.dt)
+
+    @property
+    def a2(self) -> float:
+        return 1.0 / (self.beta * self.dt)
+
+    @property
+    def a3(self) -> float:
+        return 1.0 / (2.0 * self.beta) - 1.0
+
+    @property
+    def a4(self) -> float:
+        return self.gamma / self.beta - 1.0
+
+    @property
+    def a5(self) -> float:
+        return 0.5 * self.dt * (self.gamma / self.beta - 2.0)
+
+
+class RailCompliance:
+    """Columns of Kb_eff^-1 at the rail DOFs, restricted to rail rows, computed on demand.
+
+    When all of them fit in ``memory_bytes`` they are computed at once (the closed loop, modest
+    conventional models); otherwise they are kept for the rail DOFs in use, least recently used
+    evicted, so a long conventional bridge holds only the train's stretch.
+    """
+
+    def __init__(self, solver: BandedCholesky, rail_dofs: np.ndarray, capacity: int,
+                 memory_bytes: float = 512e6) -> None:
+        self.solver = solver
+        self.rail_dofs = rail_dofs
+        n_rail = len(rail_dofs)
+        full = n_rail * n_rail * 8 <= memory_bytes
+        self.capacity = n_rail if full else min(n_rail, capacity)
+        self.columns = np.zeros((n_rail, self.capacity))
+        self.slot_of = np.full(n_rail, -1, dtype=np.int64)
+        self.owner = np.full(self.capacity, -1, dtype=np.int64)
+        self.last_used = np.full(self.capacity, -1, dtype=np.int64)
+        self.computed = 0
+        if full:
+            self._fill(np.arange(n_rail), np.arange(n_rail))
+
+    def _fill(self, positions: np.ndarray, slots: np.ndarray) -> None:
+        n = self.solver.n
+        for start in range(0, len(positions), 256):
+            pos, sl = positions[start:start + 256], slots[start:start + 256]
+            rhs = np.zeros((n, len(pos)))
+            rhs[self.rail_dofs[pos], np.arange(len(pos))] = 1.0
+            self.columns[:, sl] = self.solver.solve(rhs)[self.rail_dofs]
+            self.slot_of[pos] = sl
+            self.owner[sl] = pos
+        self.computed += len(positions)
+
+    def block(self, positions: np.ndarray, step: int) -> np.ndarray:
+        """G[p_ja, p_kb] for rail positions ``positions`` (m, 4): shape (m, 4, m, 4)."""
+        slots = self.slot_of[positions]
+        if np.any(slots < 0):
+            self._make_room(positions, step)
+            slots = self.slot_of[positions]
+        self.last_used[slots] = step
+        return self.columns[positions[:, :, None, None], slots[None, None, :, :]]
+
+    def _make_room(self, positions: np.ndarray, step: int) -> None:
+        missing = np.unique(positions[self.slot_of[positions] < 0])
+        in_use = set(self.slot_of[positions][self.slot_of[positions] >= 0].tolist())
+        order = np.argsort(self.last_used, kind="stable")
+        free = [s for s in order.tolist() if s not in in_use][: len(missing)]
+        if len(free) < len(missing):  # pragma: no cover - capacity is sized from the train
+            raise SimulationError("rail compliance cache is smaller than the rail DOFs under the train")
+        free = np.array(free, dtype=np.int64)
+        evicted = self.owner[free]
+        self.slot_of[evicted[evicted >= 0]] = -1
+        self._fill(missing, free)
+
+
+@dataclass
+class State:
+    u_b: np.ndarray
+    v_b: np.ndarray
+    a_b: np.ndarray
+    u_v: np.ndarray
+    v_v: np.ndarray
+    a_v: np.ndarray
+    force_n: np.ndarray
+
+
+class CoupledStepper:
+    """Newmark stepper of the coupled system; ``sprung=False`` is the moving-force train."""
+
+    def __init__(self, tb: TrackBridge, train: Train, contact: AxleContact | None, profile: Profile,
+                 ground_m_s2: np.ndarray, speed_m_s: float, coeffs: NewmarkCoefficients,
+                 tolerance_n: float = 1e-3, max_iterations: int = 50) -> None:
+        self.tb, self.train, self.contact, self.profile = tb, train, contact, profile
+        self.ground = ground_m_s2
+        self.speed = speed_m_s
+        self.c = coeffs
+        self.sprung = contact is not None
+        self.tolerance_n, self.max_iterations = tolerance_n, max_iterations
+        c = coeffs
+        keff_b = (tb.stiffness + c.a0 * tb.mass + c.a1 * tb.damping).tocsr()
+        self.solver_b = BandedCholesky(keff_b)
+        self.mc_b = sp.hstack([tb.mass, tb.damping]).tocsr()
+        self.m_iota_b = tb.mass @ tb.iota
+        self.element_dofs = tb.rail_element_dofs()
+        stations = tb.layout.rail_element_stations()
+        self.element_rail_pos = np.stack(
+            [2 * stations[:, 0], 2 * stations[:, 0] + 1, 2 * stations[:, 1], 2 * stations[:, 1] + 1], axis=1)
+        rail_dofs = np.stack([dof(np.arange(tb.layout.n_stations), RAIL),
+                              dof(np.arange(tb.layout.n_stations), RAIL, True)], axis=1).ravel()
+        footprint = int(np.ceil((train.wheelset_x0_m[0] - train.wheelset_x0_m[-1]) / tb.layout.element_length_m))
+        self.compliance = RailCompliance(self.solver_b, rail_dofs, capacity=2 * (footprint + 8) + 16)
+        self.newton_iterations = 0
+        self.max_newton_iterations = 0
+        if self.sprung:
+            keff_v = train.stiffness + c.a0 * train.mass + c.a1 * train.damping
+            kinv = np.linalg.inv(keff_v)
+            w = train.wheelset_dofs
+            self.kinv_v = kinv
+            self.kinv_v_w = np.ascontiguousarray(kinv[:, w])
+            self.h = kinv[np.ix_(w, w)]
+            self.mc_v = np.hstack([train.mass, train.damping])
+            self.gravity_v = train.mass @ train.iota * GRAVITY_M_S2
+            self.m_iota_v = train.mass @ train.iota
+        self.eye = np.eye(train.n_wheelsets)
+
+    # -- geometry -------------------------------------------------------------------------------
+    def contact_geometry(self, t: float):
+        """Shape functions (n_w, 4, zero off the bridge), DOFs, rail positions, on-bridge mask, r."""
+        x = self.train.wheelset_x0_m + self.speed * t
+        element, xi, on = self.tb.layout.locate(x)
+        shape = self.tb.shape(xi) * on[:, None]
+        return shape, self.element_dofs[element], self.element_rail_pos[element], on, self.profile(x)
+
+    def rail_load(self, shape: np.ndarray, dofs: np.ndarray, force: np.ndarray) -> np.ndarray:
+        return np.bincount(dofs.ravel(), weights=(shape * force[:, None]).ravel(), minlength=self.tb.n_dofs)
+
+    # -- initial state --------------------------------------------------------------------------
+    def static_state(self) -> State:
+        """Static equilibrium at t = 0 under the train's weight (track–bridge dead load excluded).
+
+        The 10-DOF cars are statically determinate on their wheelsets, so the axle loads are the
+        cars' own static reactions whatever the rail does; the rail deflects under them, the
+        wheels sit on the deflected, irregular rail with the Hertz compression of that load.
+        """
+        tb, train = self.tb, self.train
+        loads = train.static_axle_load_n.copy()
+        shape, dofs, _, on, r = self.contact_geometry(0.0)
+        u_b = np.zeros(tb.n_dofs)
+        if np.any(on):
+            u_b = BandedCholesky(tb.stiffness.tocsr(), perm=self.solver_b.perm).solve(
+                self.rail_load(shape, dofs, loads))
+        u_v = np.zeros(train.n_dofs)
+        a_g = self.ground[0]
+        if self.sprung:
+            w = train.wheelset_dofs
+            u_w = np.sum(shape * u_b[dofs], axis=1) + r + self.contact.static_compression_m(loads)
+            free = np.setdiff1d(np.arange(train.n_dofs), w)
+            k = train.stiffness
+            u_v[w] = u_w
+            u_v[free] = np.linalg.solve(k[np.ix_(free, free)], self.gravity_v[free] - k[np.ix_(free, w)] @ u_w)
+        return State(u_b, np.zeros_like(u_b), -tb.iota * a_g, u_v, np.zeros_like(u_v),
+                     -train.iota * a_g, loads)
+
+    # -- one step -------------------------------------------------------------------------------
+    def step(self, s: State, n: int) -> State:
+        """Advance from step n to n + 1 (t = (n + 1) dt); returns the new state."""
+        c = self.c
+        t = (n + 1) * c.dt
+        a_g = self.ground[n + 1]
+        p = c.a0 * s.u_b + c.a2 * s.v_b + c.a3 * s.a_b
+        q = c.a1 * s.u_b + c.a4 * s.v_b + c.a5 * s.a_b
+        u_b0 = self.solver_b.solve(self.mc_b @ np.concatenate([p, q]) - self.m_iota_b * a_g)
+        shape, dofs, pos, on, r = self.contact_geometry(t)
+        if self.sprung:
+            pv = c.a0 * s.u_v + c.a2 * s.v_v + c.a3 * s.a_v
+            qv = c.a1 * s.u_v + c.a4 * s.v_v + c.a5 * s.a_v
+            u_v0 = self.kinv_v @ (self.mc_v @ np.concatenate([pv, qv]) + self.gravity_v - self.m_iota_v * a_g)
+            delta0 = u_v0[self.train.wheelset_dofs] - np.sum(shape * u_b0[dofs], axis=1) - r
+            flex = self.h.copy()
+            if np.any(on):
+                idx = np.flatnonzero(on)
+                g = self.compliance.block(pos[idx], n)
+                sh = shape[idx]
+                flex[np.ix_(idx, idx)] += np.einsum("ja,jakb,kb->jk", sh, g, sh, optimize=True)
+            force = self._solve_contact(delta0, flex, s.force_n, n, t)
+            u_v = u_v0 - self.kinv_v_w @ force
+        else:
+            force = self.train.static_axle_load_n
+            u_v = s.u_v
+        u_b = u_b0 + self.solver_b.solve(self.rail_load(shape, dofs, force)) if np.any(on) else u_b0
+        if not np.isfinite(u_b.sum()):
+            raise SimulationError(f"the state is not finite at step {n + 1} (t = {t:.4f} s); "
+                                  "reduce simulation.time_step_s or check the parameters")
+        a_b = c.a0 * (u_b - s.u_b) - c.a2 * s.v_b - c.a3 * s.a_b
+        v_b = s.v_b + c.dt * ((1.0 - c.gamma) * s.a_b + c.gamma * a_b)
+        if self.sprung:
+            a_v = c.a0 * (u_v - s.u_v) - c.a2 * s.v_v - c.a3 * s.a_v
+            v_v = s.v_v + c.dt * ((1.0 - c.gamma) * s.a_v + c.gamma * a_v)
+        else:
+            a_v, v_v = s.a_v, s.v_v
+        return State(u_b, v_b, a_b, u_v, v_v, a_v, force)
+
+    def _solve_contact(self, delta0: np.ndarray, flex: np.ndarray, guess: np.ndarray, n: int, t: float) -> np.ndarray:
+        """Newton on F = f(delta0 - D F) (axle forces, N)."""
+        force = guess.copy()
+        for it in range(1, self.max_iterations + 1):
+            f, k = self.contact.force_and_slope(delta0 - flex @ force)
+            step = np.linalg.solve(self.eye + k[:, None] * flex, force - f)
+            force -= step
+            if np.max(np.abs(step)) < self.tolerance_n:
+                self.newton_iterations += it
+                self.max_newton_iterations = max(self.max_newton_iterations, it)
+                return force
+        if not np.all(np.isfinite(force)):
+            raise SimulationError(f"the contact forces are not finite at step {n + 1} (t = {t:.4f} s); "
+                                  "reduce simulation.time_step_s")
+        raise SimulationError(
+            f"the wheel–rail contact did not converge in {self.max_iterations} Newton iterations at step "
+            f"{n + 1} (t = {t:.4f} s); raise contact.max_iterations or reduce simulation.time_step_s")

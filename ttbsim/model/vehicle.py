@@ -1,0 +1,181 @@
+"""The 10-DOF planar car and the train (MODEL.md §2).
+
+DOFs of one car, in this order: car body bounce Zc and pitch beta_c, front bogie Zt1, beta_t1,
+rear bogie Zt2, beta_t2, wheelsets Zw1..Zw4 (front to back). z is positive downward and pitch is
+positive when the front goes down, so a point at lever arm a ahead of a body's centre moves
+z + a*beta. Units: kg, kg m^2, N/m, N s/m, m.
+
+The matrices are assembled from point-to-point connections (spring and damper in parallel between
+body A at lever arm a and body B at lever arm b), so every car type uses the same few lines.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ttbsim.constants import GRAVITY_M_S2
+from ttbsim.scenario.schema import Vehicle
+
+DOFS_PER_CAR = 10
+WHEELSETS_PER_CAR = 4
+#: Local DOF indices of the car body bounce and of the four wheelsets.
+CARBODY_Z = 0
+WHEELSET_Z = np.arange(6, 10)
+#: Bodies: name -> (z DOF, pitch DOF or None).
+_BODIES = {"car": (0, 1), "bogie1": (2, 3), "bogie2": (4, 5),
+           "w1": (6, None), "w2": (7, None), "w3": (8, None), "w4": (9, None)}
+
+
+@dataclass(frozen=True)
+class CarMatrices:
+    """M, C, K of one car, shape (10, 10) each, and the static wheelset loads (N, shape (4,))."""
+
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    static_axle_load_n: np.ndarray
+
+
+def _connection(a: str, lever_a: float, b: str, lever_b: float) -> tuple[np.ndarray, np.ndarray]:
+    """DOFs and the vector T with relative displacement (B minus A) = T @ u[dofs]."""
+    za, pa = _BODIES[a]
+    zb, pb = _BODIES[b]
+    dofs, t = [za, zb], [-1.0, 1.0]
+    if pa is not None:
+        dofs.append(pa)
+        t.append(-lever_a)
+    if pb is not None:
+        dofs.append(pb)
+        t.append(lever_b)
+    return np.array(dofs), np.array(t)
+
+
+def car_matrices(v: Vehicle) -> CarMatrices:
+    """Assemble one car's matrices from its suspension connections."""
+    lc, lt = v.bogie_half_distance_m, v.wheelbase_half_m
+    connections = [
+        # secondary: car body at +-lc <-> bogie centres (values per bogie)
+        ("car", lc, "bogie1", 0.0, v.secondary_stiffness_n_per_m, v.secondary_damping_ns_per_m),
+        ("car", -lc, "bogie2", 0.0, v.secondary_stiffness_n_per_m, v.secondary_damping_ns_per_m),
+        # primary: bogie at +-lt <-> wheelsets (values per wheelset)
+        ("bogie1", lt, "w1", 0.0, v.primary_stiffness_n_per_m, v.primary_damping_ns_per_m),
+        ("bogie1", -lt, "w2", 0.0, v.primary_stiffness_n_per_m, v.primary_damping_ns_per_m),
+        ("bogie2", lt, "w3", 0.0, v.primary_stiffness_n_per_m, v.primary_damping_ns_per_m),
+        ("bogie2", -lt, "w4", 0.0, v.primary_stiffness_n_per_m, v.primary_damping_ns_per_m),
+    ]
+    k = np.zeros((DOFS_PER_CAR, DOFS_PER_CAR))
+    c = np.zeros_like(k)
+    for a, la, b, lb, stiff, damp in connections:
+        dofs, t = _connection(a, la, b, lb)
+        tt = np.outer(t, t)
+        k[np.ix_(dofs, dofs)] += stiff * tt
+        c[np.ix_(dofs, dofs)] += damp * tt
+    m = np.diag([
+        v.carbody_mass_kg, v.carbody_pitch_inertia_kg_m2,
+        v.bogie_mass_kg, v.bogie_pitch_inertia_kg_m2,
+        v.bogie_mass_kg, v.bogie_pitch_inertia_kg_m2,
+        *([v.wheelset_mass_kg] * WHEELSETS_PER_CAR),
+    ])
+    return CarMatrices(m, c, k, static_wheelset_loads(m, k))
+
+
+def translation_vector() -> np.ndarray:
+    """iota of one car: 1 on the vertical translations, 0 on the pitch DOFs, shape (10,)."""
+    iota = np.ones(DOFS_PER_CAR)
+    iota[[1, 3, 5]] = 0.0
+    return iota
+
+
+def static_wheelset_loads(mass: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
+    """Contact forces (N, compression positive) that hold the car up under gravity.
+
+    The car's own static solution: wheelsets held, the sprung DOFs solved under gravity, and the
+    reaction at each wheelset read off. A 10-DOF car is statically determinate on its four
+    wheelsets, so these are also the loads on an elastic rail; for a symmetric car they equal
+    (Mc/4 + Mt/2 + Mw) g.
+    """
+    gravity = mass @ translation_vector() * GRAVITY_M_S2
+    free = np.setdiff1d(np.arange(DOFS_PER_CAR), WHEELSET_Z)
+    u = np.zeros(DOFS_PER_CAR)
+    u[free] = np.linalg.solve(stiffness[np.ix_(free, free)], gravity[free])
+    # wheelset equilibrium: (K u)_w - gravity_w + (force on wheel, upward = -P) = 0
+    return gravity[WHEELSET_Z] - (stiffness @ u)[WHEELSET_Z]
+
+
+@dataclass(frozen=True)
+class Train:
+    """All cars, uncoupled: block-diagonal matrices and the wheelset layout.
+
+    ``wheelset_x0_m`` is each wheelset's coordinate along the line at t = 0 (x = 0 at the bridge
+    start, front to back); ``carbody_dofs`` and ``wheelset_dofs`` index the train's DOF vector.
+    """
+
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    iota: np.ndarray
+    wheelset_x0_m: np.ndarray
+    wheelset_mass_kg: np.ndarray
+    wheel_radius_m: np.ndarray
+    static_axle_load_n: np.ndarray
+    carbody_dofs: np.ndarray
+    wheelset_dofs: np.ndarray
+    length_m: float
+
+    @property
+    def n_cars(self) -> int:
+        return len(self.carbody_dofs)
+
+    @property
+    def n_wheelsets(self) -> int:
+        return len(self.wheelset_dofs)
+
+    @property
+    def n_dofs(self) -> int:
+        return self.mass.shape[0]
+
+
+def car_centres_m(vehicles: list[Vehicle], front_wheelset_x_m: float) -> np.ndarray:
+    """Car centres with the first car's front wheelset at ``front_wheelset_x_m``."""
+    centres = [front_wheelset_x_m - (vehicles[0].bogie_half_distance_m + vehicles[0].wheelbase_half_m)]
+    for prev, cur in zip(vehicles[:-1], vehicles[1:]):
+        centres.append(centres[-1] - 0.5 * (prev.length_m + cur.length_m))
+    return np.array(centres)
+
+
+def wheelset_offsets_m(v: Vehicle) -> np.ndarray:
+    """Wheelset positions relative to the car centre, front to back."""
+    lc, lt = v.bogie_half_distance_m, v.wheelbase_half_m
+    return np.array([lc + lt, lc - lt, -lc + lt, -lc - lt])
+
+
+def build_train(vehicles: list[Vehicle], front_wheelset_x_m: float) -> Train:
+    """The train of ``vehicles`` (front to back) with its front wheelset at the given x (t = 0)."""
+    n = len(vehicles)
+    size = n * DOFS_PER_CAR
+    m, c, k = np.zeros((size, size)), np.zeros((size, size)), np.zeros((size, size))
+    centres = car_centres_m(vehicles, front_wheelset_x_m)
+    x0, loads, masses, radii = [], [], [], []
+    for i, v in enumerate(vehicles):
+        car = car_matrices(v)
+        s = slice(i * DOFS_PER_CAR, (i + 1) * DOFS_PER_CAR)
+        m[s, s], c[s, s], k[s, s] = car.mass, car.damping, car.stiffness
+        x0.append(centres[i] + wheelset_offsets_m(v))
+        loads.append(car.static_axle_load_n)
+        masses.append([v.wheelset_mass_kg] * WHEELSETS_PER_CAR)
+        radii.append([v.wheel_radius_m] * WHEELSETS_PER_CAR)
+    base = np.arange(n) * DOFS_PER_CAR
+    x0_all = np.concatenate(x0)
+    return Train(
+        mass=m, damping=c, stiffness=k,
+        iota=np.tile(translation_vector(), n),
+        wheelset_x0_m=x0_all,
+        wheelset_mass_kg=np.concatenate(masses),
+        wheel_radius_m=np.concatenate(radii),
+        static_axle_load_n=np.concatenate(loads),
+        carbody_dofs=base + CARBODY_Z,
+        wheelset_dofs=(base[:, None] + WHEELSET_Z[None, :]).ravel(),
+        length_m=float(centres[0] - centres[-1] + 0.5 * (vehicles[0].length_m + vehicles[-1].length_m)),
+    )

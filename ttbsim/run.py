@@ -1,0 +1,173 @@
+"""``run(scenario) -> Result``: the one entry point for the CLI, sweeps, tests and notebooks.
+
+The pipeline: resolved scenario → track–bridge and train matrices → ground motion and
+irregularity → Newmark integration with wheel–rail contact → recorded histories and peaks.
+Everything that can be checked before integrating (records, profile files, the analysis window)
+is checked in :func:`prepare`, so bad input fails in milliseconds, not after the run.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ttbsim.contact.hertz import AxleContact
+from ttbsim.errors import TtbsimError
+from ttbsim.excitation.ground_motion import GroundMotion, read_record, scaled_acceleration, synthetic_record
+from ttbsim.excitation.irregularity import Profile, build_profile
+from ttbsim.integrate.driver import simulate
+from ttbsim.integrate.recorder import Recorder
+from ttbsim.integrate.stepper import CoupledStepper, NewmarkCoefficients
+from ttbsim.model.track_bridge import TrackBridge, build_track_bridge
+from ttbsim.model.vehicle import Train, build_train
+from ttbsim.scenario.schema import Scenario
+
+#: Steps per period of the wheelset-on-contact-spring mode below which we warn.
+MIN_STEPS_PER_CONTACT_PERIOD = 20
+
+
+class TtbsimWarning(UserWarning):
+    """Legal but suspect input: the run goes on, the user is told."""
+
+
+@dataclass
+class Result:
+    """A finished run. Histories are keyed by their HDF5 names; peaks by indicator name."""
+
+    scenario: Scenario
+    dofs: int
+    time_s: np.ndarray
+    histories: dict[str, np.ndarray]
+    peaks: dict[str, np.ndarray]
+    wall_time_s: float
+    solver: dict[str, object]
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Prepared:
+    """Everything built from a scenario before the time loop."""
+
+    scenario: Scenario
+    track_bridge: TrackBridge
+    train: Train
+    contact: AxleContact | None
+    profile: Profile
+    record: GroundMotion | None
+    ground_m_s2: np.ndarray
+    n_steps: int
+    entry_time_s: float
+    window_start_s: float
+    earthquake_start_s: float | None
+    warnings: list[str]
+
+    @property
+    def dofs(self) -> int:
+        return self.track_bridge.n_dofs + (self.train.n_dofs if self.contact is not None else 0)
+
+
+def _load_record(sc: Scenario) -> GroundMotion | None:
+    eq = sc.earthquake
+    if eq.record == "none":
+        return None
+    if eq.record == "synthetic":
+        return synthetic_record(seed=eq.synthetic_seed)
+    return read_record(eq.record, fmt=eq.format, unit=eq.unit, time_step_s=eq.record_time_step_s)
+
+
+def _warn(messages: list[str], text: str) -> None:
+    messages.append(text)
+    warnings.warn(text, TtbsimWarning, stacklevel=3)
+
+
+def prepare(sc: Scenario) -> Prepared:
+    """Build matrices, excitation and checks for ``sc`` (no time stepping)."""
+    messages: list[str] = []
+    dt = sc.simulation.time_step_s
+    n_steps = int(round(sc.simulation.duration_s / dt))
+    if n_steps < 1:
+        raise TtbsimError("simulation.duration_s is shorter than one time step; lengthen it")
+    tb = build_track_bridge(sc)
+    vehicles = [sc.vehicles[name] for name in sc.train.cars]
+    probe = build_train(vehicles, 0.0)
+    wheel_span = float(probe.wheelset_x0_m[0] - probe.wheelset_x0_m[-1])
+    front = -sc.train.approach_length_m if sc.train.start == "approach" else wheel_span
+    train = build_train(vehicles, front)
+    v = sc.speed_m_s
+    entry = max(0.0, -float(train.wheelset_x0_m[-1]) / v)
+    window = max(entry + sc.simulation.settle_after_entry_s, sc.simulation.discard_initial_s)
+    if window >= sc.simulation.duration_s:
+        raise TtbsimError(
+            f"simulation.duration_s = {sc.simulation.duration_s} s ends before the analysis window opens at "
+            f"t = {window:.2f} s (last wheelset on the bridge at {entry:.2f} s plus "
+            f"simulation.settle_after_entry_s); lengthen the duration or shorten train.approach_length_m")
+    layout = tb.layout
+    if layout.closed and layout.length_m < train.length_m:
+        _warn(messages, f"the closed loop ({layout.n_spans} spans, {layout.length_m:.2f} m) is shorter than "
+                        f"the train ({train.length_m:.2f} m): the train's head runs over spans its tail still "
+                        "loads; use more spans (ttbsim calibrate-spans finds the smallest valid ring)")
+    contact = None
+    if sc.train.model == "sprung":
+        contact = AxleContact.build(sc.contact.model, sc.contact.separation, sc.contact.tread,
+                                    train.wheel_radius_m, train.static_axle_load_n)
+        k = contact.tangent_stiffness_n_per_m(train.static_axle_load_n)
+        f_contact = float(np.max(np.sqrt(k / train.wheelset_mass_kg))) / (2 * math.pi)
+        if dt * f_contact * MIN_STEPS_PER_CONTACT_PERIOD > 1.0:
+            _warn(messages, f"simulation.time_step_s = {dt:g} s resolves the wheelset-on-contact mode "
+                            f"({f_contact:.0f} Hz) with only {1 / (dt * f_contact):.1f} steps per period; "
+                            f"use at most {1 / (MIN_STEPS_PER_CONTACT_PERIOD * f_contact):.1e} s")
+    x_lo = float(train.wheelset_x0_m[-1]) - 1.0
+    x_hi = float(train.wheelset_x0_m[0]) + v * sc.simulation.duration_s + 1.0
+    profile = build_profile(sc.irregularity, x_lo, x_hi)
+    record = _load_record(sc)
+    times = np.arange(n_steps + 1) * dt
+    eq_start = None
+    ground = np.zeros(n_steps + 1)
+    if record is not None:
+        eq_start = entry if sc.earthquake.start_s == "train-on-bridge" else float(sc.earthquake.start_s)
+        ground = scaled_acceleration(record, sc.earthquake.amplitude_g, eq_start, times)
+    return Prepared(sc, tb, train, contact, profile, record, ground, n_steps, entry, window, eq_start, messages)
+
+
+def run(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> Result:
+    """Simulate one scenario; raises :class:`~ttbsim.errors.TtbsimError` on bad input or failure."""
+    start = time.perf_counter()
+    p = prepare(sc)
+    c = NewmarkCoefficients(sc.simulation.time_step_s, sc.simulation.newmark_gamma, sc.simulation.newmark_beta)
+    t0 = time.perf_counter()
+    stepper = CoupledStepper(p.track_bridge, p.train, p.contact, p.profile, p.ground_m_s2, sc.speed_m_s, c,
+                             sc.contact.newton_tolerance_n, sc.contact.max_iterations)
+    setup_s = time.perf_counter() - t0
+    window_step = int(math.ceil(p.window_start_s / c.dt - 1e-9))
+    recorder = Recorder(p.n_steps, sc.simulation.output_every, window_step,
+                        p.train.n_cars if p.contact is not None else None, p.train.n_wheelsets,
+                        p.track_bridge.layout.n_spans, p.train.static_axle_load_n)
+    t1 = time.perf_counter()
+    simulate(stepper, recorder, p.n_steps, progress)
+    loop_s = time.perf_counter() - t1
+    histories, peaks = recorder.finish()
+    wall = time.perf_counter() - start
+    solver = {
+        "method": f"Newmark gamma={c.gamma} beta={c.beta}, condensed contact Newton",
+        "steps": p.n_steps,
+        "time_step_s": c.dt,
+        "half_bandwidth": stepper.solver_b.bandwidth,
+        "newton_iterations_total": stepper.newton_iterations,
+        "newton_iterations_max": stepper.max_newton_iterations,
+        "newton_iterations_mean": stepper.newton_iterations / p.n_steps if p.contact is not None else 0.0,
+        "rail_compliance_columns": stepper.compliance.computed,
+        "setup_s": setup_s,
+        "loop_s": loop_s,
+        "steps_per_s": p.n_steps / loop_s if loop_s > 0 else math.inf,
+        "entry_time_s": p.entry_time_s,
+        "window_start_s": p.window_start_s,
+        "earthquake_start_s": p.earthquake_start_s,
+        "irregularity": p.profile.description,
+        "record": None if p.record is None else p.record.source,
+    }
+    return Result(sc, p.dofs, recorder.time_step_index * c.dt, histories, peaks, wall, solver, p.warnings)

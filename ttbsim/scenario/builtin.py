@@ -1,0 +1,86 @@
+"""Named, sourced parameter sets: the vehicles and the track–bridge set of the paper's case.
+
+Values are those of ``../shared/PARAMETERS.md`` (2D totals: suspension per wheelset / per bogie,
+both rails lumped, fastener pair per station, CA layer per metre of both halves). The baseline is
+
+    [S1] Zeng Z.-P., Yu Z.-W., Zhao Y.-G., Xu W.-T., Chen L.-K., Lou P., "Numerical Simulation of
+    Vertical Random Vibration of Train-Slab Track-Bridge Interaction System by PEM",
+    Shock and Vibration 2014, 304219, Tables 1 (vehicle) and 2 (track and bridge),
+
+whose motor car gives exactly the paper's static axle load (156.8 kN with g = 9.8 m/s^2) and whose
+layout gives exactly its DOF counts. Car length 2·(lc + a_o) with a_o = 3.45 m (PARAMETERS.md §1).
+The wheel radius 0.43 m is from [S7] Huo & Dai, Shock and Vibration 2019, 2015465, Table 1.
+
+``tests/unit/test_builtin.py`` checks every number here against the tables.
+"""
+
+from __future__ import annotations
+
+#: [S1] Table 1, motor car ("bullet train" in the paper).
+ICE3_MOTOR: dict[str, float] = {
+    "carbody_mass_kg": 48_000.0,
+    "carbody_pitch_inertia_kg_m2": 2.7e6,
+    "bogie_mass_kg": 3_200.0,
+    "bogie_pitch_inertia_kg_m2": 7_200.0,
+    "wheelset_mass_kg": 2_400.0,
+    "primary_stiffness_n_per_m": 2.08e6,
+    "primary_damping_ns_per_m": 6.0e4,
+    "secondary_stiffness_n_per_m": 8.0e5,
+    "secondary_damping_ns_per_m": 9.0e4,
+    "bogie_half_distance_m": 8.6875,
+    "wheelbase_half_m": 1.25,
+    "length_m": 24.275,
+    "wheel_radius_m": 0.43,
+}
+
+#: [S1] Table 1, trailer car.
+ICE3_TRAILER: dict[str, float] = {
+    "carbody_mass_kg": 44_000.0,
+    "carbody_pitch_inertia_kg_m2": 2.7e6,
+    "bogie_mass_kg": 2_400.0,
+    "bogie_pitch_inertia_kg_m2": 2_200.0,
+    "wheelset_mass_kg": 2_400.0,
+    "primary_stiffness_n_per_m": 1.40e6,
+    "primary_damping_ns_per_m": 8.0e4,
+    "secondary_stiffness_n_per_m": 6.0e5,
+    "secondary_damping_ns_per_m": 8.0e4,
+    "bogie_half_distance_m": 8.6875,
+    "wheelbase_half_m": 1.25,
+    "length_m": 24.275,
+    "wheel_radius_m": 0.43,
+}
+
+VEHICLES: dict[str, dict[str, float]] = {
+    "ICE3-motor": ICE3_MOTOR,
+    "ICE3-trailer": ICE3_TRAILER,
+}
+
+#: The paper's train: 2 motor cars and 6 trailers; the order M-T-T-T-T-T-T-M is assumed
+#: (the paper gives only the counts).
+ICE3_TRAIN: list[str] = ["ICE3-motor"] + ["ICE3-trailer"] * 6 + ["ICE3-motor"]
+
+#: [S1] Table 2: CRTS II slab track. Rail: 2 x CHN60 (I = 2 x 3.217e-5 m^4, 2 x 60.64 kg/m);
+#: fastener pair 2 x 5.0e7 N/m, 2 x 3.625e4 N s/m per station; CA layer 2 x 1.5e9 N/m per m,
+#: 2 x 8.3e4 N s/m per m.
+CRTS_II_TRACK: dict[str, object] = {
+    "element_length_m": 0.64,
+    "rail": {
+        "elastic_modulus_pa": 2.06e11,
+        "second_moment_m4": 2 * 3.217e-5,
+        "mass_kg_per_m": 2 * 60.64,
+    },
+    "fastener": {"stiffness_n_per_m": 2 * 5.0e7, "damping_ns_per_m": 2 * 3.625e4},
+    "slab": {"elastic_modulus_pa": 3.6e10, "second_moment_m4": 1.6e-3, "mass_kg_per_m": 1.2e3},
+    "mortar": {"stiffness_n_per_m2": 2 * 1.5e9, "damping_ns_per_m2": 2 * 8.3e4},
+}
+
+#: [S1] Table 2: 32 m simply supported box girder; bearing values read per girder end
+#: (PARAMETERS.md §2, an assumed reading). 50 elements of 0.64 m = 32.0 m per span.
+CRTS_II_32M_BRIDGE: dict[str, object] = {
+    "elements_per_span": 50,
+    "girder": {"elastic_modulus_pa": 3.45e10, "second_moment_m4": 12.744, "mass_kg_per_m": 2.972e4},
+    "bearing": {"stiffness_n_per_m": 6.0e9, "damping_ns_per_m": 2.0e6},
+}
+
+TRACK_SETS: dict[str, dict[str, object]] = {"CRTS-II-32m": CRTS_II_TRACK}
+BRIDGE_SETS: dict[str, dict[str, object]] = {"CRTS-II-32m": CRTS_II_32M_BRIDGE}

@@ -1,0 +1,132 @@
+"""Scenario files (TOML) → validated :class:`~ttbsim.scenario.schema.Scenario`.
+
+Every failure is a :class:`~ttbsim.errors.TtbsimError` whose message names the file, the dotted
+field and the fix. Relative file paths inside a scenario (``earthquake.record``,
+``irregularity.file``) are taken relative to the scenario file's folder and stored resolved, so
+the resolved scenario runs the same from anywhere.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from collections.abc import Iterable, Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+
+from ttbsim.errors import TtbsimError
+from ttbsim.scenario.schema import Scenario
+
+QUICKSTART = "quickstart"
+_NOT_PATHS = {"none", "synthetic"}
+
+
+def builtin_config_text(name: str) -> str:
+    """Text of a scenario shipped inside the package (``ttbsim/configs/NAME.toml``)."""
+    return resources.files("ttbsim").joinpath("configs", f"{name}.toml").read_text("utf-8")
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """``"train.speed_kmh=250"`` → (["train", "speed_kmh"], 250.0); the value parses as TOML.
+
+    A value that is not valid TOML (a bare path such as ``records/KOBE.AT2``) is taken as a string.
+    """
+    path, sep, raw = text.partition("=")
+    keys = [k.strip() for k in path.strip().split(".")]
+    if not sep or not all(keys):
+        raise TtbsimError(
+            f"--set '{text}' is not of the form PATH=VALUE; write e.g. --set train.speed_kmh=250"
+        )
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    return keys, value
+
+
+def apply_overrides(data: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
+    """A copy of ``data`` with each ``PATH=VALUE`` override set (tables created as needed)."""
+    out = _copy_tables(data)
+    for text in overrides:
+        keys, value = parse_override(text)
+        table = out
+        for i, key in enumerate(keys[:-1]):
+            nxt = table.setdefault(key, {})
+            if not isinstance(nxt, dict):
+                where = ".".join(keys[: i + 1])
+                raise TtbsimError(f"--set '{text}': '{where}' is a value, not a table")
+            table = nxt
+        table[keys[-1]] = value
+    return out
+
+
+def _copy_tables(data: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: _copy_tables(v) if isinstance(v, Mapping) else v for k, v in data.items()}
+
+
+def _resolve_paths(data: dict[str, Any], base: Path | None) -> None:
+    for section, key in (("earthquake", "record"), ("irregularity", "file")):
+        table = data.get(section)
+        if not isinstance(table, dict):
+            continue
+        value = table.get(key)
+        if isinstance(value, str) and value not in _NOT_PATHS and base is not None:
+            path = Path(value).expanduser()
+            table[key] = str(path if path.is_absolute() else (base / path).resolve())
+
+
+def format_validation_error(exc: ValidationError, source: str) -> str:
+    """One sentence per problem: ``SOURCE: train.speed_kmh: Input should be greater than 0``."""
+    parts = []
+    for err in exc.errors():
+        loc = [str(x) for x in err["loc"] if not str(x).startswith("function-")]
+        loc = [x for x in loc if x not in {"float", "literal['train-on-bridge']", "tuple[...]"}]
+        field = ".".join(loc) or "scenario"
+        if err["type"] == "extra_forbidden":
+            parts.append(f"{source}: unknown key '{field}' (check the spelling; `ttbsim schema` lists every key)")
+            continue
+        msg = err["msg"].removeprefix("Value error, ")
+        got = err.get("input")
+        shown = "" if isinstance(got, (dict, list)) or got is None else f" (got {got!r})"
+        parts.append(f"{source}: {field}: {msg}{shown}")
+    return "; ".join(parts)
+
+
+def scenario_from_dict(
+    data: Mapping[str, Any],
+    source: str = "scenario",
+    overrides: Iterable[str] = (),
+    base_dir: Path | None = None,
+) -> Scenario:
+    """Validate a raw scenario table (after ``--set`` overrides) into a resolved Scenario."""
+    raw = _copy_tables(data)
+    _resolve_paths(raw, base_dir)
+    raw = apply_overrides(raw, overrides)
+    _resolve_paths(raw, Path.cwd())
+    try:
+        return Scenario.model_validate(raw)
+    except ValidationError as exc:
+        raise TtbsimError(format_validation_error(exc, source)) from None
+
+
+def load_scenario(path: str | Path | None = None, overrides: Iterable[str] = ()) -> Scenario:
+    """Read a scenario file (or the built-in quickstart when ``path`` is None) and validate it."""
+    if path is None:
+        text, source, base = builtin_config_text(QUICKSTART), "quickstart", None
+    else:
+        p = Path(path)
+        if not p.is_file():
+            raise TtbsimError(f"scenario file '{path}' does not exist; give the path of a .toml file")
+        text, source, base = p.read_text("utf-8"), str(path), p.resolve().parent
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise TtbsimError(f"{source}: not valid TOML ({exc}); fix the syntax at that line") from None
+    return scenario_from_dict(data, source, overrides, base)
+
+
+def resolved_dict(scenario: BaseModel) -> dict[str, Any]:
+    """The fully resolved scenario as plain JSON-able data (every default filled in)."""
+    return scenario.model_dump(mode="json")
