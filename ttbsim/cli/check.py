@@ -1,0 +1,31 @@
+"""``ttbsim check SCENARIO``: validate a scenario and print it fully resolved."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ttbsim.cli.common import console, handle_errors
+from ttbsim.run import prepare
+from ttbsim.scenario.load import load_scenario, resolved_dict
+
+
+@handle_errors
+def check_command(
+    scenario: Optional[Path] = typer.Argument(None, help="Scenario TOML file (default: the built-in quickstart)."),
+    set_: list[str] = typer.Option([], "--set", help="Override a field: PATH=VALUE (TOML value), repeatable."),
+    as_json: bool = typer.Option(False, "--json", help="Print only the resolved scenario as JSON."),
+) -> None:
+    """Validate SCENARIO (records and profile files included) and print it with every default filled in."""
+    sc = load_scenario(scenario, set_)
+    prepared = prepare(sc)
+    data = resolved_dict(sc)
+    if as_json:
+        typer.echo(json.dumps(data, indent=2))
+        return
+    console.print_json(json.dumps(data))
+    console.print(f"[green]ok[/]: {prepared.dofs} DOFs, {prepared.n_steps} steps, analysis window from "
+                  f"{prepared.window_start_s:.2f} s", highlight=False)

@@ -1,0 +1,37 @@
+"""What every command shares: one-sentence errors, warnings on standard error, the console."""
+
+from __future__ import annotations
+
+import functools
+import warnings
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import typer
+from rich.console import Console
+
+from ttbsim.errors import TtbsimError
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+console = Console()
+err_console = Console(stderr=True)
+
+
+def handle_errors(func: F) -> F:
+    """Turn a TtbsimError into ``error: <sentence>`` on stderr and exit code 1; show warnings."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                return func(*args, **kwargs)
+            except TtbsimError as exc:
+                err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+                raise typer.Exit(code=1) from None
+            finally:
+                for w in caught:
+                    err_console.print(f"[yellow]warning:[/] {w.message}", highlight=False, soft_wrap=True)
+
+    return wrapper  # type: ignore[return-value]

@@ -1,0 +1,28 @@
+"""The ``ttbsim`` command: a thin shell over the Python API, one file per command."""
+
+from __future__ import annotations
+
+import typer
+
+from ttbsim.cli import check, record, run, schema
+
+app = typer.Typer(
+    name="ttbsim",
+    help="Vertical train–track–bridge dynamics under vertical earthquakes (closed-loop bridge model).",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+app.command("run")(run.run_command)
+app.command("check")(check.check_command)
+app.command("schema")(schema.schema_command)
+app.command("record")(record.record_command)
+
+
+@app.callback()
+def _main(version: bool = typer.Option(False, "--version", help="Print the version and exit.")) -> None:
+    if version:
+        from ttbsim import __version__
+
+        typer.echo(__version__)
+        raise typer.Exit()
