@@ -8,6 +8,7 @@ from typing import Optional
 import numpy as np
 import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich import box
 from rich.table import Table
 
 from ttbsim.cli.common import console, handle_errors
@@ -17,18 +18,17 @@ from ttbsim.scenario.load import load_scenario
 
 #: Display of each peak: label, what it is indexed by, scale to display units, unit, limit (display units) with its source.
 DISPLAY = {
-    "carbody_acceleration_max_abs": ("car-body acceleration, max |a|", "car", 1.0, "m/s^2", 1.3, "TB 10621"),
-    "wheel_rail_force_max": ("wheel–rail force, max", "wheelset", 1e-3, "kN", None, ""),
-    "wheel_rail_force_min": ("wheel–rail force, min", "wheelset", 1e-3, "kN", None, ""),
-    "load_reduction_ratio_max": ("load reduction ratio, max", "wheelset", 1.0, "-", 0.6, "GB 5599"),
-    "midspan_displacement_max_abs": ("girder midspan displacement, max |w|", "span", 1e3, "mm", None, ""),
-    "midspan_acceleration_max_abs": ("girder midspan acceleration, max |a|", "span", 1.0, "m/s^2", 5.0,
-                                     "EN 1990 A2 deck"),
+    "carbody_acceleration_max_abs": ("car-body acc. max |a|", "car", 1.0, "m/s^2", 1.3, "TB 10621"),
+    "wheel_rail_force_max": ("wheel–rail force max", "wheelset", 1e-3, "kN", None, ""),
+    "wheel_rail_force_min": ("wheel–rail force min", "wheelset", 1e-3, "kN", None, ""),
+    "load_reduction_ratio_max": ("load reduction ratio max", "wheelset", 1.0, "-", 0.6, "GB 5599"),
+    "midspan_displacement_max_abs": ("midspan disp. max |w|", "span", 1e3, "mm", None, ""),
+    "midspan_acceleration_max_abs": ("midspan acc. max |a|", "span", 1.0, "m/s^2", 5.0, "EN 1990 A2"),
 }
 
 
 def peaks_table(result: Result) -> Table:
-    table = Table(title=f"peaks over t >= {result.solver['window_start_s']:.2f} s")
+    table = Table(title=f"peaks over t >= {result.solver['window_start_s']:.2f} s", box=box.SIMPLE_HEAD)
     for col in ("indicator", "value", "unit", "where", "limit"):
         table.add_column(col, justify="right" if col in ("value", "limit") else "left")
     for name, (label, kind, scale, unit, limit, source) in DISPLAY.items():
@@ -39,7 +39,7 @@ def peaks_table(result: Result) -> Table:
         value = values[i] * scale
         flag = "" if limit is None or value <= limit else " [red]exceeded[/]"
         table.add_row(label, f"{value:.3f}", unit, f"{kind} {i + 1}",
-                      "" if limit is None else f"{limit:g} ({source}){flag}")
+                      "" if limit is None else f"{limit:g} {source}{flag}")
     return table
 
 

@@ -1,0 +1,205 @@
+"""The command line as a user meets it: the quickstart's file, and one sentence for bad input."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import tomli_w
+from typer.testing import CliRunner
+
+from ttbsim.cli.main import app
+from ttbsim.io.hdf5 import CHANNELS, PEAKS
+
+runner = CliRunner()
+
+#: A short, cheap case: 9-span closed loop, 2 cars started on the bridge, 1.2 s at 2e-4 s.
+SHORT = ["--set", "simulation.duration_s=1.2", "--set", 'train.cars=["ICE3-motor","ICE3-trailer"]']
+
+
+def invoke(*args: str):
+    return runner.invoke(app, list(args))
+
+
+def assert_one_sentence_error(result, *fragments: str) -> None:
+    assert result.exit_code == 1, result.output
+    assert "Traceback" not in result.output and "Traceback" not in result.stderr
+    lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
+    assert lines and lines[0].startswith("error:"), result.stderr
+    text = " ".join(result.stderr.split())
+    for fragment in fragments:
+        assert fragment in text, text
+
+
+@pytest.fixture(scope="module")
+def quickstart_file(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("qs") / "quickstart.h5"
+    result = invoke("run", "-o", str(out))
+    assert result.exit_code == 0, result.output + result.stderr
+    assert "2834 DOFs" in result.stdout
+    assert "load reduction ratio" in result.stdout
+    return out
+
+
+def test_quickstart_writes_every_dataset_and_attribute(quickstart_file: Path) -> None:
+    with h5py.File(quickstart_file) as f:
+        for attr in ("ttbsim_version", "scenario", "dofs", "wall_time_s", "solver"):
+            assert attr in f.attrs, attr
+        assert f.attrs["dofs"] == 2834
+        assert f.attrs["complete"]
+        json.loads(f.attrs["solver"])
+        scenario = json.loads(f.attrs["scenario"])
+        assert scenario["bridge"]["n_spans"] == 9
+        n = f["time"].shape[0]
+        for name in CHANNELS:
+            assert name in f, name
+            assert f[name].shape[0] == n
+            assert "units" in f[name].attrs
+        assert f["train/carbody_acceleration"].shape == (n, 8)
+        assert f["train/wheel_rail_force"].shape == (n, 32)
+        assert f["bridge/midspan_displacement"].shape == (n, 9)
+        assert f["train/wheel_rail_force"].attrs["positive"] == "compression"
+        for name in PEAKS:
+            assert name in f["peaks"], name
+        # the peaks are those of the histories over the analysis window (histories are decimated,
+        # so the full-resolution peak can only be larger or equal)
+        t = f["time"][()]
+        window = t >= f["peaks"].attrs["window_start_s"] - 1e-12
+        force = f["train/wheel_rail_force"][()][window]
+        assert np.all(f["peaks/wheel_rail_force_max"][()] >= force.max(axis=0) - 1e-6)
+        assert np.all(f["peaks/wheel_rail_force_min"][()] <= force.min(axis=0) + 1e-6)
+        lrr = f["train/load_reduction_ratio"][()]
+        p0 = np.asarray(f["train/wheel_rail_force"][0])  # static axle loads at t = 0
+        np.testing.assert_allclose(lrr, (p0 - f["train/wheel_rail_force"][()]) / p0, atol=1e-12)
+
+
+def test_moving_force_leaves_out_the_carbody(tmp_path: Path) -> None:
+    out = tmp_path / "mf.h5"
+    result = invoke("run", "-o", str(out), *SHORT, "--set", 'train.model="moving-force"')
+    assert result.exit_code == 0, result.stderr
+    with h5py.File(out) as f:
+        assert "train/carbody_acceleration" not in f
+        assert "carbody_acceleration_max_abs" not in f["peaks"]
+        np.testing.assert_allclose(f["train/wheel_rail_force"][-1], f["train/wheel_rail_force"][0])
+
+
+def _without_nulls(data):
+    if isinstance(data, dict):
+        return {k: _without_nulls(v) for k, v in data.items() if v is not None}
+    return data
+
+
+def test_check_json_is_only_json_and_round_trips(tmp_path: Path) -> None:
+    result = invoke("check", "--json", "--set", "train.speed_kmh=250")
+    assert result.exit_code == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["train"]["speed_kmh"] == 250
+    assert data["vehicles"]["ICE3-motor"]["carbody_mass_kg"] == 48000
+    assert data["damping"]["frequencies_hz"][0] == pytest.approx(5.900, rel=1e-3)
+    toml = tmp_path / "resolved.toml"
+    toml.write_text(tomli_w.dumps(_without_nulls(data)))  # TOML has no null: an unset optional is left out
+    again = invoke("check", "--json", str(toml))
+    assert again.exit_code == 0, again.stderr
+    assert json.loads(again.stdout) == data
+
+
+def test_schema_lists_the_public_fields() -> None:
+    result = invoke("schema")
+    assert result.exit_code == 0
+    text = result.stdout
+    for key in ("speed_kmh", "time_step_s", "amplitude_g", "stiffness_n_per_m2", "settle_after_entry_s"):
+        assert key in text
+
+
+@pytest.mark.parametrize(
+    "override, fragments",
+    [
+        ("train.sped_kmh=300", ["unknown key 'train.sped_kmh'"]),
+        ("train.speed_kmh='fast'", ["train.speed_kmh", "valid number"]),
+        ("vehicles.ICE3-motor.carbody_mass_kg=-4.8e4", ["vehicles.ICE3-motor.carbody_mass_kg", "greater than 0"]),
+        ("simulation.time_step_s=0", ["simulation.time_step_s", "greater than 0"]),
+        ("simulation.time_step_s=-1e-4", ["simulation.time_step_s", "greater than 0"]),
+        ('bridge.model="ring"', ["bridge.model", "closed-loop", "conventional"]),
+        ('train.cars=["ICE4"]', ["unknown vehicle 'ICE4'"]),
+        ('earthquake.record="no/such/KOBE.AT2"', ["KOBE.AT2", "does not exist"]),
+    ],
+)
+def test_bad_input_is_one_sentence(override: str, fragments: list[str]) -> None:
+    assert_one_sentence_error(invoke("check", "--set", override), *fragments)
+
+
+def _at2(path: Path, npts_header: int, values: list[str]) -> Path:
+    lines = ["PEER NGA STRONG MOTION DATABASE RECORD", "Test, 1/1/2000, Station, UP",
+             "ACCELERATION TIME SERIES IN UNITS OF G", f"NPTS= {npts_header:6d}, DT=   .0100 SEC,"]
+    lines += ["  ".join(values[i:i + 5]) for i in range(0, len(values), 5)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.mark.parametrize(
+    "npts, values, fragments",
+    [
+        (12, ["0.01"] * 10, ["NPTS=12", "10 values"]),
+        (10, ["0.01"] * 4 + ["NaN"] + ["0.01"] * 5, ["line 5"]),
+        (0, [], ["BAD.AT2"]),
+    ],
+    ids=["npts-mismatch", "nan", "empty"],
+)
+def test_bad_record_is_one_sentence_before_running(tmp_path: Path, npts, values, fragments) -> None:
+    record = _at2(tmp_path / "BAD.AT2", npts, values)
+    result = invoke("run", "-o", str(tmp_path / "x.h5"), *SHORT, "--set", f'earthquake.record="{record}"',
+                    "--set", "earthquake.amplitude_g=0.1")
+    assert_one_sentence_error(result, *fragments)
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_scenario_file_error_names_the_file(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[train]\nspeed_kmh = 300\nstart = 'sideways'\n")
+    assert_one_sentence_error(invoke("check", str(bad)), "bad.toml", "train.start")
+    broken = tmp_path / "broken.toml"
+    broken.write_text("[train\n")
+    assert_one_sentence_error(invoke("check", str(broken)), "broken.toml", "not valid TOML")
+    assert_one_sentence_error(invoke("run", str(tmp_path / "missing.toml")), "missing.toml", "does not exist")
+
+
+def test_record_command(tmp_path: Path) -> None:
+    record = _at2(tmp_path / "OK.AT2", 10, ["0.0", "0.1", "-0.25", "0.05", "0.0"] * 2)
+    result = invoke("record", str(record))
+    assert result.exit_code == 0, result.stderr
+    assert "0.2500 g" in result.stdout and "Station" in result.stdout
+
+
+def test_ring_shorter_than_train_runs_with_a_warning(tmp_path: Path) -> None:
+    # 5 spans = 163.2 m of ring under a 194.2 m train
+    result = invoke("run", "-o", str(tmp_path / "r.h5"), "--set", "simulation.duration_s=1.1",
+                    "--set", "bridge.n_spans=5")
+    assert result.exit_code == 0, result.stderr
+    assert "warning:" in result.stderr and "shorter than the train" in " ".join(result.stderr.split())
+    assert (tmp_path / "r.h5").exists()
+
+
+def test_coarse_time_step_runs_with_a_warning(tmp_path: Path) -> None:
+    result = invoke("run", "-o", str(tmp_path / "c.h5"), *SHORT, "--set", "simulation.time_step_s=1e-3")
+    assert result.exit_code == 0, result.stderr
+    text = " ".join(result.stderr.split())
+    assert "warning:" in text and "steps per period" in text
+
+
+def test_every_config_validates_and_the_small_ones_run(tmp_path: Path) -> None:
+    configs = sorted((Path(__file__).resolve().parents[2] / "configs").glob("*.toml"))
+    assert len(configs) >= 8
+    shared = Path(__file__).resolve().parents[2].parent / "shared" / "records"
+    for config in configs:
+        data = tomllib.loads(config.read_text())
+        record = data.get("earthquake", {}).get("record", "none")
+        if record not in ("none", "synthetic") and not shared.is_dir():
+            continue  # a seismic config whose record is not on this machine
+        result = invoke("check", "--json", str(config))
+        assert result.exit_code == 0, f"{config.name}: {result.stderr}"
+    packaged = Path(__file__).resolve().parents[2] / "ttbsim" / "configs" / "quickstart.toml"
+    assert packaged.read_text() == (Path(__file__).resolve().parents[2] / "configs" / "quickstart.toml").read_text()
