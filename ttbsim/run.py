@@ -100,6 +100,7 @@ def prepare(sc: Scenario) -> Prepared:
     train = build_train(vehicles, front)
     v = sc.speed_m_s
     entry = max(0.0, -float(train.wheelset_x0_m[-1]) / v)
+    entry = 0.0 if entry < 1e-9 else entry  # on-bridge start: the last wheelset is at x = 0
     window = max(entry + sc.simulation.settle_after_entry_s, sc.simulation.discard_initial_s)
     if window >= sc.simulation.duration_s:
         raise TtbsimError(

@@ -93,11 +93,18 @@ def write_result(path: str | Path, result: Result) -> Path:
     try:
         with h5py.File(tmp, "w") as f:
             write_group(f, result)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the file the user's usual mode
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def read_peaks(group: h5py.Group) -> dict[str, np.ndarray]:
