@@ -20,6 +20,7 @@ from ttbsim.contact.hertz import AxleContact
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.ground_motion import GroundMotion, read_record, scaled_acceleration, synthetic_record
 from ttbsim.excitation.irregularity import Profile, build_profile
+from ttbsim.indicators.ride import sperling_index
 from ttbsim.integrate.driver import simulate
 from ttbsim.integrate.recorder import Recorder
 from ttbsim.integrate.stepper import CoupledStepper, NewmarkCoefficients
@@ -152,6 +153,11 @@ def run(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> Res
     simulate(stepper, recorder, p.n_steps, progress)
     loop_s = time.perf_counter() - t1
     histories, peaks = recorder.finish()
+    times = recorder.time_step_index * c.dt
+    body = histories.get("train/carbody_acceleration")
+    if body is not None:
+        in_window = times >= p.window_start_s - 1e-12
+        peaks["sperling_index"] = sperling_index(body[in_window], c.dt * sc.simulation.output_every)
     wall = time.perf_counter() - start
     solver = {
         "method": f"Newmark gamma={c.gamma} beta={c.beta}, condensed contact Newton",
@@ -171,4 +177,4 @@ def run(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> Res
         "irregularity": p.profile.description,
         "record": None if p.record is None else p.record.source,
     }
-    return Result(sc, p.dofs, recorder.time_step_index * c.dt, histories, peaks, wall, solver, p.warnings)
+    return Result(sc, p.dofs, times, histories, peaks, wall, solver, p.warnings)

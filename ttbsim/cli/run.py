@@ -22,6 +22,7 @@ DISPLAY = {
     "wheel_rail_force_max": ("wheel–rail force max", "wheelset", 1e-3, "kN", None, ""),
     "wheel_rail_force_min": ("wheel–rail force min", "wheelset", 1e-3, "kN", None, ""),
     "load_reduction_ratio_max": ("load reduction ratio max", "wheelset", 1.0, "-", 0.6, "GB 5599"),
+    "sperling_index": ("Sperling index (vertical)", "car", 1.0, "-", 2.5, "GB 5599 excellent"),
     "midspan_displacement_max_abs": ("midspan disp. max |w|", "span", 1e3, "mm", None, ""),
     "midspan_acceleration_max_abs": ("midspan acc. max |a|", "span", 1.0, "m/s^2", 5.0, "EN 1990 A2"),
 }

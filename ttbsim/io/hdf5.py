@@ -46,6 +46,7 @@ PEAKS: dict[str, tuple[str, str]] = {
     "load_reduction_ratio_max": ("1", "per wheelset"),
     "midspan_displacement_max_abs": ("m", "per span"),
     "midspan_acceleration_max_abs": ("m/s^2", "per span"),
+    "sperling_index": ("1", "per car, vertical, over the analysis window"),
 }
 
 
