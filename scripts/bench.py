@@ -45,7 +45,7 @@ def per_step_case(name: str, bridge_model: str, n_spans: int, steps: int) -> dic
     p = prepare(sc)
     c = NewmarkCoefficients(dt, 0.5, 0.25)
     stepper = CoupledStepper(p.track_bridge, p.train, p.contact, p.profile, p.ground_m_s2, sc.speed_m_s, c)
-    recorder = Recorder(p.n_steps, sc.simulation.output_every, 0, p.train.n_cars, p.train.n_wheelsets,
+    recorder = Recorder(p.n_steps, sc.simulation.output_every, (0, p.n_steps), p.train.n_cars, p.train.n_wheelsets,
                         p.track_bridge.layout.n_spans, p.train.static_axle_load_n)
     setup = time.perf_counter() - t0
     t1 = time.perf_counter()

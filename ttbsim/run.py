@@ -64,6 +64,7 @@ class Prepared:
     n_steps: int
     entry_time_s: float
     window_start_s: float
+    window_end_s: float
     earthquake_start_s: float | None
     warnings: list[str]
 
@@ -109,6 +110,19 @@ def prepare(sc: Scenario) -> Prepared:
             f"t = {window:.2f} s (last wheelset on the bridge at {entry:.2f} s plus "
             f"simulation.settle_after_entry_s); lengthen the duration or shorten train.approach_length_m")
     layout = tb.layout
+    window_end = sc.simulation.duration_s
+    if not layout.closed:
+        exit_s = (layout.length_m - float(train.wheelset_x0_m[0])) / v
+        if exit_s < window_end:
+            window_end = exit_s
+            if exit_s <= window:
+                raise TtbsimError(
+                    f"the train leaves the {layout.n_spans}-span conventional bridge at t = {exit_s:.2f} s, before "
+                    f"the analysis window opens at {window:.2f} s; use more spans (bridge.n_spans)")
+            _warn(messages, f"the front wheelset leaves the {layout.n_spans}-span conventional bridge at "
+                            f"t = {exit_s:.2f} s, before the end of the run; the exit onto the rigid subgrade is an "
+                            "impact like the entry, so the analysis window closes there (use more spans to "
+                            "analyse the whole run)")
     if layout.closed and layout.length_m < train.length_m:
         _warn(messages, f"the closed loop ({layout.n_spans} spans, {layout.length_m:.2f} m) is shorter than "
                         f"the train ({train.length_m:.2f} m): the train's head runs over spans its tail still "
@@ -133,7 +147,8 @@ def prepare(sc: Scenario) -> Prepared:
     if record is not None:
         eq_start = entry if sc.earthquake.start_s == "train-on-bridge" else float(sc.earthquake.start_s)
         ground = scaled_acceleration(record, sc.earthquake.amplitude_g, eq_start, times)
-    return Prepared(sc, tb, train, contact, profile, record, ground, n_steps, entry, window, eq_start, messages)
+    return Prepared(sc, tb, train, contact, profile, record, ground, n_steps, entry, window, window_end,
+                    eq_start, messages)
 
 
 def run(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> Result:
@@ -145,8 +160,8 @@ def run(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> Res
     stepper = CoupledStepper(p.track_bridge, p.train, p.contact, p.profile, p.ground_m_s2, sc.speed_m_s, c,
                              sc.contact.newton_tolerance_n, sc.contact.max_iterations)
     setup_s = time.perf_counter() - t0
-    window_step = int(math.ceil(p.window_start_s / c.dt - 1e-9))
-    recorder = Recorder(p.n_steps, sc.simulation.output_every, window_step,
+    window = (int(math.ceil(p.window_start_s / c.dt - 1e-9)), int(math.floor(p.window_end_s / c.dt + 1e-9)))
+    recorder = Recorder(p.n_steps, sc.simulation.output_every, window,
                         p.train.n_cars if p.contact is not None else None, p.train.n_wheelsets,
                         p.track_bridge.layout.n_spans, p.train.static_axle_load_n)
     t1 = time.perf_counter()
@@ -156,7 +171,7 @@ def run(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> Res
     times = recorder.time_step_index * c.dt
     body = histories.get("train/carbody_acceleration")
     if body is not None:
-        in_window = times >= p.window_start_s - 1e-12
+        in_window = (times >= p.window_start_s - 1e-12) & (times <= p.window_end_s + 1e-12)
         peaks["sperling_index"] = sperling_index(body[in_window], c.dt * sc.simulation.output_every)
     wall = time.perf_counter() - start
     solver = {
@@ -173,6 +188,7 @@ def run(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> Res
         "steps_per_s": p.n_steps / loop_s if loop_s > 0 else math.inf,
         "entry_time_s": p.entry_time_s,
         "window_start_s": p.window_start_s,
+        "window_end_s": p.window_end_s,
         "earthquake_start_s": p.earthquake_start_s,
         "irregularity": p.profile.description,
         "record": None if p.record is None else p.record.source,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import sys
 import warnings
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -14,8 +15,10 @@ from ttbsim.errors import TtbsimError
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-console = Console()
-err_console = Console(stderr=True)
+#: Outside a terminal rich would wrap at 80 columns; the peak table needs about 90.
+_WIDTH = None if sys.stdout.isatty() else 100
+console = Console(width=_WIDTH)
+err_console = Console(stderr=True, width=_WIDTH)
 
 
 def handle_errors(func: F) -> F:

@@ -29,7 +29,9 @@ DISPLAY = {
 
 
 def peaks_table(result: Result) -> Table:
-    table = Table(title=f"peaks over t >= {result.solver['window_start_s']:.2f} s", box=box.SIMPLE_HEAD)
+    s = result.solver
+    table = Table(title=f"peaks over {s['window_start_s']:.2f} s <= t <= {s['window_end_s']:.2f} s",
+                  box=box.SIMPLE_HEAD)
     for col in ("indicator", "value", "unit", "where", "limit"):
         table.add_column(col, justify="right" if col in ("value", "limit") else "left")
     for name, (label, kind, scale, unit, limit, source) in DISPLAY.items():

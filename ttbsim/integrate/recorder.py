@@ -18,10 +18,10 @@ CHUNK_STEPS = 2048
 
 
 class Recorder:
-    def __init__(self, n_steps: int, output_every: int, window_start_step: int,
+    def __init__(self, n_steps: int, output_every: int, window_steps: tuple[int, int],
                  n_cars: int | None, n_wheelsets: int, n_spans: int, static_axle_load_n: np.ndarray) -> None:
         self.output_every = output_every
-        self.window_start = window_start_step
+        self.window_start, self.window_end = window_steps  # inclusive step indices
         self.p0 = static_axle_load_n
         widths = {"ground/acceleration": 0, "train/wheel_rail_force": n_wheelsets,
                   "train/load_reduction_ratio": n_wheelsets, "bridge/midspan_displacement": n_spans,
@@ -62,7 +62,7 @@ class Recorder:
         rows = steps[keep] // self.output_every
         for k, v in b.items():
             self.histories[k][rows] = v[keep]
-        in_window = steps >= self.window_start
+        in_window = (steps >= self.window_start) & (steps <= self.window_end)
         if np.any(in_window):
             self._update_peaks({k: v[in_window] for k, v in b.items()})
         self._chunk_start += n

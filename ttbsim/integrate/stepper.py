@@ -231,7 +231,7 @@ class CoupledStepper:
                 idx = np.flatnonzero(on)
                 g = self.compliance.block(pos[idx], n)
                 sh = shape[idx]
-                flex[np.ix_(idx, idx)] += np.einsum("ja,jakb,kb->jk", sh, g, sh, optimize=True)
+                flex[np.ix_(idx, idx)] += np.einsum("ja,jak->jk", sh, np.einsum("jakb,kb->jak", g, sh))
             force = self._solve_contact(delta0, flex, s.force_n, n, t)
             u_v = u_v0 - self.kinv_v_w @ force
         else:

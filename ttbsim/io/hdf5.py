@@ -64,6 +64,7 @@ def write_group(group: h5py.Group, result: Result) -> None:
         ds.attrs["min" if name.endswith("_min") else "max"] = (
             float(np.min(values)) if name.endswith("_min") else float(np.max(values)))
     peaks.attrs["window_start_s"] = float(result.solver["window_start_s"])
+    peaks.attrs["window_end_s"] = float(result.solver["window_end_s"])
     group.attrs["ttbsim_version"] = __version__
     group.attrs["scenario"] = result.scenario.model_dump_json()
     group.attrs["dofs"] = int(result.dofs)

@@ -1,0 +1,126 @@
+"""Sweep files: a base scenario × records × amplitudes, validated by pydantic.
+
+A sweep file (TOML):
+
+    scenario = "elcentro-9.toml"        # base scenario, relative to this file
+    records_dir = "../../shared/records"  # where record names are looked up (relative to this file)
+    records = ["kobe1995", "imperial-valley1979", "NORTHR1994_MUL-UP.AT2"]  # manifest keys, files or dirs
+    amplitudes_g = [0.1, 0.2, 0.3]        # or amplitudes = "0.1:1.0:0.1" (start:stop:step, inclusive)
+    histories = "decimated"               # full | decimated | none
+    set = ["simulation.duration_s=45"]    # --set overrides applied to the base scenario
+
+A record entry is a key of the records manifest (``records/manifest.toml``: resolved to its expected
+file name in ``records_dir``), a file path, or a folder (every ``.AT2`` in it).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from ttbsim.errors import TtbsimError
+from ttbsim.excitation.manifest import load_manifest
+from ttbsim.scenario.load import format_validation_error
+
+#: Histories kept per job: as recorded, every DECIMATION-th recorded row, or peaks only.
+DECIMATION = 10
+
+
+def parse_amplitudes(text: str) -> list[float]:
+    """``"0.1:1.0:0.1"`` → [0.1, 0.2, …, 1.0] (inclusive); ``"0.1,0.2,0.4"`` → [0.1, 0.2, 0.4]."""
+    try:
+        if ":" in text:
+            start, stop, step = (float(x) for x in text.split(":"))
+            if step <= 0 or stop < start:
+                raise ValueError
+            n = int(round((stop - start) / step))
+            values = [round(start + i * step, 10) for i in range(n + 1)]
+        else:
+            values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise TtbsimError(f"amplitudes '{text}' are not START:STOP:STEP (e.g. 0.1:1.0:0.1) or a comma list "
+                          "(e.g. 0.1,0.2,0.4) in g") from None
+    if not values or any(v < 0 for v in values):
+        raise TtbsimError(f"amplitudes '{text}' must be one or more non-negative values in g")
+    return values
+
+
+class SweepSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    scenario: str
+    records: list[str] = Field(min_length=1)
+    records_dir: str | None = None
+    amplitudes_g: list[float] | None = None
+    amplitudes: str | None = None
+    histories: Literal["decimated", "full", "none"] = "decimated"
+    set: list[str] = Field(default_factory=list)
+
+    @field_validator("amplitudes_g")
+    @classmethod
+    def _non_negative(cls, v: list[float] | None) -> list[float] | None:
+        if v is not None and (not v or any(a < 0 for a in v)):
+            raise ValueError("amplitudes_g needs one or more non-negative values in g")
+        return v
+
+    @model_validator(mode="after")
+    def _one_amplitude_form(self) -> "SweepSpec":
+        if (self.amplitudes_g is None) == (self.amplitudes is None):
+            raise ValueError('give exactly one of amplitudes_g = [0.1, 0.2] or amplitudes = "0.1:1.0:0.1"')
+        return self
+
+    def amplitude_list(self) -> list[float]:
+        return self.amplitudes_g if self.amplitudes_g is not None else parse_amplitudes(self.amplitudes or "")
+
+
+@dataclass(frozen=True)
+class RecordRef:
+    """One record of a sweep: a label for tables and the file it should be in."""
+
+    label: str
+    path: Path
+    hint: str  # how to get it when it is missing
+
+
+def resolve_records(entries: list[str], base: Path, records_dir: Path | None) -> list[RecordRef]:
+    """Manifest keys, files and folders → record references (missing files are kept, to report)."""
+    manifest = {e.key: e for e in load_manifest()}
+    refs: list[RecordRef] = []
+    for entry in entries:
+        if entry in manifest:
+            m = manifest[entry]
+            folder = records_dir if records_dir is not None else base
+            refs.append(RecordRef(entry, folder / m.file_name,
+                                  f"download {m.event} {m.year}, {m.station}, {m.component}"
+                                  + (f" (PEER RSN {m.rsn})" if m.rsn else "")
+                                  + f" as {m.file_name} (records/README.md)"))
+            continue
+        path = Path(entry).expanduser()
+        path = path if path.is_absolute() else base / path
+        if path.is_dir():
+            found = sorted(p for p in path.iterdir() if p.suffix.upper() == ".AT2")
+            if not found:
+                raise TtbsimError(f"records folder '{entry}' holds no .AT2 file; put the PEER records there")
+            refs += [RecordRef(p.stem, p, "") for p in found]
+        else:
+            refs.append(RecordRef(path.stem, path, "check the path or download it (records/README.md)"))
+    labels = [r.label for r in refs]
+    if len(set(labels)) != len(labels):
+        dup = next(x for x in labels if labels.count(x) > 1)
+        raise TtbsimError(f"record '{dup}' is named twice in the sweep; list each record once")
+    return refs
+
+
+def load_sweep_spec(path: Path) -> SweepSpec:
+    try:
+        data = tomllib.loads(path.read_text("utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise TtbsimError(f"{path}: not valid TOML ({exc}); fix the syntax at that line") from None
+    try:
+        return SweepSpec.model_validate(data)
+    except ValidationError as exc:
+        raise TtbsimError(format_validation_error(exc, str(path))) from None
