@@ -8,6 +8,7 @@ is checked in :func:`prepare`, so bad input fails in milliseconds, not after the
 
 from __future__ import annotations
 
+import json
 import math
 import time
 import warnings
@@ -82,6 +83,24 @@ def _load_record(sc: Scenario) -> GroundMotion | None:
     return read_record(eq.record, fmt=eq.format, unit=eq.unit, time_step_s=eq.record_time_step_s)
 
 
+def ground_motion(sc: Scenario, entry_s: float, n_steps: int) -> tuple[GroundMotion | None, float | None, np.ndarray]:
+    """The record, the earthquake's start time and a_g at every step (down-positive, m/s^2)."""
+    record = _load_record(sc)
+    if record is None:
+        return None, None, np.zeros(n_steps + 1)
+    start = entry_s if sc.earthquake.start_s == "train-on-bridge" else float(sc.earthquake.start_s)
+    times = np.arange(n_steps + 1) * sc.simulation.time_step_s
+    return record, start, scaled_acceleration(record, sc.earthquake.amplitude_g, start, times)
+
+
+def batch_signature(sc: Scenario) -> str:
+    """The scenario without the earthquake's record and amplitude: equal signatures can share a batch."""
+    data = sc.model_dump(mode="json")
+    data["earthquake"] = {k: v for k, v in data["earthquake"].items() if k not in ("record", "amplitude_g")}
+    data.pop("title", None)
+    return json.dumps(data, sort_keys=True)
+
+
 def _warn(messages: list[str], text: str) -> None:
     messages.append(text)
     warnings.warn(text, TtbsimWarning, stacklevel=3)
@@ -140,57 +159,75 @@ def prepare(sc: Scenario) -> Prepared:
     x_lo = float(train.wheelset_x0_m[-1]) - 1.0
     x_hi = float(train.wheelset_x0_m[0]) + v * sc.simulation.duration_s + 1.0
     profile = build_profile(sc.irregularity, x_lo, x_hi)
-    record = _load_record(sc)
-    times = np.arange(n_steps + 1) * dt
-    eq_start = None
-    ground = np.zeros(n_steps + 1)
-    if record is not None:
-        eq_start = entry if sc.earthquake.start_s == "train-on-bridge" else float(sc.earthquake.start_s)
-        ground = scaled_acceleration(record, sc.earthquake.amplitude_g, eq_start, times)
+    record, eq_start, ground = ground_motion(sc, entry, n_steps)
     return Prepared(sc, tb, train, contact, profile, record, ground, n_steps, entry, window, window_end,
                     eq_start, messages)
 
 
 def run(sc: Scenario, progress: Callable[[int, int], None] | None = None) -> Result:
     """Simulate one scenario; raises :class:`~ttbsim.errors.TtbsimError` on bad input or failure."""
+    return run_batch([sc], progress)[0]
+
+
+def run_batch(scenarios: list[Scenario], progress: Callable[[int, int], None] | None = None) -> list[Result]:
+    """Simulate scenarios that differ only in the earthquake's record and amplitude, together.
+
+    They see the same contact positions at every step, so one stepper integrates them as columns of
+    one right-hand side; each comes back as the Result it would have alone (to round-off).
+    """
+    if not scenarios:
+        return []
     start = time.perf_counter()
-    p = prepare(sc)
-    c = NewmarkCoefficients(sc.simulation.time_step_s, sc.simulation.newmark_gamma, sc.simulation.newmark_beta)
+    first = scenarios[0]
+    signature = batch_signature(first)
+    if any(batch_signature(sc) != signature for sc in scenarios[1:]):
+        raise TtbsimError("scenarios of one batch may differ only in earthquake.record and earthquake.amplitude_g")
+    p = prepare(first)
+    grounds = [(p.record, p.earthquake_start_s, p.ground_m_s2)]
+    grounds += [ground_motion(sc, p.entry_time_s, p.n_steps) for sc in scenarios[1:]]
+    sim = first.simulation
+    c = NewmarkCoefficients(sim.time_step_s, sim.newmark_gamma, sim.newmark_beta)
     t0 = time.perf_counter()
-    stepper = CoupledStepper(p.track_bridge, p.train, p.contact, p.profile, p.ground_m_s2, sc.speed_m_s, c,
-                             sc.contact.newton_tolerance_n, sc.contact.max_iterations)
+    stepper = CoupledStepper(p.track_bridge, p.train, p.contact, p.profile,
+                             np.column_stack([g for _, _, g in grounds]), first.speed_m_s, c,
+                             first.contact.newton_tolerance_n, first.contact.max_iterations)
     setup_s = time.perf_counter() - t0
     window = (int(math.ceil(p.window_start_s / c.dt - 1e-9)), int(math.floor(p.window_end_s / c.dt + 1e-9)))
-    recorder = Recorder(p.n_steps, sc.simulation.output_every, window,
+    recorder = Recorder(p.n_steps, sim.output_every, window,
                         p.train.n_cars if p.contact is not None else None, p.train.n_wheelsets,
-                        p.track_bridge.layout.n_spans, p.train.static_axle_load_n)
+                        p.track_bridge.layout.n_spans, p.train.static_axle_load_n, batch_size=len(scenarios))
     t1 = time.perf_counter()
     simulate(stepper, recorder, p.n_steps, progress)
     loop_s = time.perf_counter() - t1
-    histories, peaks = recorder.finish()
     times = recorder.time_step_index * c.dt
-    body = histories.get("train/carbody_acceleration")
-    if body is not None:
-        in_window = (times >= p.window_start_s - 1e-12) & (times <= p.window_end_s + 1e-12)
-        peaks["sperling_index"] = sperling_index(body[in_window], c.dt * sc.simulation.output_every)
+    in_window = (times >= p.window_start_s - 1e-12) & (times <= p.window_end_s + 1e-12)
     wall = time.perf_counter() - start
-    solver = {
-        "method": f"Newmark gamma={c.gamma} beta={c.beta}, condensed contact Newton",
-        "steps": p.n_steps,
-        "time_step_s": c.dt,
-        "half_bandwidth": stepper.solver_b.bandwidth,
-        "newton_iterations_total": stepper.newton_iterations,
-        "newton_iterations_max": stepper.max_newton_iterations,
-        "newton_iterations_mean": stepper.newton_iterations / p.n_steps if p.contact is not None else 0.0,
-        "rail_compliance_columns": stepper.compliance.computed,
-        "setup_s": setup_s,
-        "loop_s": loop_s,
-        "steps_per_s": p.n_steps / loop_s if loop_s > 0 else math.inf,
-        "entry_time_s": p.entry_time_s,
-        "window_start_s": p.window_start_s,
-        "window_end_s": p.window_end_s,
-        "earthquake_start_s": p.earthquake_start_s,
-        "irregularity": p.profile.description,
-        "record": None if p.record is None else p.record.source,
-    }
-    return Result(sc, p.dofs, times, histories, peaks, wall, solver, p.warnings)
+    nb = len(scenarios)
+    results = []
+    for sc, (record, eq_start, _), (histories, peaks) in zip(scenarios, grounds, recorder.finish()):
+        body = histories.get("train/carbody_acceleration")
+        if body is not None:
+            peaks["sperling_index"] = sperling_index(body[in_window], c.dt * sim.output_every)
+        solver = {
+            "method": f"Newmark gamma={c.gamma} beta={c.beta}, condensed contact Newton",
+            "steps": p.n_steps,
+            "time_step_s": c.dt,
+            "batch_size": nb,
+            "batch_wall_time_s": wall,
+            "half_bandwidth": stepper.solver_b.bandwidth,
+            "newton_iterations_total": stepper.newton_iterations,
+            "newton_iterations_max": stepper.max_newton_iterations,
+            "newton_iterations_mean": stepper.newton_iterations / p.n_steps if p.contact is not None else 0.0,
+            "rail_compliance_columns": stepper.compliance.computed,
+            "setup_s": setup_s,
+            "loop_s": loop_s,
+            "steps_per_s": p.n_steps / loop_s if loop_s > 0 else math.inf,
+            "entry_time_s": p.entry_time_s,
+            "window_start_s": p.window_start_s,
+            "window_end_s": p.window_end_s,
+            "earthquake_start_s": eq_start,
+            "irregularity": p.profile.description,
+            "record": None if record is None else record.source,
+        }
+        results.append(Result(sc, p.dofs, times, histories, peaks, wall / nb, solver, p.warnings))
+    return results

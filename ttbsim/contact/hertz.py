@@ -59,18 +59,17 @@ class AxleContact:
     def force_and_slope(self, compression_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Axle force (N) and its derivative d force / d compression (N/m)."""
         d = compression_m
+        extra = (1,) * (np.ndim(d) - 1)  # compression may carry batch columns: (n_w, B)
         if self.model == "hertz":
-            dp = np.maximum(d, 0.0)
-            root = np.sqrt(dp / self.g_coeff)
-            force = WHEELS_PER_AXLE * root**3
-            slope = WHEELS_PER_AXLE * 1.5 * root / self.g_coeff
-            return force, slope
-        k = WHEELS_PER_AXLE * self.stiffness_n_per_m
+            g = self.g_coeff.reshape(-1, *extra)
+            root = np.sqrt(np.maximum(d, 0.0) / g)
+            return WHEELS_PER_AXLE * root**3, WHEELS_PER_AXLE * 1.5 * root / g
+        k = (WHEELS_PER_AXLE * self.stiffness_n_per_m).reshape(-1, *extra)
         force = k * d
         if self.separation:
             lifted = d <= 0.0
             return np.where(lifted, 0.0, force), np.where(lifted, 0.0, k)
-        return force, k
+        return force, np.broadcast_to(k, np.shape(d))
 
     def static_compression_m(self, axle_load_n: np.ndarray) -> np.ndarray:
         """Compression that carries ``axle_load_n`` (inverse of the law)."""

@@ -23,7 +23,7 @@ def simulate(stepper: CoupledStepper, recorder: Recorder, n_steps: int,
     ground = stepper.ground
 
     def keep(step: int, s: State) -> None:
-        a_g = ground[step]
+        a_g = ground[step]  # (B,): relative + ground = absolute
         recorder.record(step, a_g, None if body is None else s.a_v[body] + a_g, s.force_n,
                         s.u_b[mid], s.a_b[mid] + a_g)
 

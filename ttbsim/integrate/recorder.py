@@ -8,6 +8,8 @@ Channels (MODEL.md §8), SI units, z positive downward:
     bridge/midspan_displacement    (n, n_spans)      m, relative to the ground
     bridge/midspan_acceleration    (n, n_spans)      m/s^2, absolute
 Peaks are taken from full-resolution values, a chunk at a time, so memory stays small.
+Every array carries a batch axis (one column per job of a batch) right after the time axis;
+:meth:`Recorder.finish` splits the columns into one (histories, peaks) pair per job.
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ CHUNK_STEPS = 2048
 
 class Recorder:
     def __init__(self, n_steps: int, output_every: int, window_steps: tuple[int, int],
-                 n_cars: int | None, n_wheelsets: int, n_spans: int, static_axle_load_n: np.ndarray) -> None:
+                 n_cars: int | None, n_wheelsets: int, n_spans: int, static_axle_load_n: np.ndarray,
+                 batch_size: int = 1) -> None:
         self.output_every = output_every
         self.window_start, self.window_end = window_steps  # inclusive step indices
         self.p0 = static_axle_load_n
@@ -30,23 +33,26 @@ class Recorder:
             widths["train/carbody_acceleration"] = n_cars
         self.names = list(widths)
         n_out = n_steps // output_every + 1
-        self.histories = {k: np.zeros((n_out,) if w == 0 else (n_out, w)) for k, w in widths.items()}
-        self.buffers = {k: np.zeros((CHUNK_STEPS,) if w == 0 else (CHUNK_STEPS, w)) for k, w in widths.items()}
+        nb = batch_size
+        self.histories = {k: np.zeros((n_out, nb) if w == 0 else (n_out, nb, w)) for k, w in widths.items()}
+        self.buffers = {k: np.zeros((CHUNK_STEPS, nb) if w == 0 else (CHUNK_STEPS, nb, w))
+                        for k, w in widths.items()}
         self.time_step_index = np.arange(n_out) * output_every
         self.peaks: dict[str, np.ndarray] = {}
         self._chunk_start = 0
         self._fill = 0
 
-    def record(self, step: int, ground: float, carbody: np.ndarray | None, force: np.ndarray,
+    def record(self, step: int, ground: np.ndarray, carbody: np.ndarray | None, force: np.ndarray,
                mid_u: np.ndarray, mid_a: np.ndarray) -> None:
+        """Channels of one step: ground (B,), the others (width, B) as the stepper holds them."""
         i = self._fill
         b = self.buffers
         b["ground/acceleration"][i] = ground
-        b["train/wheel_rail_force"][i] = force
-        b["bridge/midspan_displacement"][i] = mid_u
-        b["bridge/midspan_acceleration"][i] = mid_a
+        b["train/wheel_rail_force"][i] = force.T
+        b["bridge/midspan_displacement"][i] = mid_u.T
+        b["bridge/midspan_acceleration"][i] = mid_a.T
         if carbody is not None:
-            b["train/carbody_acceleration"][i] = carbody
+            b["train/carbody_acceleration"][i] = carbody.T
         self._fill += 1
         if self._fill == CHUNK_STEPS:
             self._flush()
@@ -87,6 +93,9 @@ class Recorder:
             else:
                 self.peaks[k] = np.maximum(old, v)
 
-    def finish(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    def finish(self) -> list[tuple[dict[str, np.ndarray], dict[str, np.ndarray]]]:
+        """One (histories, peaks) pair per batch column."""
         self._flush()
-        return self.histories, self.peaks
+        nb = next(iter(self.histories.values())).shape[1]
+        return [({k: v[:, j] for k, v in self.histories.items()}, {k: v[j] for k, v in self.peaks.items()})
+                for j in range(nb)]

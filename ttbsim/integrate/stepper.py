@@ -34,6 +34,12 @@ from ttbsim.model.track_bridge import RAIL, TrackBridge, dof
 from ttbsim.model.vehicle import Train
 
 
+def _columns(a: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """a @ x one column at a time: a batch column gets the very arithmetic of a single run
+    (a matrix-matrix product would sum in another order and break bitwise equality)."""
+    return np.stack([a @ x[:, j] for j in range(x.shape[1])], axis=1)
+
+
 @dataclass(frozen=True)
 class NewmarkCoefficients:
     """Newmark integration constants (Bathe, Finite Element Procedures, Table 9.3)."""
@@ -125,6 +131,11 @@ class RailCompliance:
 
 @dataclass
 class State:
+    """Displacements, velocities, accelerations (track–bridge b, train v) and axle forces, (n, B) each.
+
+    The train's displacements ``u_v`` are measured from its static state (``CoupledStepper.u_vs``).
+    """
+
     u_b: np.ndarray
     v_b: np.ndarray
     a_b: np.ndarray
@@ -135,13 +146,20 @@ class State:
 
 
 class CoupledStepper:
-    """Newmark stepper of the coupled system; ``sprung=False`` is the moving-force train."""
+    """Newmark stepper of the coupled system; ``contact=None`` is the moving-force train.
+
+    The state holds B columns, one per job of a batch: jobs that share train, speed, track and time
+    step see the same contact positions, so they share every matrix and the condensed flexibility D;
+    only the ground motion (``ground_m_s2`` of shape (n_steps + 1, B)) and so the contact forces differ.
+    Each column is integrated exactly as it would be alone (a batch of one is a single run).
+    """
 
     def __init__(self, tb: TrackBridge, train: Train, contact: AxleContact | None, profile: Profile,
                  ground_m_s2: np.ndarray, speed_m_s: float, coeffs: NewmarkCoefficients,
                  tolerance_n: float = 1e-3, max_iterations: int = 50) -> None:
         self.tb, self.train, self.contact, self.profile = tb, train, contact, profile
-        self.ground = ground_m_s2
+        ground = np.asarray(ground_m_s2, dtype=float)
+        self.ground = ground[:, None] if ground.ndim == 1 else ground  # (n_steps + 1, B): one column a job
         self.speed = speed_m_s
         self.c = coeffs
         self.sprung = contact is not None
@@ -170,6 +188,11 @@ class CoupledStepper:
             self.h = kinv[np.ix_(w, w)]
             self.mc_v = np.hstack([train.mass, train.damping])
             self.gravity_v = train.mass @ train.iota * GRAVITY_M_S2
+            # the train is integrated about its static state u_vs (the car body alone sags ~0.4 m on
+            # its springs): K_v u_vs = g_v - B^T P0, so the perturbation sees +B^T P0 instead of g_v,
+            # and accelerations do not lose digits to the large static displacement.
+            self.static_load_v = np.zeros(train.n_dofs)
+            self.static_load_v[w] = train.static_axle_load_n
             self.m_iota_v = train.mass @ train.iota
         self.eye = np.eye(train.n_wheelsets)
 
@@ -182,7 +205,14 @@ class CoupledStepper:
         return shape, self.element_dofs[element], self.element_rail_pos[element], on, self.profile(x)
 
     def rail_load(self, shape: np.ndarray, dofs: np.ndarray, force: np.ndarray) -> np.ndarray:
-        return np.bincount(dofs.ravel(), weights=(shape * force[:, None]).ravel(), minlength=self.tb.n_dofs)
+        """N^T F: nodal forces (n_dofs, B) of axle forces ``force`` (n_w, B)."""
+        out = np.zeros((self.tb.n_dofs, force.shape[1]))
+        np.add.at(out, dofs.ravel(), (shape[:, :, None] * force[:, None, :]).reshape(-1, force.shape[1]))
+        return out
+
+    @property
+    def batch_size(self) -> int:
+        return self.ground.shape[1]
 
     # -- initial state --------------------------------------------------------------------------
     def static_state(self) -> State:
@@ -191,16 +221,16 @@ class CoupledStepper:
         The 10-DOF cars are statically determinate on their wheelsets, so the axle loads are the
         cars' own static reactions whatever the rail does; the rail deflects under them, the
         wheels sit on the deflected, irregular rail with the Hertz compression of that load.
+        Every column of a batch starts from this state; the accelerations follow the ground's.
         """
-        tb, train = self.tb, self.train
+        tb, train, nb = self.tb, self.train, self.batch_size
         loads = train.static_axle_load_n.copy()
         shape, dofs, _, on, r = self.contact_geometry(0.0)
         u_b = np.zeros(tb.n_dofs)
         if np.any(on):
             u_b = BandedCholesky(tb.stiffness.tocsr(), perm=self.solver_b.perm).solve(
-                self.rail_load(shape, dofs, loads))
+                self.rail_load(shape, dofs, loads[:, None]))[:, 0]
         u_v = np.zeros(train.n_dofs)
-        a_g = self.ground[0]
         if self.sprung:
             w = train.wheelset_dofs
             u_w = np.sum(shape * u_b[dofs], axis=1) + r + self.contact.static_compression_m(loads)
@@ -208,24 +238,34 @@ class CoupledStepper:
             k = train.stiffness
             u_v[w] = u_w
             u_v[free] = np.linalg.solve(k[np.ix_(free, free)], self.gravity_v[free] - k[np.ix_(free, w)] @ u_w)
-        return State(u_b, np.zeros_like(u_b), -tb.iota * a_g, u_v, np.zeros_like(u_v),
-                     -train.iota * a_g, loads)
+        self.u_vs = u_v
+        a_g = self.ground[0][None, :]
+
+        def cols(v: np.ndarray) -> np.ndarray:
+            return np.repeat(v[:, None], nb, axis=1)
+
+        zeros_v = np.zeros((train.n_dofs, nb))
+        return State(cols(u_b), np.zeros((tb.n_dofs, nb)), -tb.iota[:, None] * a_g,
+                     zeros_v, zeros_v.copy(), -train.iota[:, None] * a_g, cols(loads))
 
     # -- one step -------------------------------------------------------------------------------
     def step(self, s: State, n: int) -> State:
-        """Advance from step n to n + 1 (t = (n + 1) dt); returns the new state."""
+        """Advance every column from step n to n + 1 (t = (n + 1) dt); returns the new state."""
         c = self.c
         t = (n + 1) * c.dt
-        a_g = self.ground[n + 1]
+        a_g = self.ground[n + 1][None, :]
         p = c.a0 * s.u_b + c.a2 * s.v_b + c.a3 * s.a_b
         q = c.a1 * s.u_b + c.a4 * s.v_b + c.a5 * s.a_b
-        u_b0 = self.solver_b.solve(self.mc_b @ np.concatenate([p, q]) - self.m_iota_b * a_g)
+        u_b0 = self.solver_b.solve(self.mc_b @ np.vstack([p, q]) - self.m_iota_b[:, None] * a_g)
         shape, dofs, pos, on, r = self.contact_geometry(t)
         if self.sprung:
             pv = c.a0 * s.u_v + c.a2 * s.v_v + c.a3 * s.a_v
             qv = c.a1 * s.u_v + c.a4 * s.v_v + c.a5 * s.a_v
-            u_v0 = self.kinv_v @ (self.mc_v @ np.concatenate([pv, qv]) + self.gravity_v - self.m_iota_v * a_g)
-            delta0 = u_v0[self.train.wheelset_dofs] - np.sum(shape * u_b0[dofs], axis=1) - r
+            u_v0 = _columns(self.kinv_v, _columns(self.mc_v, np.vstack([pv, qv])) + self.static_load_v[:, None]
+                            - self.m_iota_v[:, None] * a_g)
+            rail = np.sum(shape[:, :, None] * u_b0[dofs], axis=1)
+            w = self.train.wheelset_dofs
+            delta0 = (self.u_vs[w][:, None] + u_v0[w]) - rail - r[:, None]
             flex = self.h.copy()
             if np.any(on):
                 idx = np.flatnonzero(on)
@@ -233,9 +273,9 @@ class CoupledStepper:
                 sh = shape[idx]
                 flex[np.ix_(idx, idx)] += np.einsum("ja,jak->jk", sh, np.einsum("jakb,kb->jak", g, sh))
             force = self._solve_contact(delta0, flex, s.force_n, n, t)
-            u_v = u_v0 - self.kinv_v_w @ force
+            u_v = u_v0 - _columns(self.kinv_v_w, force)
         else:
-            force = self.train.static_axle_load_n
+            force = s.force_n
             u_v = s.u_v
         u_b = u_b0 + self.solver_b.solve(self.rail_load(shape, dofs, force)) if np.any(on) else u_b0
         if not np.isfinite(u_b.sum()):
@@ -251,13 +291,20 @@ class CoupledStepper:
         return State(u_b, v_b, a_b, u_v, v_v, a_v, force)
 
     def _solve_contact(self, delta0: np.ndarray, flex: np.ndarray, guess: np.ndarray, n: int, t: float) -> np.ndarray:
-        """Newton on F = f(delta0 - D F) (axle forces, N)."""
+        """Newton on F = f(delta0 - D F) for every column (axle forces, N, shape (n_w, B)).
+
+        A column stops iterating as soon as its own update is below the tolerance, so a batch
+        column takes exactly the iterations it would take alone.
+        """
         force = guess.copy()
+        active = np.arange(force.shape[1])
         for it in range(1, self.max_iterations + 1):
-            f, k = self.contact.force_and_slope(delta0 - flex @ force)
-            step = np.linalg.solve(self.eye + k[:, None] * flex, force - f)
-            force -= step
-            if np.max(np.abs(step)) < self.tolerance_n:
+            f, k = self.contact.force_and_slope(delta0[:, active] - _columns(flex, force[:, active]))
+            jac = self.eye[None, :, :] + k.T[:, :, None] * flex[None, :, :]
+            step = np.linalg.solve(jac, (force[:, active] - f).T[:, :, None])[:, :, 0].T
+            force[:, active] -= step
+            active = active[np.max(np.abs(step), axis=0) >= self.tolerance_n]
+            if active.size == 0:
                 self.newton_iterations += it
                 self.max_newton_iterations = max(self.max_newton_iterations, it)
                 return force

@@ -1,0 +1,206 @@
+"""Expand a sweep into jobs and run them with joblib (loky by default, dask.distributed on request).
+
+A job is one (record, amplitude) on the base scenario. Jobs that share everything but the
+earthquake amplitude and record see the same contact positions at every step; they are grouped and
+integrated together as columns of one batch (``ttbsim.run.run_batch``), up to ``batch_size`` a batch.
+Results come back to the main process, which alone writes the output (``SweepStore``).
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+import warnings
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ttbsim.errors import TtbsimError
+from ttbsim.run import Result, TtbsimWarning, batch_signature, run_batch
+from ttbsim.scenario.load import load_scenario
+from ttbsim.scenario.schema import Scenario
+from ttbsim.sweep.spec import DECIMATION, RecordRef, SweepSpec, load_sweep_spec, parse_amplitudes, resolve_records
+from ttbsim.sweep.store import JobRow, SweepStore
+
+
+@dataclass(frozen=True)
+class Job:
+    key: str
+    record: RecordRef
+    amplitude_g: float
+    scenario: Scenario
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    jobs: list[Job]
+    missing: list[RecordRef]
+    histories: str
+    base: Scenario
+    source: str
+
+
+def job_key(label: str, amplitude_g: float) -> str:
+    return f"{label}_{amplitude_g:g}g"
+
+
+def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | None = None,
+               histories: str | None = None, overrides: list[str] | None = None,
+               skip_missing: bool = False) -> SweepPlan:
+    """Read a sweep file (or a scenario plus ``records``/``amplitudes``) into the list of jobs."""
+    if not path.is_file():
+        raise TtbsimError(f"sweep file '{path}' does not exist; give a sweep or scenario .toml file")
+    try:
+        is_sweep = isinstance(tomllib.loads(path.read_text("utf-8")).get("scenario"), str)
+    except tomllib.TOMLDecodeError as exc:
+        raise TtbsimError(f"{path}: not valid TOML ({exc}); fix the syntax at that line") from None
+    base_dir = path.resolve().parent
+    if is_sweep:
+        spec = load_sweep_spec(path)
+        scenario_path = base_dir / spec.scenario
+        records_dir = base_dir / spec.records_dir if spec.records_dir else None
+        entries, folder = (records, Path.cwd()) if records else (spec.records, base_dir)
+        amps = parse_amplitudes(amplitudes) if amplitudes else spec.amplitude_list()
+        keep = histories or spec.histories
+        sets = [*spec.set, *(overrides or [])]
+    else:
+        if not records or not amplitudes:
+            raise TtbsimError(f"'{path}' is a scenario, not a sweep file; give --records and --amplitudes "
+                              "(e.g. --records ../shared/records --amplitudes 0.1:1.0:0.1)")
+        scenario_path, records_dir, entries, folder = path, None, records, Path.cwd()
+        amps, keep, sets = parse_amplitudes(amplitudes), histories or "decimated", list(overrides or [])
+    base = load_scenario(scenario_path, sets)
+    refs = resolve_records(entries, folder, records_dir)
+    missing = [r for r in refs if not r.path.is_file()]
+    if missing and not skip_missing:
+        names = "; ".join(f"{r.label} (expected at '{r.path}'{': ' + r.hint if r.hint else ''})" for r in missing)
+        raise TtbsimError(f"{len(missing)} record(s) not on disk: {names}; get them from the PEER database as "
+                          "records/README.md describes, or pass --skip-missing to run the others")
+    jobs = []
+    for ref in refs:
+        if ref in missing:
+            continue
+        for amp in amps:
+            eq = {**base.earthquake.model_dump(), "record": str(ref.path), "amplitude_g": amp}
+            sc = base.model_copy(update={"earthquake": type(base.earthquake).model_validate(eq)})
+            jobs.append(Job(job_key(ref.label, amp), ref, amp, sc))
+    if not jobs:
+        raise TtbsimError("the sweep has no job to run (no record on disk); check --records")
+    return SweepPlan(jobs, missing, keep, base, str(path))
+
+
+def estimated_bytes(plan: SweepPlan) -> int:
+    """Uncompressed size of the histories the sweep will keep (the file is gzip-compressed)."""
+    sc = plan.base
+    n_rows = int(round(sc.simulation.duration_s / sc.simulation.time_step_s)) // sc.simulation.output_every + 1
+    if plan.histories == "decimated":
+        n_rows = (n_rows - 1) // DECIMATION + 1
+    elif plan.histories == "none":
+        n_rows = 1
+    n_cars, n_ws = len(sc.train.cars), 4 * len(sc.train.cars)
+    columns = 2 + n_cars + 2 * n_ws + 2 * sc.bridge.n_spans
+    return len(plan.jobs) * n_rows * columns * 8
+
+
+def make_batches(jobs: list[Job], batch_size: int) -> list[list[Job]]:
+    """Group jobs by batch signature, keep the job order, cut groups into batches of ``batch_size``."""
+    groups: dict[str, list[Job]] = {}
+    for job in jobs:
+        groups.setdefault(batch_signature(job.scenario), []).append(job)
+    return [group[i:i + batch_size] for group in groups.values() for i in range(0, len(group), batch_size)]
+
+
+def execute_batch(batch: list[tuple[str, Scenario]]) -> list[tuple[str, str, Result | str]]:
+    """Run one batch (in a worker); every job comes back as (key, "done", Result) or (key, "failed", msg)."""
+    keys = [k for k, _ in batch]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TtbsimWarning)  # kept in each Result.warnings
+        try:
+            outcomes = run_batch([sc for _, sc in batch])
+        except TtbsimError as exc:
+            if len(batch) == 1:
+                return [(keys[0], "failed", str(exc))]
+            # one bad job (e.g. a record that does not read) must not fail its batch: run them one by one
+            return [out for item in batch for out in execute_batch([item])]
+        except Exception as exc:  # noqa: BLE001 - a bug must not stop the other jobs; it is reported
+            if len(batch) == 1:
+                return [(keys[0], "failed", f"{type(exc).__name__}: {exc}")]
+            return [out for item in batch for out in execute_batch([item])]
+    return [(k, "done", r) for k, r in zip(keys, outcomes)]
+
+
+@dataclass
+class Progress:
+    total: int
+    done: int = 0
+    failed: int = 0
+    skipped: int = 0
+
+
+def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str = "loky",
+              scheduler: str | None = None, batch_size: int = 10,
+              on_progress: Callable[[Progress], None] | None = None) -> list[JobRow]:
+    """Run the jobs not yet done, write each as it finishes, assemble the output; returns the summary."""
+    import joblib
+
+    done = store.completed()
+    todo = [j for j in plan.jobs if j.key not in done]
+    progress = Progress(total=len(plan.jobs), skipped=len(plan.jobs) - len(todo), done=len(plan.jobs) - len(todo))
+    if on_progress:
+        on_progress(progress)
+    batches = make_batches(todo, batch_size)
+    if batches:
+        payloads = [[(j.key, j.scenario) for j in b] for b in batches]
+        for outcomes in _map(execute_batch, payloads, n_jobs, backend, scheduler, joblib):
+            for key, status, value in outcomes:
+                if status == "done":
+                    store.save(key, value, plan.histories)  # type: ignore[arg-type]
+                    progress.done += 1
+                else:
+                    store.save_failure(key, str(value))
+                    progress.failed += 1
+                if on_progress:
+                    on_progress(progress)
+    attrs = {"sweep": plan.source, "scenario": plan.base.model_dump_json(), "histories": plan.histories,
+             "missing_records": json.dumps([r.label for r in plan.missing])}
+    rows = store.assemble([(j.key, j.record.label, j.amplitude_g) for j in plan.jobs], attrs)
+    return rows
+
+
+def _map(func, payloads, n_jobs: int, backend: str, scheduler: str | None, joblib) -> Iterator:
+    if backend == "dask":
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise TtbsimError("--backend dask needs dask.distributed: pip install 'ttbsim[dask]'") from None
+        cluster = None if scheduler else LocalCluster(n_workers=n_jobs, threads_per_worker=1, processes=True,
+                                                      host="127.0.0.1", dashboard_address=None)
+        try:
+            client = Client(scheduler or cluster)
+        except OSError as exc:
+            raise TtbsimError(f"cannot reach the dask scheduler at '{scheduler}' ({exc}); start it with "
+                              "`dask scheduler` and workers with `dask worker ADDRESS`") from None
+        try:
+            with joblib.parallel_config(backend="dask"):
+                yield from joblib.Parallel(n_jobs=-1, return_as="generator_unordered")(
+                    joblib.delayed(func)(p) for p in payloads)
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        return
+    if backend != "loky":
+        raise TtbsimError(f"unknown backend '{backend}'; use loky (one machine) or dask (a cluster)")
+    if n_jobs == 1:
+        yield from (func(p) for p in payloads)
+        return
+    yield from joblib.Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered")(
+        joblib.delayed(func)(p) for p in payloads)
+
+
+def summary_array(rows: list[JobRow]) -> dict[str, np.ndarray]:
+    """The summary as columns (for tests and notebooks)."""
+    return {"job": np.array([r.key for r in rows]), "status": np.array([r.status for r in rows]),
+            **{c: np.array([r.peaks[c] for r in rows]) for c in (rows[0].peaks if rows else {})}}

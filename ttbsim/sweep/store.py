@@ -1,0 +1,225 @@
+"""Where a sweep keeps its jobs, so that it can be killed at any moment and resumed.
+
+Only the sweep's main process writes. Each finished job is written at once to its own file in
+``OUT.jobs/`` (temporary name, then rename: a job file that exists is complete); a failed job leaves
+``OUT.jobs/KEY.failed.json`` with its message and is tried again by the next run. When the sweep
+ends, the single output file is assembled — one group per job under ``jobs/``, plus ``summary`` —
+again under a temporary name and renamed, with the summary also written as CSV beside it. After a
+complete assembly the per-job files are removed; a later run reads finished jobs back from the
+assembled file. A lock (``OUT.lock``, flock) refuses a second sweep on the same output.
+"""
+
+from __future__ import annotations
+
+import csv
+import fcntl
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ttbsim import __version__
+from ttbsim.errors import TtbsimError
+from ttbsim.io.hdf5 import write_result
+from ttbsim.run import Result
+
+#: Summary columns from a job's peaks: name -> (peak dataset, reduction, column index or None, unit).
+SUMMARY_PEAKS: dict[str, tuple[str, str, int | None, str]] = {
+    "carbody_acceleration_max_m_s2": ("carbody_acceleration_max_abs", "max", None, "m/s^2"),
+    "carbody_acceleration_car1_m_s2": ("carbody_acceleration_max_abs", "max", 0, "m/s^2"),
+    "wheel_rail_force_max_n": ("wheel_rail_force_max", "max", None, "N"),
+    "wheel_rail_force_min_n": ("wheel_rail_force_min", "min", None, "N"),
+    "wheel_rail_force_ws1_max_n": ("wheel_rail_force_max", "max", 0, "N"),
+    "wheel_rail_force_ws1_min_n": ("wheel_rail_force_min", "min", 0, "N"),
+    "load_reduction_ratio_max": ("load_reduction_ratio_max", "max", None, "1"),
+    "load_reduction_ratio_ws1_max": ("load_reduction_ratio_max", "max", 0, "1"),
+    "midspan_displacement_max_m": ("midspan_displacement_max_abs", "max", None, "m"),
+    "midspan_acceleration_max_m_s2": ("midspan_acceleration_max_abs", "max", None, "m/s^2"),
+    "sperling_index_max": ("sperling_index", "max", None, "1"),
+}
+
+
+@dataclass(frozen=True)
+class JobRow:
+    key: str
+    record: str
+    amplitude_g: float
+    status: str          # "done" | "failed" | "missing"
+    message: str
+    peaks: dict[str, float]
+    wall_time_s: float
+
+
+def _peak_values(peaks: dict[str, np.ndarray]) -> dict[str, float]:
+    out = {}
+    for column, (name, how, index, _) in SUMMARY_PEAKS.items():
+        values = peaks.get(name)
+        if values is None:
+            out[column] = float("nan")
+            continue
+        values = np.asarray(values)
+        out[column] = float(values[index] if index is not None else (values.min() if how == "min" else values.max()))
+    return out
+
+
+class SweepStore:
+    def __init__(self, output: Path) -> None:
+        self.output = output
+        self.jobs_dir = output.with_name(output.name + ".jobs")
+        self.lock_path = output.with_name(output.name + ".lock")
+        self.csv_path = output.with_suffix(".csv")
+        self._lock_fd: int | None = None
+
+    # -- lock -----------------------------------------------------------------------------------
+    def __enter__(self) -> "SweepStore":
+        self.output.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise TtbsimError(f"another sweep is writing '{self.output}' (it holds '{self.lock_path.name}'); "
+                              "wait for it to finish or give another -o") from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        self._lock_fd = fd
+        self.jobs_dir.mkdir(exist_ok=True)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._lock_fd is not None:
+            fcntl.flock(self._lock_fd, fcntl.LOCK_UN)
+            os.close(self._lock_fd)
+            self._lock_fd = None
+
+    # -- jobs -----------------------------------------------------------------------------------
+    def _job_file(self, key: str) -> Path:
+        return self.jobs_dir / f"{key}.h5"
+
+    def _failed_file(self, key: str) -> Path:
+        return self.jobs_dir / f"{key}.failed.json"
+
+    def _assembled_keys(self) -> set[str]:
+        if not self.output.is_file():
+            return set()
+        try:
+            with h5py.File(self.output, "r") as f:
+                if not f.attrs.get("complete", False) or "jobs" not in f:
+                    return set()
+                return {k for k, g in f["jobs"].items() if g.attrs.get("complete", False)}
+        except OSError:
+            return set()
+
+    def completed(self) -> set[str]:
+        """Keys of the jobs that finished in an earlier (or this) run."""
+        done = {p.name[:-3] for p in self.jobs_dir.glob("*.h5")} if self.jobs_dir.is_dir() else set()
+        return done | self._assembled_keys()
+
+    def save(self, key: str, result: Result, histories: str) -> None:
+        self._failed_file(key).unlink(missing_ok=True)
+        write_result(self._job_file(key), _trim(result, histories))
+
+    def save_failure(self, key: str, message: str) -> None:
+        path = self._failed_file(key)
+        fd, tmp = tempfile.mkstemp(dir=self.jobs_dir, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            json.dump({"key": key, "message": message}, f)
+        os.replace(tmp, path)
+
+    def failure(self, key: str) -> str | None:
+        path = self._failed_file(key)
+        return json.loads(path.read_text())["message"] if path.is_file() else None
+
+    # -- assembly -------------------------------------------------------------------------------
+    def assemble(self, jobs: list[tuple[str, str, float]], attrs: dict[str, str]) -> list[JobRow]:
+        """Write the single output file (jobs in the given order) and the CSV; returns the rows."""
+        previous = self._assembled_keys()
+        rows: list[JobRow] = []
+        fd, tmp = tempfile.mkstemp(prefix=self.output.name + ".", suffix=".tmp", dir=self.output.parent)
+        os.close(fd)
+        try:
+            with h5py.File(tmp, "w") as out:
+                group = out.create_group("jobs")
+                old = h5py.File(self.output, "r") if previous else None
+                try:
+                    for key, record, amplitude in jobs:
+                        source = self._job_file(key)
+                        if source.is_file():
+                            with h5py.File(source, "r") as src:
+                                src.copy(src["/"], group, name=key)
+                        elif old is not None and key in previous:
+                            old.copy(old["jobs"][key], group, name=key)
+                        else:
+                            message = self.failure(key)
+                            status = "failed" if message is not None else "missing"
+                            rows.append(JobRow(key, record, amplitude, status, message or "not run",
+                                               _peak_values({}), float("nan")))
+                            continue
+                        g = group[key]
+                        peaks = {n: d[()] for n, d in g["peaks"].items()}
+                        rows.append(JobRow(key, record, amplitude, "done", "", _peak_values(peaks),
+                                           float(g.attrs["wall_time_s"])))
+                        g.attrs["record"] = record
+                        g.attrs["amplitude_g"] = amplitude
+                finally:
+                    if old is not None:
+                        old.close()
+                _write_summary(out, rows)
+                for k, v in attrs.items():
+                    out.attrs[k] = v
+                out.attrs["ttbsim_version"] = __version__
+                out.attrs["complete"] = True
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, self.output)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        _write_csv(self.csv_path, rows)
+        if all(r.status == "done" for r in rows):
+            shutil.rmtree(self.jobs_dir, ignore_errors=True)
+        return rows
+
+
+def _trim(result: Result, histories: str) -> Result:
+    """The result with the histories the sweep keeps (full, every 10th row, or none)."""
+    if histories == "full":
+        return result
+    from ttbsim.sweep.spec import DECIMATION
+
+    step = DECIMATION if histories == "decimated" else len(result.time_s) + 1
+    return Result(result.scenario, result.dofs, result.time_s[::step],
+                  {k: v[::step] for k, v in result.histories.items()}, result.peaks, result.wall_time_s,
+                  {**result.solver, "histories": histories}, result.warnings)
+
+
+def summary_columns() -> list[str]:
+    return ["job", "record", "amplitude_g", "status", *SUMMARY_PEAKS, "wall_time_s", "message"]
+
+
+def _write_summary(out: h5py.File, rows: list[JobRow]) -> None:
+    text = h5py.string_dtype()
+    dtype = [("job", text), ("record", text), ("amplitude_g", "f8"), ("status", text)]
+    dtype += [(c, "f8") for c in SUMMARY_PEAKS] + [("wall_time_s", "f8"), ("message", text)]
+    data = np.array([(r.key, r.record, r.amplitude_g, r.status, *r.peaks.values(), r.wall_time_s, r.message)
+                     for r in rows], dtype=dtype)
+    ds = out.create_dataset("summary", data=data)
+    ds.attrs["units"] = json.dumps({"amplitude_g": "g", "wall_time_s": "s",
+                                    **{c: spec[3] for c, spec in SUMMARY_PEAKS.items()}})
+    ds.attrs["description"] = "one row per job; peaks over each job's analysis window; NaN where not run"
+
+
+def _write_csv(path: Path, rows: list[JobRow]) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(summary_columns())
+        for r in rows:
+            w.writerow([r.key, r.record, f"{r.amplitude_g:g}", r.status,
+                        *(f"{v:.6g}" for v in r.peaks.values()), f"{r.wall_time_s:.3f}", r.message])
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, path)
