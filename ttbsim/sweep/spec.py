@@ -94,13 +94,13 @@ def resolve_records(entries: list[str], base: Path, records_dir: Path | None) ->
         if entry in manifest:
             m = manifest[entry]
             folder = records_dir if records_dir is not None else base
-            refs.append(RecordRef(entry, folder / m.file_name,
+            refs.append(RecordRef(entry, (folder / m.file_name).resolve(),
                                   f"download {m.event} {m.year}, {m.station}, {m.component}"
                                   + (f" (PEER RSN {m.rsn})" if m.rsn else "")
                                   + f" as {m.file_name} (records/README.md)"))
             continue
         path = Path(entry).expanduser()
-        path = path if path.is_absolute() else base / path
+        path = (path if path.is_absolute() else base / path).resolve()
         if path.is_dir():
             found = sorted(p for p in path.iterdir() if p.suffix.upper() == ".AT2")
             if not found:

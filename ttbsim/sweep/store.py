@@ -78,13 +78,21 @@ class SweepStore:
     # -- lock -----------------------------------------------------------------------------------
     def __enter__(self) -> "SweepStore":
         self.output.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+        while True:
+            fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise TtbsimError(f"another sweep is writing '{self.output}' (it holds '{self.lock_path.name}'); "
+                                  "wait for it to finish or give another -o") from None
+            try:  # the holder before us may have removed the file between our open and our lock
+                same = os.stat(self.lock_path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
             os.close(fd)
-            raise TtbsimError(f"another sweep is writing '{self.output}' (it holds '{self.lock_path.name}'); "
-                              "wait for it to finish or give another -o") from None
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}\n".encode())
         self._lock_fd = fd
@@ -93,6 +101,7 @@ class SweepStore:
 
     def __exit__(self, *exc: object) -> None:
         if self._lock_fd is not None:
+            self.lock_path.unlink(missing_ok=True)  # before unlocking: a waiter re-checks the inode
             fcntl.flock(self._lock_fd, fcntl.LOCK_UN)
             os.close(self._lock_fd)
             self._lock_fd = None

@@ -1,0 +1,199 @@
+"""ttbsim sweep: worker-count independence, batching, kill-and-resume, dask, failures, the lock."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from ttbsim.cli.main import app
+from ttbsim.excitation.ground_motion import synthetic_record
+from ttbsim.sweep.runner import plan_sweep, run_sweep
+from ttbsim.sweep.store import SUMMARY_PEAKS, SweepStore
+
+runner = CliRunner()
+
+#: A small base case: 9-span loop, two cars started on the bridge, 1.2 s at 2e-4 s. The earthquake
+#: starts at t = 0, so the records' first second drives the response.
+BASE = """
+[simulation]
+duration_s = 1.2
+time_step_s = 2.0e-4
+output_every = 5
+[train]
+start = "on-bridge"
+cars = ["ICE3-motor", "ICE3-trailer"]
+[earthquake]
+start_s = 0.0
+"""
+
+
+def _write_at2(path: Path, seed: int) -> Path:
+    gm = synthetic_record(seed=seed, duration_s=4.0, time_step_s=0.01)
+    values = gm.acceleration_m_s2 / 9.81
+    values = np.roll(values, -150)  # bring the strong phase to the start of the record
+    lines = ["PEER NGA STRONG MOTION DATABASE RECORD", f"Synthetic {seed}, 1/1/2000, Station {seed}, UP",
+             "ACCELERATION TIME SERIES IN UNITS OF G", f"NPTS= {len(values):6d}, DT=   .0100 SEC,"]
+    lines += ["  ".join(f"{v: .7E}" for v in values[i:i + 5]) for i in range(0, len(values), 5)]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture()
+def case(tmp_path: Path) -> Path:
+    (tmp_path / "base.toml").write_text(BASE)
+    records = tmp_path / "rec"
+    records.mkdir()
+    _write_at2(records / "A.AT2", 1)
+    _write_at2(records / "B.AT2", 2)
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text('scenario = "base.toml"\nrecords = ["rec"]\namplitudes = "0.2:0.6:0.2"\nhistories = "full"\n')
+    return sweep
+
+
+def _summary(path: Path) -> dict[str, np.ndarray]:
+    with h5py.File(path) as f:
+        s = f["summary"][()]
+
+    def column(name: str) -> np.ndarray:
+        values = s[name]
+        return np.array([v.decode() for v in values]) if values.dtype == object else values
+
+    return {name: column(name) for name in s.dtype.names if name != "wall_time_s"}
+
+
+def _assert_same_summary(a: dict, b: dict, rtol: float = 0.0) -> None:
+    assert list(a["job"]) == list(b["job"])
+    assert list(a["status"]) == list(b["status"])
+    for name in SUMMARY_PEAKS:
+        np.testing.assert_allclose(a[name], b[name], rtol=rtol, atol=0.0, err_msg=name)
+
+
+def _sweep(sweep: Path, out: Path, **kw) -> list:
+    plan = plan_sweep(sweep, histories=kw.pop("histories", None))
+    with SweepStore(out) as store:
+        return run_sweep(plan, store, **kw)
+
+
+def test_results_do_not_depend_on_workers_or_batching(case: Path, tmp_path: Path) -> None:
+    one = tmp_path / "j1.h5"
+    _sweep(case, one, n_jobs=1, batch_size=1)
+    two = tmp_path / "j2.h5"
+    rows = _sweep(case, two, n_jobs=2, batch_size=10)
+    assert len(rows) == 6 and all(r.status == "done" for r in rows)
+    # the amplitudes really change the answer (else the comparison below proves nothing)
+    lrr = np.array([r.peaks["load_reduction_ratio_max"] for r in rows])
+    assert len(set(np.round(lrr, 6))) > 1
+    # batched jobs are integrated as columns with the very arithmetic of a single run; MODEL.md §7
+    # asks 1e-9 relative, we get it bitwise
+    _assert_same_summary(_summary(one), _summary(two), rtol=1e-9)
+    with h5py.File(one) as a, h5py.File(two) as b:
+        assert set(a["jobs"]) == set(b["jobs"])
+        for key in a["jobs"]:
+            for name in ("train/wheel_rail_force", "train/carbody_acceleration", "bridge/midspan_displacement"):
+                np.testing.assert_allclose(a["jobs"][key][name][()], b["jobs"][key][name][()], rtol=1e-9, atol=0)
+            assert a["jobs"][key].attrs["complete"]
+    assert one.with_suffix(".csv").read_text().splitlines()[0].startswith("job,record,amplitude_g,status")
+    assert not Path(str(one) + ".jobs").exists()  # per-job files are removed after a complete assembly
+
+
+def test_rerun_skips_completed_jobs(case: Path, tmp_path: Path) -> None:
+    out = tmp_path / "s.h5"
+    _sweep(case, out, n_jobs=1)
+    before = _summary(out)
+    plan = plan_sweep(case)
+    with SweepStore(out) as store:
+        assert store.completed() == {j.key for j in plan.jobs}
+        rows = run_sweep(plan, store, n_jobs=1)
+    assert all(r.status == "done" for r in rows)
+    _assert_same_summary(before, _summary(out))
+
+
+def test_killed_sweep_resumes_to_the_same_summary(case: Path, tmp_path: Path) -> None:
+    reference = tmp_path / "ref.h5"
+    _sweep(case, reference, n_jobs=1, batch_size=1)
+    out = tmp_path / "killed.h5"
+    cmd = [sys.executable, "-c", "from ttbsim.cli.main import app; app()", "sweep", str(case), "-o", str(out),
+           "-j", "1", "--batch-size", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    jobs_dir = Path(str(out) + ".jobs")
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (jobs_dir.is_dir() and len(list(jobs_dir.glob("*.h5"))) >= 2):
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the sweep and any worker, at an arbitrary moment
+    proc.wait()
+    finished = len(list(jobs_dir.glob("*.h5")))
+    assert 2 <= finished < 6, "the kill must land in the middle of the sweep"
+    assert not out.exists()  # nothing that looks complete
+    result = runner.invoke(app, ["sweep", str(case), "-o", str(out), "-j", "1", "--batch-size", "1"])
+    assert result.exit_code == 0, result.stderr
+    assert f"resumed {finished}" in result.stdout
+    _assert_same_summary(_summary(reference), _summary(out))
+
+
+def test_a_failed_job_is_recorded_and_the_others_go_on(case: Path, tmp_path: Path) -> None:
+    bad = case.parent / "rec" / "C.AT2"
+    _write_at2(bad, 3)
+    text = bad.read_text().splitlines()
+    text[6] = text[6].replace(text[6].split()[1], "NaN", 1)
+    bad.write_text("\n".join(text) + "\n")
+    out = tmp_path / "f.h5"
+    result = runner.invoke(app, ["sweep", str(case), "-o", str(out), "-j", "2"])
+    assert result.exit_code == 1
+    assert "3 job(s) did not finish" in result.stdout and "C_0.2g" in result.stdout
+    assert "Traceback" not in result.stdout + result.stderr
+    summary = _summary(out)
+    status = dict(zip(summary["job"], summary["status"]))
+    assert [status[f"C_{a}g"] for a in ("0.2", "0.4", "0.6")] == ["failed"] * 3
+    assert sum(s == "done" for s in status.values()) == 6
+    assert np.all(np.isnan(summary["load_reduction_ratio_max"][summary["status"] == "failed"]))
+    assert np.all(np.isfinite(summary["load_reduction_ratio_max"][summary["status"] == "done"]))
+    assert "line 7" in summary["message"][list(summary["job"]).index("C_0.2g")]
+    # mend the record: the rerun runs only the failed jobs and completes the sweep
+    _write_at2(bad, 3)
+    again = runner.invoke(app, ["sweep", str(case), "-o", str(out), "-j", "2"])
+    assert again.exit_code == 0, again.stdout
+    assert "resumed 6" in again.stdout
+
+
+def test_a_second_sweep_on_the_same_output_is_refused(case: Path, tmp_path: Path) -> None:
+    out = tmp_path / "busy.h5"
+    with SweepStore(out):
+        result = runner.invoke(app, ["sweep", str(case), "-o", str(out)])
+    assert result.exit_code == 1
+    assert "another sweep is writing" in " ".join(result.stderr.split())
+
+
+def test_missing_records_are_named_in_one_error(tmp_path: Path) -> None:
+    (tmp_path / "base.toml").write_text(BASE)
+    sweep = tmp_path / "paper.toml"
+    sweep.write_text('scenario = "base.toml"\nrecords_dir = "nowhere"\nrecords = ["kobe1995", "tabas1978"]\n'
+                     'amplitudes_g = [0.1]\n')
+    result = runner.invoke(app, ["sweep", str(sweep), "-o", str(tmp_path / "p.h5")])
+    assert result.exit_code == 1
+    text = " ".join(result.stderr.split())
+    assert "2 record(s) not on disk" in text and "KOBE1995_KJM-UP.AT2" in text and "RSN 143" in text
+    assert "--skip-missing" in text
+
+
+def test_dask_backend_gives_the_loky_results(case: Path, tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    from distributed import LocalCluster
+
+    loky = tmp_path / "loky.h5"
+    _sweep(case, loky, n_jobs=2)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        dask = tmp_path / "dask.h5"
+        result = runner.invoke(app, ["sweep", str(case), "-o", str(dask), "--backend", "dask",
+                                     "--scheduler", cluster.scheduler_address])
+        assert result.exit_code == 0, result.stdout + result.stderr
+    _assert_same_summary(_summary(loky), _summary(dask))

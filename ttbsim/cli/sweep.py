@@ -1,0 +1,79 @@
+"""``ttbsim sweep``: records × amplitudes, resumable, on two cores or a dask cluster."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich import box
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from ttbsim.cli.common import console, handle_errors
+from ttbsim.errors import TtbsimError
+from ttbsim.sweep.runner import Progress as SweepProgress
+from ttbsim.sweep.runner import estimated_bytes, plan_sweep, run_sweep
+from ttbsim.sweep.store import SweepStore
+
+
+@handle_errors
+def sweep_command(
+    sweep: Path = typer.Argument(..., help="Sweep file (TOML with a 'scenario' key) or a scenario file."),
+    records: Optional[list[Path]] = typer.Option(None, "--records", help="Record files or folders (repeatable)."),
+    amplitudes: Optional[str] = typer.Option(None, "--amplitudes", help="START:STOP:STEP or a comma list, in g."),
+    jobs: int = typer.Option(2, "-j", "--jobs", min=1, help="Worker processes (loky)."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="HDF5 file (default: SWEEP.h5)."),
+    backend: str = typer.Option("loky", "--backend", help="loky (this machine) or dask (a cluster)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="dask scheduler, e.g. tcp://HOST:8786."),
+    histories: Optional[str] = typer.Option(None, "--histories", help="full | decimated | none"),
+    batch_size: int = typer.Option(10, "--batch-size", min=1, help="Jobs integrated together at most."),
+    skip_missing: bool = typer.Option(False, "--skip-missing", help="Run the records that are on disk."),
+    set_: list[str] = typer.Option([], "--set", help="Override a field of the base scenario: PATH=VALUE."),
+) -> None:
+    """Run every record × amplitude on the base scenario; re-running resumes where it stopped."""
+    if histories not in (None, "full", "decimated", "none"):
+        raise TtbsimError(f"--histories '{histories}' is not one of full, decimated, none")
+    plan = plan_sweep(sweep, [str(r) for r in records] if records else None, amplitudes, histories, set_,
+                      skip_missing)
+    out = output or Path(f"{sweep.stem}.h5")
+    for ref in plan.missing:
+        console.print(f"[yellow]skipped[/] {ref.label}: not at '{ref.path}'", highlight=False)
+    n_records = len({j.record.label for j in plan.jobs})
+    console.print(f"{len(plan.jobs)} jobs ({n_records} records × {len(plan.jobs) // max(n_records, 1)} amplitudes) "
+                  f"on {plan.base.bridge.model} {plan.base.bridge.n_spans} spans, {plan.base.simulation.duration_s:g} s; "
+                  f"histories {plan.histories}, ≈ {estimated_bytes(plan) / 2**20:.0f} MiB before compression; "
+                  f"writing {out}", highlight=False)
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("{task.fields[state]}"), TimeElapsedColumn(), TimeRemainingColumn())
+    with SweepStore(out) as store, Progress(*columns, console=console) as bar:
+        task = bar.add_task("jobs", total=len(plan.jobs), state="")
+
+        def show(p: SweepProgress) -> None:
+            running = min(jobs, p.total - p.done - p.failed)
+            bar.update(task, completed=p.done + p.failed,
+                       state=f"running {running}, failed {p.failed}, resumed {p.skipped}")
+
+        rows = run_sweep(plan, store, n_jobs=jobs, backend=backend, scheduler=scheduler, batch_size=batch_size,
+                         on_progress=show)
+    failed = [r for r in rows if r.status != "done"]
+    done = [r for r in rows if r.status == "done"]
+    table = Table(title="sweep summary (max over the train; LRR limit 0.6)", box=box.SIMPLE_HEAD)
+    for col in ("record", "amplitude g", "car-body m/s^2", "force max kN", "LRR max", "wall s"):
+        table.add_column(col, justify="left" if col == "record" else "right")
+    for r in done:
+        pk = r.peaks
+        table.add_row(r.record, f"{r.amplitude_g:g}", f"{pk['carbody_acceleration_max_m_s2']:.2f}",
+                      f"{pk['wheel_rail_force_max_n'] / 1e3:.1f}", f"{pk['load_reduction_ratio_max']:.3f}",
+                      "" if math.isnan(r.wall_time_s) else f"{r.wall_time_s:.1f}")
+    console.print(table)
+    console.print(f"wrote {out} and {store.csv_path}", highlight=False)
+    if failed:
+        bad = Table(title=f"{len(failed)} job(s) did not finish", box=box.SIMPLE_HEAD)
+        for col in ("job", "status", "message"):
+            bad.add_column(col)
+        for r in failed:
+            bad.add_row(r.key, r.status, r.message)
+        console.print(bad)
+        raise typer.Exit(code=1)
