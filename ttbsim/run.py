@@ -13,7 +13,7 @@ import math
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -115,13 +115,14 @@ def prepare(sc: Scenario) -> Prepared:
         raise TtbsimError("simulation.duration_s is shorter than one time step; lengthen it")
     tb = build_track_bridge(sc)
     vehicles = [sc.vehicles[name] for name in sc.train.cars]
-    probe = build_train(vehicles, 0.0)
-    wheel_span = float(probe.wheelset_x0_m[0] - probe.wheelset_x0_m[-1])
-    front = -sc.train.approach_length_m if sc.train.start == "approach" else wheel_span
-    train = build_train(vehicles, front)
+    if sc.train.start == "approach":
+        train = build_train(vehicles, -sc.train.approach_length_m)
+    else:  # the last wheelset exactly at x = 0 (a rounding error below 0 would leave it on the approach)
+        probe = build_train(vehicles, 0.0)
+        train = build_train(vehicles, 0.0 - float(probe.wheelset_x0_m[-1]))
+        train = replace(train, wheelset_x0_m=train.wheelset_x0_m - train.wheelset_x0_m[-1])
     v = sc.speed_m_s
     entry = max(0.0, -float(train.wheelset_x0_m[-1]) / v)
-    entry = 0.0 if entry < 1e-9 else entry  # on-bridge start: the last wheelset is at x = 0
     window = max(entry + sc.simulation.settle_after_entry_s, sc.simulation.discard_initial_s)
     if window >= sc.simulation.duration_s:
         raise TtbsimError(

@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 
 from ttbsim.cli.main import app
 from ttbsim.io.hdf5 import CHANNELS, PEAKS
+from ttbsim.sweep.runner import plan_sweep
 
 runner = CliRunner()
 
@@ -196,6 +197,11 @@ def test_every_config_validates_and_the_small_ones_run(tmp_path: Path) -> None:
     shared = Path(__file__).resolve().parents[2].parent / "shared" / "records"
     for config in configs:
         data = tomllib.loads(config.read_text())
+        if "scenario" in data:  # a sweep file: its base scenario and records resolve
+            if shared.is_dir():
+                plan = plan_sweep(config, skip_missing=True)
+                assert plan.jobs and all(j.record.path.is_file() for j in plan.jobs)
+            continue
         record = data.get("earthquake", {}).get("record", "none")
         if record not in ("none", "synthetic") and not shared.is_dir():
             continue  # a seismic config whose record is not on this machine

@@ -67,9 +67,20 @@ class Profile:
 
     def __call__(self, x_m: np.ndarray) -> np.ndarray:
         s = (np.asarray(x_m) - self.x0_m) / self.dx_m
-        i = np.clip(s.astype(np.int64), 0, len(self.values_m) - 2)
+        last = len(self.values_m) - 1
+        if np.min(s) < -1e-6 or np.max(s) > last + 1e-6:
+            raise TtbsimError(f"the irregularity profile covers x = {self.x0_m:.2f} to {self.x_end_m:.2f} m but a "
+                              f"wheel is at x = {float(np.min(x_m) if np.min(s) < 0 else np.max(x_m)):.2f} m; "
+                              "build the profile over every x the wheels reach")
+        i = np.clip(s.astype(np.int64), 0, last - 1)
         f = s - i
         return self.values_m[i] * (1.0 - f) + self.values_m[i + 1] * f
+
+    def slope(self, x_m: np.ndarray) -> np.ndarray:
+        """dr/dx of the interpolated profile (1), for the wheels' initial velocity v dr/dx."""
+        s = (np.asarray(x_m) - self.x0_m) / self.dx_m
+        i = np.clip(s.astype(np.int64), 0, len(self.values_m) - 2)
+        return (self.values_m[i + 1] - self.values_m[i]) / self.dx_m
 
 
 def _harmonic_sum(amplitudes: np.ndarray, omegas: np.ndarray, phases: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -198,11 +198,11 @@ class CoupledStepper:
 
     # -- geometry -------------------------------------------------------------------------------
     def contact_geometry(self, t: float):
-        """Shape functions (n_w, 4, zero off the bridge), DOFs, rail positions, on-bridge mask, r."""
+        """Shape functions (n_w, 4, zero off the bridge), DOFs, rail positions, on-bridge mask, r, xi."""
         x = self.train.wheelset_x0_m + self.speed * t
         element, xi, on = self.tb.layout.locate(x)
         shape = self.tb.shape(xi) * on[:, None]
-        return shape, self.element_dofs[element], self.element_rail_pos[element], on, self.profile(x)
+        return shape, self.element_dofs[element], self.element_rail_pos[element], on, self.profile(x), xi
 
     def rail_load(self, shape: np.ndarray, dofs: np.ndarray, force: np.ndarray) -> np.ndarray:
         """N^T F: nodal forces (n_dofs, B) of axle forces ``force`` (n_w, B)."""
@@ -225,28 +225,35 @@ class CoupledStepper:
         """
         tb, train, nb = self.tb, self.train, self.batch_size
         loads = train.static_axle_load_n.copy()
-        shape, dofs, _, on, r = self.contact_geometry(0.0)
+        shape, dofs, _, on, r, xi = self.contact_geometry(0.0)
         u_b = np.zeros(tb.n_dofs)
-        if np.any(on):
-            u_b = BandedCholesky(tb.stiffness.tocsr(), perm=self.solver_b.perm).solve(
-                self.rail_load(shape, dofs, loads[:, None]))[:, 0]
-        u_v = np.zeros(train.n_dofs)
+        if np.any(on):  # the track–bridge starts at rest in its static deflection
+            static = BandedCholesky(tb.stiffness.tocsr(), perm=self.solver_b.perm)
+            u_b = static.solve(self.rail_load(shape, dofs, loads[:, None]))[:, 0]
+        u_v, v_v = np.zeros(train.n_dofs), np.zeros(train.n_dofs)
         if self.sprung:
             w = train.wheelset_dofs
-            u_w = np.sum(shape * u_b[dofs], axis=1) + r + self.contact.static_compression_m(loads)
+            local = self.tb.local_flexibility(xi) * on
+            u_w = np.sum(shape * u_b[dofs], axis=1) + local * loads + r + self.contact.static_compression_m(loads)
             free = np.setdiff1d(np.arange(train.n_dofs), w)
             k = train.stiffness
+            k_ff = k[np.ix_(free, free)]
             u_v[w] = u_w
-            u_v[free] = np.linalg.solve(k[np.ix_(free, free)], self.gravity_v[free] - k[np.ix_(free, w)] @ u_w)
+            u_v[free] = np.linalg.solve(k_ff, self.gravity_v[free] - k[np.ix_(free, w)] @ u_w)
+            # the wheels move along the deflected, irregular rail at v: their vertical velocity is
+            # v d(u_r + r)/dx; the sprung bodies follow them quasi-statically. Without this the run
+            # starts with a velocity jump at every contact (a transient of tens of kN).
+            rail_slope = np.sum(self.tb.shape_slope(xi) * on[:, None] * u_b[dofs], axis=1)
+            v_v[w] = self.speed * (rail_slope + self.profile.slope(train.wheelset_x0_m))
+            v_v[free] = -np.linalg.solve(k_ff, k[np.ix_(free, w)] @ v_v[w])
         self.u_vs = u_v
         a_g = self.ground[0][None, :]
 
         def cols(v: np.ndarray) -> np.ndarray:
             return np.repeat(v[:, None], nb, axis=1)
 
-        zeros_v = np.zeros((train.n_dofs, nb))
         return State(cols(u_b), np.zeros((tb.n_dofs, nb)), -tb.iota[:, None] * a_g,
-                     zeros_v, zeros_v.copy(), -train.iota[:, None] * a_g, cols(loads))
+                     np.zeros((train.n_dofs, nb)), cols(v_v), -train.iota[:, None] * a_g, cols(loads))
 
     # -- one step -------------------------------------------------------------------------------
     def step(self, s: State, n: int) -> State:
@@ -257,7 +264,7 @@ class CoupledStepper:
         p = c.a0 * s.u_b + c.a2 * s.v_b + c.a3 * s.a_b
         q = c.a1 * s.u_b + c.a4 * s.v_b + c.a5 * s.a_b
         u_b0 = self.solver_b.solve(self.mc_b @ np.vstack([p, q]) - self.m_iota_b[:, None] * a_g)
-        shape, dofs, pos, on, r = self.contact_geometry(t)
+        shape, dofs, pos, on, r, xi = self.contact_geometry(t)
         if self.sprung:
             pv = c.a0 * s.u_v + c.a2 * s.v_v + c.a3 * s.a_v
             qv = c.a1 * s.u_v + c.a4 * s.v_v + c.a5 * s.a_v
@@ -266,7 +273,7 @@ class CoupledStepper:
             rail = np.sum(shape[:, :, None] * u_b0[dofs], axis=1)
             w = self.train.wheelset_dofs
             delta0 = (self.u_vs[w][:, None] + u_v0[w]) - rail - r[:, None]
-            flex = self.h.copy()
+            flex = self.h + np.diag(self.tb.local_flexibility(xi) * on)
             if np.any(on):
                 idx = np.flatnonzero(on)
                 g = self.compliance.block(pos[idx], n)

@@ -57,6 +57,21 @@ def hermite_shape(xi: np.ndarray, length_m: float) -> np.ndarray:
     )
 
 
+def hermite_shape_derivative(xi: np.ndarray, length_m: float) -> np.ndarray:
+    """d N / d x of :func:`hermite_shape` (1/m for the w terms, 1 for the theta terms), shape (..., 4)."""
+    xi = np.asarray(xi, dtype=float)
+    xi2 = xi * xi
+    return np.stack(
+        [
+            (-6.0 * xi + 6.0 * xi2) / length_m,
+            1.0 - 4.0 * xi + 3.0 * xi2,
+            (6.0 * xi - 6.0 * xi2) / length_m,
+            3.0 * xi2 - 2.0 * xi,
+        ],
+        axis=-1,
+    )
+
+
 def spring(k: float) -> np.ndarray:
     """Two-point spring (or damper) between two DOFs, shape (2, 2)."""
     return k * np.array([[1.0, -1.0], [-1.0, 1.0]])

@@ -17,12 +17,13 @@ Units: SI (N/m, N s/m, kg, m).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
-from ttbsim.model.elements import beam_consistent_mass, beam_stiffness, hermite_shape
+from ttbsim.model.elements import beam_consistent_mass, beam_stiffness, hermite_shape, hermite_shape_derivative
 from ttbsim.scenario.schema import BeamLayer, Scenario
 
 DOFS_PER_STATION = 6
@@ -102,10 +103,22 @@ class TrackBridge:
     damping: sp.csr_array
     stiffness: sp.csr_array
     iota: np.ndarray
+    #: EI of the rail layer, N m^2: the wheel's own bending of the rail inside an element.
+    rail_bending_stiffness_n_m2: float = math.inf
 
     @property
     def n_dofs(self) -> int:
         return self.layout.n_dofs
+
+    def local_flexibility(self, xi: np.ndarray) -> np.ndarray:
+        """Rail deflection under a unit point load at xi beyond the Hermite interpolation, m/N.
+
+        With the element's nodes held, the load point of a clamped–clamped segment deflects
+        xi^3 (1 - xi)^3 le^3 / (3 EI) (Roark, Formulas for Stress and Strain, Table 8.1 case 1d);
+        the FE nodal solution plus this term is the exact Euler–Bernoulli deflection under the load.
+        """
+        le = self.layout.element_length_m
+        return xi**3 * (1.0 - xi) ** 3 * le**3 / (3.0 * self.rail_bending_stiffness_n_m2)
 
     def rail_element_dofs(self) -> np.ndarray:
         """(n_rail_elements, 4) rail DOFs (w_i, theta_i, w_j, theta_j) of every rail element."""
@@ -120,6 +133,10 @@ class TrackBridge:
 
     def shape(self, xi: np.ndarray) -> np.ndarray:
         return hermite_shape(xi, self.layout.element_length_m)
+
+    def shape_slope(self, xi: np.ndarray) -> np.ndarray:
+        """d N / d x (1/m) at xi, shape (..., 4)."""
+        return hermite_shape_derivative(xi, self.layout.element_length_m)
 
 
 class _Assembler:
@@ -222,4 +239,5 @@ def build_track_bridge(scenario: Scenario) -> TrackBridge:
 
     iota = np.zeros(layout.n_dofs)
     iota[0::2] = 1.0  # vertical translations; rotations get no ground motion
-    return TrackBridge(layout, asm.matrix("M"), asm.matrix("C"), asm.matrix("K"), iota)
+    return TrackBridge(layout, asm.matrix("M"), asm.matrix("C"), asm.matrix("K"), iota,
+                       tr.rail.elastic_modulus_pa * tr.rail.second_moment_m4)

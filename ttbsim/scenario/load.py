@@ -29,7 +29,7 @@ def builtin_config_text(name: str) -> str:
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
-    """``"train.speed_kmh=250"`` → (["train", "speed_kmh"], 250.0); the value parses as TOML.
+    """``"train.speed_kmh=250"`` → (["train", "speed_kmh"], 250); the value parses as TOML.
 
     A value that is not valid TOML (a bare path such as ``records/KOBE.AT2``) is taken as a string.
     """
@@ -83,14 +83,14 @@ def format_validation_error(exc: ValidationError, source: str) -> str:
     for err in exc.errors():
         loc = [str(x) for x in err["loc"] if not str(x).startswith("function-")]
         loc = [x for x in loc if x not in {"float", "literal['train-on-bridge']", "tuple[...]"}]
-        field = ".".join(loc) or "scenario"
+        field = ".".join(loc)
         if err["type"] == "extra_forbidden":
             parts.append(f"{source}: unknown key '{field}' (check the spelling; `ttbsim schema` lists every key)")
             continue
         msg = err["msg"].removeprefix("Value error, ")
         got = err.get("input")
         shown = "" if isinstance(got, (dict, list)) or got is None else f" (got {got!r})"
-        parts.append(f"{source}: {field}: {msg}{shown}")
+        parts.append(f"{source}: {field}: {msg}{shown}" if field else f"{source}: {msg}{shown}")
     return "; ".join(parts)
 
 

@@ -273,7 +273,8 @@ class Scenario(_Component):
         if self.damping.frequencies_hz is None:
             f = girder_frequencies_hz(self.bridge, self.track.element_length_m)
             damping = self.damping.model_copy(update={"frequencies_hz": (f[0], f[1])})
-            return self.model_copy(update={"damping": damping})
+            # an after-validator must return self (pydantic drops a copy when called as Scenario(...))
+            object.__setattr__(self, "damping", damping)
         return self
 
     @property
