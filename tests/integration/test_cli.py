@@ -209,3 +209,17 @@ def test_every_config_validates_and_the_small_ones_run(tmp_path: Path) -> None:
         assert result.exit_code == 0, f"{config.name}: {result.stderr}"
     packaged = Path(__file__).resolve().parents[2] / "ttbsim" / "configs" / "quickstart.toml"
     assert packaged.read_text() == (Path(__file__).resolve().parents[2] / "configs" / "quickstart.toml").read_text()
+
+
+def test_modes_lists_the_girder_family_and_compares_spans() -> None:
+    # 3-span loop against a 3-span conventional bridge: the first family of girder bending modes
+    # near 5.5 Hz (PARAMETERS.md §7: 5.535-5.537 Hz for 9 spans with the [S1] values)
+    result = invoke("modes", "--set", "bridge.n_spans=3", "-n", "4", "--compare-spans", "3")
+    assert result.exit_code == 0, result.stderr
+    rows = [ln.split() for ln in result.stdout.splitlines() if ln.strip()[:1].isdigit()]
+    assert [r[0] for r in rows] == ["1", "2", "3", "4"]
+    first = float(rows[0][1])
+    assert first == pytest.approx(5.536, rel=5e-3)
+    assert rows[0][2] == "girder"
+    assert rows[3][-1] == "—"  # beyond the first family of 3 modes: not compared
+    assert rows[0][-1].endswith("%")

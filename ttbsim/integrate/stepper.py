@@ -11,11 +11,13 @@ The effective matrices K + a0 M + a1 C are constant: factored once (banded Chole
 track–bridge, a dense inverse for the block-diagonal train). Per step the contact forces are the
 only coupling, so the step condenses onto them: with predictors u_b0 = Kb^-1 R_b, u_v0 = Kv^-1 R_v,
     u_b = u_b0 + Kb^-1 N^T F,   u_v = u_v0 - Kv^-1 B^T F,
-    F = f(delta0 - D F),  delta0 = B u_v0 - N u_b0 - r,  D = B Kv^-1 B^T + N Kb^-1 N^T,
-a small dense Newton problem per step. N Kb^-1 N^T needs Kb^-1 only at rail DOFs: those columns are
-cached (:class:`RailCompliance`).
+    F = f(delta0 - D F),  delta0 = B u_v0 - N u_b0 - r,  D = B Kv^-1 B^T + N Kb^-1 N^T + L,
+a small dense Newton problem per step; L is the rail's own bending inside the element under each
+wheel (``TrackBridge.local_flexibility``). N Kb^-1 N^T needs Kb^-1 only at rail DOFs: those columns
+are cached (:class:`RailCompliance`). The train is integrated about its static state (see State).
 
-The stepper knows nothing of outputs: it owns the state and the status; a driver records.
+The stepper knows nothing of outputs: it owns the state and stops with a SimulationError that names
+the step and time; a driver records.
 """
 
 from __future__ import annotations
