@@ -223,3 +223,21 @@ def test_modes_lists_the_girder_family_and_compares_spans() -> None:
     assert rows[0][2] == "girder"
     assert rows[3][-1] == "—"  # beyond the first family of 3 modes: not compared
     assert rows[0][-1].endswith("%")
+
+
+def test_calibrate_spans_on_a_short_train(tmp_path: Path) -> None:
+    # two motor cars (48.6 m) on loops of 1 and 3 spans: the 1-span ring is shorter than the train
+    # and superposes the passages; the 3-span ring carries the train like the long reference
+    case = tmp_path / "cal.toml"
+    case.write_text('[simulation]\nduration_s = 2.0\ntime_step_s = 2.0e-4\n[train]\nstart = "on-bridge"\n'
+                    'cars = ["ICE3-motor", "ICE3-motor"]\n[irregularity]\nspectrum = "none"\n')
+    out = tmp_path / "cal.h5"
+    result = invoke("calibrate-spans", str(case), "--spans", "1,3", "--tolerance", "0.05", "-o", str(out))
+    assert result.exit_code == 0, result.stdout + result.stderr
+    assert "recommended: 3 spans" in result.stdout and "< train" in result.stdout
+    with h5py.File(out) as f:
+        assert f.attrs["recommended_spans"] == 3
+        assert f.attrs["reference_spans"] >= 8
+        assert f["loops/1"].attrs["shorter_than_train"]
+        assert abs(f["loops/3"].attrs["peak_error"]) < 0.05 < abs(f["loops/1"].attrs["peak_error"])
+        assert f["loops/3/span1_midspan_displacement"].shape == f["time"].shape
