@@ -15,49 +15,11 @@ import pytest
 from typer.testing import CliRunner
 
 from ttbsim.cli.main import app
-from ttbsim.excitation.ground_motion import synthetic_record
+from tests.integration.conftest import BASE, write_at2
 from ttbsim.sweep.runner import plan_sweep, run_sweep
 from ttbsim.sweep.store import SUMMARY_PEAKS, SweepStore
 
 runner = CliRunner()
-
-#: A small base case: 9-span loop, two cars started on the bridge, 1.2 s at 2e-4 s. The earthquake
-#: starts at t = 0, so the records' first second drives the response.
-BASE = """
-[simulation]
-duration_s = 1.2
-time_step_s = 2.0e-4
-output_every = 5
-[train]
-start = "on-bridge"
-cars = ["ICE3-motor", "ICE3-trailer"]
-[earthquake]
-start_s = 0.0
-"""
-
-
-def _write_at2(path: Path, seed: int) -> Path:
-    gm = synthetic_record(seed=seed, duration_s=4.0, time_step_s=0.01)
-    values = gm.acceleration_m_s2 / 9.81
-    values = np.roll(values, -150)  # bring the strong phase to the start of the record
-    lines = ["PEER NGA STRONG MOTION DATABASE RECORD", f"Synthetic {seed}, 1/1/2000, Station {seed}, UP",
-             "ACCELERATION TIME SERIES IN UNITS OF G", f"NPTS= {len(values):6d}, DT=   .0100 SEC,"]
-    lines += ["  ".join(f"{v: .7E}" for v in values[i:i + 5]) for i in range(0, len(values), 5)]
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
-
-@pytest.fixture()
-def case(tmp_path: Path) -> Path:
-    (tmp_path / "base.toml").write_text(BASE)
-    records = tmp_path / "rec"
-    records.mkdir()
-    _write_at2(records / "A.AT2", 1)
-    _write_at2(records / "B.AT2", 2)
-    sweep = tmp_path / "sweep.toml"
-    sweep.write_text('scenario = "base.toml"\nrecords = ["rec"]\namplitudes = "0.2:0.6:0.2"\nhistories = "full"\n')
-    return sweep
-
 
 def _summary(path: Path) -> dict[str, np.ndarray]:
     with h5py.File(path) as f:
@@ -141,7 +103,7 @@ def test_killed_sweep_resumes_to_the_same_summary(case: Path, tmp_path: Path) ->
 
 def test_a_failed_job_is_recorded_and_the_others_go_on(case: Path, tmp_path: Path) -> None:
     bad = case.parent / "rec" / "C.AT2"
-    _write_at2(bad, 3)
+    write_at2(bad, 3)
     text = bad.read_text().splitlines()
     text[6] = text[6].replace(text[6].split()[1], "NaN", 1)
     bad.write_text("\n".join(text) + "\n")
@@ -158,7 +120,7 @@ def test_a_failed_job_is_recorded_and_the_others_go_on(case: Path, tmp_path: Pat
     assert np.all(np.isfinite(summary["load_reduction_ratio_max"][summary["status"] == "done"]))
     assert "line 7" in summary["message"][list(summary["job"]).index("C_0.2g")]
     # mend the record: the rerun runs only the failed jobs and completes the sweep
-    _write_at2(bad, 3)
+    write_at2(bad, 3)
     again = runner.invoke(app, ["sweep", str(case), "-o", str(out), "-j", "2"])
     assert again.exit_code == 0, again.stdout
     assert "resumed 6" in again.stdout

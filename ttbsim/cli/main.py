@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from ttbsim.cli import calibrate, check, modes, record, run, schema, sweep
+from ttbsim.cli import calibrate, check, modes, record, report, run, schema, sweep
 
 app = typer.Typer(
     name="ttbsim",
@@ -17,6 +17,7 @@ app.command("run")(run.run_command)
 app.command("sweep")(sweep.sweep_command)
 app.command("calibrate-spans")(calibrate.calibrate_command)
 app.command("modes")(modes.modes_command)
+app.command("report")(report.report_command)
 app.command("check")(check.check_command)
 app.command("schema")(schema.schema_command)
 app.command("record")(record.record_command)

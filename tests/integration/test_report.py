@@ -1,0 +1,84 @@
+"""ttbsim report on a small real sweep: files, thresholds from the summary, failed jobs listed."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from tests.integration.conftest import write_at2
+from ttbsim.cli.main import app
+from ttbsim.report.thresholds import DEFAULT_LIMITS, threshold
+
+runner = CliRunner()
+
+
+def _csv(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture()
+def sweep_file(case: Path, tmp_path: Path) -> Path:
+    bad = case.parent / "rec" / "C.AT2"
+    write_at2(bad, 3)
+    lines = bad.read_text().splitlines()
+    bad.write_text("\n".join(lines[:8]) + "\n")  # truncated: NPTS disagrees with the values
+    out = tmp_path / "s.h5"
+    result = runner.invoke(app, ["sweep", str(case), "-o", str(out), "--histories", "decimated"])
+    assert result.exit_code == 1  # the truncated record's jobs failed, the others ran
+    return out
+
+
+def test_report_files_thresholds_and_failures(sweep_file: Path, tmp_path: Path) -> None:
+    out = tmp_path / "rep"
+    result = runner.invoke(app, ["report", str(sweep_file), "-o", str(out), "--lrr-limit", "0.3"])
+    assert result.exit_code == 0, result.stdout + result.stderr
+    for name in ("report.md", "report.html", "thresholds.csv", "peaks.csv", "lrr.png", "carbody.png",
+                 "force.png", "histories.png"):
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    assert (out / "lrr.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    html = (out / "report.html").read_text()
+    assert "data:image/png;base64," in html and "<img src='lrr.png'" not in html  # self-contained
+    md = (out / "report.md").read_text()
+    assert "C_0.2g" in md and "failed" in md  # failed jobs are listed as such
+    # thresholds.csv equals an independent computation from the sweep's summary
+    with h5py.File(sweep_file) as f:
+        s = f["summary"][()]
+    rec = np.array([x.decode() for x in s["record"]])
+    status = np.array([x.decode() for x in s["status"]])
+    rows = _csv(out / "thresholds.csv")
+    lrr_rows = {r["record"]: r for r in rows if r["indicator"] == "load_reduction_ratio_max"}
+    assert lrr_rows["C"]["kind"] == "no-data"
+    for record in ("A", "B"):
+        m = (rec == record) & (status == "done")
+        amps, vals = s["amplitude_g"][m], s["load_reduction_ratio_max"][m]
+        order = np.argsort(amps)
+        amps, vals = amps[order], vals[order]
+        above = np.flatnonzero(vals > 0.3)
+        row = lrr_rows[record]
+        if len(above) == 0:
+            assert row["kind"] == "not-reached" and float(row["threshold_g"]) == amps[-1]
+        elif above[0] == 0:
+            assert row["kind"] == "at-or-below" and float(row["threshold_g"]) == amps[0]
+        else:
+            i = above[0]
+            expected = amps[i - 1] + (0.3 - vals[i - 1]) / (vals[i] - vals[i - 1]) * (amps[i] - amps[i - 1])
+            assert row["kind"] == "interpolated"
+            assert float(row["threshold_g"]) == pytest.approx(expected, abs=1e-4)
+        lrr = next(lim for lim in DEFAULT_LIMITS if lim.key == "load_reduction_ratio_max")
+        assert threshold(record, list(amps), list(vals), lrr).kind in ("interpolated", "at-or-below", "not-reached")
+    peaks = _csv(out / "peaks.csv")
+    failed = [p for p in peaks if p["status"] == "failed"]
+    assert len(failed) == 3 and all(p["load_reduction_ratio_max"] == "" for p in failed)  # never zeros
+
+
+def test_report_of_a_file_that_is_not_a_sweep(tmp_path: Path) -> None:
+    bogus = tmp_path / "x.h5"
+    bogus.write_text("not hdf5")
+    result = runner.invoke(app, ["report", str(bogus)])
+    assert result.exit_code == 1 and "not an HDF5 file" in result.stderr

@@ -1,0 +1,56 @@
+"""Threshold interpolation: at and between tested amplitudes, never reached, exceeded at once."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from ttbsim.report.thresholds import DEFAULT_LIMITS, Limit, conclusion, threshold
+
+LRR = next(lim for lim in DEFAULT_LIMITS if lim.key == "load_reduction_ratio_max")
+
+
+def test_interpolates_between_the_bracketing_amplitudes() -> None:
+    t = threshold("K", [0.1, 0.2, 0.3, 0.4], [0.2, 0.4, 0.7, 0.9], LRR)
+    # 0.6 lies between 0.4 (at 0.2 g) and 0.7 (at 0.3 g): 0.2 + (0.6 - 0.4)/(0.7 - 0.4) * 0.1
+    assert t.kind == "interpolated"
+    assert t.amplitude_g == pytest.approx(0.2 + 0.2 / 0.3 * 0.1)
+
+
+def test_exactly_at_the_limit_is_not_exceeded_and_the_next_point_decides() -> None:
+    t = threshold("K", [0.1, 0.2, 0.3], [0.3, 0.6, 0.8], LRR)
+    assert t.kind == "interpolated" and t.amplitude_g == pytest.approx(0.2)
+
+
+def test_order_of_the_jobs_does_not_matter() -> None:
+    a = threshold("K", [0.3, 0.1, 0.2], [0.7, 0.2, 0.4], LRR)
+    b = threshold("K", [0.1, 0.2, 0.3], [0.2, 0.4, 0.7], LRR)
+    assert a.amplitude_g == b.amplitude_g
+
+
+def test_never_exceeded_says_so() -> None:
+    t = threshold("T", [0.1, 0.5, 1.0], [0.1, 0.3, 0.55], LRR)
+    assert t.kind == "not-reached" and t.amplitude_g == 1.0
+    assert t.text() == "not reached up to 1.00 g"
+
+
+def test_exceeded_at_the_lowest_amplitude() -> None:
+    t = threshold("I", [0.2, 0.4], [0.65, 0.9], LRR)
+    assert t.kind == "at-or-below" and t.amplitude_g == 0.2 and t.text().startswith("≤ 0.20 g")
+
+
+def test_failed_jobs_are_left_out_not_read_as_zero() -> None:
+    t = threshold("K", [0.1, 0.2, 0.3], [0.2, math.nan, 0.8], LRR, excluded=[0.2])
+    assert t.tested == [0.1, 0.3] and t.excluded == [0.2]
+    assert t.amplitude_g == pytest.approx(0.1 + 0.4 / 0.6 * 0.2)
+    assert threshold("K", [0.1], [math.nan], LRR).kind == "no-data"
+
+
+def test_conclusion_names_the_first_record_and_the_ones_that_never_reach() -> None:
+    ts = [threshold("Kobe", [0.2, 0.4, 0.6], [0.3, 0.5, 0.7], LRR),
+          threshold("Trinidad", [0.2, 0.4, 0.6], [0.1, 0.2, 0.3], LRR)]
+    text = conclusion(LRR, ts)
+    assert "1 of 2 records" in text and "Kobe" in text and "Trinidad (up to 0.6 g)" in text
+    custom = Limit("load_reduction_ratio_max", 0.9, "ratio", "1", 1.0, "", "test")
+    assert "stays within 0.9 for every record" in conclusion(custom, [threshold("Kobe", [0.2], [0.3], custom)])

@@ -1,0 +1,28 @@
+"""``ttbsim report SWEEP.h5``: the derailment-threshold report of a sweep."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from ttbsim.cli.common import console, handle_errors
+
+
+@handle_errors
+def report_command(
+    sweep: Path = typer.Argument(..., help="The .h5 file that `ttbsim sweep` wrote."),
+    output: Optional[Path] = typer.Option(None, "-o", "--output", help="Folder to write (default: SWEEP-report)."),
+    lrr_limit: Optional[float] = typer.Option(None, "--lrr-limit", help="Wheel load reduction ratio limit (0.6)."),
+    limits: Optional[Path] = typer.Option(None, "--limits", help="TOML file of [[limit]] tables (key, value, source)."),
+    history_job: Optional[list[str]] = typer.Option(None, "--history-job",
+                                                    help="Job whose time histories to plot (repeatable)."),
+) -> None:
+    """Write report.md, report.html, thresholds.csv, peaks.csv and PNG figures."""
+    from ttbsim.report.build import build_report, load_limits
+
+    out = output or sweep.with_name(sweep.stem + "-report")
+    files = build_report(sweep, out, load_limits(limits, lrr_limit), history_job)
+    for f in files:
+        console.print(f"wrote {f}", highlight=False)

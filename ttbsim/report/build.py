@@ -1,0 +1,267 @@
+"""``ttbsim report``: a sweep file → report.md, self-contained report.html, CSVs and PNG figures.
+
+Thresholds use the peaks over the whole train (every car, every wheelset) in each job's analysis
+window — the conservative reading for a design review; peaks.csv also has the first car and first
+wheelset that the paper plots.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import json
+import math
+import time
+import tomllib
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from ttbsim import __version__
+from ttbsim.errors import TtbsimError
+from ttbsim.report.figures import histories_figure, peaks_figure, record_colours
+from ttbsim.report.thresholds import DEFAULT_LIMITS, Limit, Threshold, conclusion, threshold
+
+INDICATORS = {  # summary column -> (figure file, axis label, scale to display)
+    "load_reduction_ratio_max": ("lrr.png", "max wheel load reduction ratio", 1.0),
+    "carbody_acceleration_max_m_s2": ("carbody.png", "max car-body acceleration, m/s²", 1.0),
+    "wheel_rail_force_max_n": ("force.png", "max wheel–rail force (axle), kN", 1e-3),
+}
+
+
+@dataclass
+class SweepData:
+    path: Path
+    rows: list[dict[str, object]]
+    scenario: dict
+    attrs: dict[str, object]
+
+    def records(self) -> list[str]:
+        return list(dict.fromkeys(str(r["record"]) for r in self.rows))
+
+
+def read_sweep(path: Path) -> SweepData:
+    if not path.is_file():
+        raise TtbsimError(f"sweep file '{path}' does not exist; give the .h5 that `ttbsim sweep` wrote")
+    try:
+        f = h5py.File(path, "r")
+    except OSError:
+        raise TtbsimError(f"'{path}' is not an HDF5 file; give the .h5 that `ttbsim sweep` wrote") from None
+    with f:
+        if "summary" not in f or not f.attrs.get("complete", False):
+            raise TtbsimError(f"'{path}' has no complete sweep summary; run `ttbsim sweep` to the end first")
+        s = f["summary"][()]
+        names = s.dtype.names
+        rows = [{n: (v.decode() if isinstance(v, bytes) else v.item() if hasattr(v, "item") else v)
+                 for n, v in zip(names, row)} for row in s]
+        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+    return SweepData(path, rows, json.loads(attrs["scenario"]), attrs)
+
+
+def load_limits(path: Path | None, lrr_limit: float | None) -> list[Limit]:
+    """Default limits, replaced by a TOML file's ``[[limit]]`` tables, the LRR value by --lrr-limit."""
+    limits = list(DEFAULT_LIMITS)
+    if path is not None:
+        try:
+            data = tomllib.loads(path.read_text("utf-8"))
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raise TtbsimError(f"--limits '{path}' cannot be read ({exc}); give a TOML file of [[limit]] tables")
+        limits = []
+        for i, t in enumerate(data.get("limit", [])):
+            key = t.get("key")
+            base = next((lim for lim in DEFAULT_LIMITS if lim.key == key), None)
+            if base is None or "value" not in t:
+                known = ", ".join(sorted({lim.key for lim in DEFAULT_LIMITS}))
+                raise TtbsimError(f"--limits '{path}', limit {i + 1}: needs key (one of {known}) and value")
+            limits.append(replace(base, value=float(t["value"]), source=str(t.get("source", "user-defined"))))
+        if not limits:
+            raise TtbsimError(f"--limits '{path}' defines no [[limit]] table")
+    if lrr_limit is not None:
+        limits = [replace(lim, value=lrr_limit, source=f"--lrr-limit {lrr_limit:g}")
+                  if lim.key == "load_reduction_ratio_max" else lim for lim in limits]
+    return limits
+
+
+def compute_thresholds(data: SweepData, limits: list[Limit]) -> list[Threshold]:
+    out = []
+    for record in data.records():
+        rows = [r for r in data.rows if r["record"] == record]
+        done = [r for r in rows if r["status"] == "done"]
+        excluded = [float(r["amplitude_g"]) for r in rows if r["status"] != "done"]
+        for lim in limits:
+            out.append(threshold(record, [float(r["amplitude_g"]) for r in done],
+                                 [float(r[lim.key]) for r in done], lim, excluded))
+    return out
+
+
+def _write_csv(path: Path, header: list[str], rows: list[list[object]]) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows(rows)
+
+
+def _scenario_lines(data: SweepData) -> list[tuple[str, str]]:
+    sc = data.scenario
+    irr = sc["irregularity"]
+    profile = irr["spectrum"] if irr["spectrum"] not in ("german-low",) else (
+        f"German low interference, {irr['min_wavelength_m']:g}–{irr['max_wavelength_m']:g} m, seed {irr['seed']}")
+    cars = sc["train"]["cars"]
+    return [
+        ("bridge", f"{sc['bridge']['model']}, {sc['bridge']['n_spans']} spans of "
+                   f"{sc['bridge']['elements_per_span'] * sc['track']['element_length_m']:g} m"),
+        ("train", f"{len(cars)} cars ({', '.join(dict.fromkeys(cars))}), {sc['train']['model']}, "
+                  f"{sc['train']['speed_kmh']:g} km/h, start {sc['train']['start']}"),
+        ("irregularity", profile),
+        ("contact", f"{sc['contact']['model']}, {sc['contact']['tread']} tread"),
+        ("time", f"{sc['simulation']['duration_s']:g} s at dt = {sc['simulation']['time_step_s']:g} s"),
+        ("earthquake", f"vertical, start {sc['earthquake']['start_s']}, scaled to each amplitude"),
+        ("damping", f"Rayleigh {sc['damping']['ratio']:g} on {', '.join(sc['damping']['layers'])}"),
+    ]
+
+
+def _histories(data: SweepData, keys: list[str]) -> tuple[list, float]:
+    series, window = [], math.nan
+    with h5py.File(data.path, "r") as f:
+        for key in keys:
+            if key not in f["jobs"]:
+                raise TtbsimError(f"--history-job '{key}' is not a job of the sweep; jobs are named like "
+                                  f"'{next(iter(f['jobs']), 'RECORD_0.1g')}'")
+            g = f["jobs"][key]
+            t = g["time"][()]
+            if len(t) < 3:
+                continue  # the sweep kept no histories for this job
+            channels = {n: g[n][()] for n in ("train/carbody_acceleration", "train/wheel_rail_force",
+                                              "train/load_reduction_ratio") if n in g}
+            series.append((key, t, channels))
+            window = float(g["peaks"].attrs["window_start_s"])
+    return series, window
+
+
+def default_history_jobs(data: SweepData) -> list[str]:
+    """The first record's completed jobs at its lowest, middle and highest amplitude."""
+    records = data.records()
+    if not records:
+        return []
+    done = sorted((float(r["amplitude_g"]), str(r["job"])) for r in data.rows
+                  if r["record"] == records[0] and r["status"] == "done")
+    picks = [done[0], done[len(done) // 2], done[-1]] if done else []
+    return list(dict.fromkeys(k for _, k in picks))
+
+
+def build_report(sweep: Path, out_dir: Path, limits: list[Limit], history_jobs: list[str] | None = None) -> list[Path]:
+    data = read_sweep(sweep)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    thresholds = compute_thresholds(data, limits)
+    records = data.records()
+    colours = record_colours(records)
+    files: list[Path] = []
+    # CSVs
+    peak_cols = [c for c in data.rows[0] if c not in ("job", "record", "amplitude_g", "status", "message")]
+    _write_csv(out_dir / "peaks.csv", ["job", "record", "amplitude_g", "status", *peak_cols, "message"],
+               [[r["job"], r["record"], r["amplitude_g"], r["status"],
+                 *("" if r["status"] != "done" else f"{float(r[c]):.6g}" for c in peak_cols), r["message"]]
+                for r in data.rows])
+    _write_csv(out_dir / "thresholds.csv",
+               ["record", "indicator", "limit", "unit", "source", "kind", "threshold_g", "tested_g", "excluded_g"],
+               [[t.record, t.limit.key, f"{t.limit.value:g}", t.limit.unit, t.limit.source, t.kind,
+                 "" if math.isnan(t.amplitude_g) else f"{t.amplitude_g:.4f}",
+                 " ".join(f"{a:g}" for a in t.tested), " ".join(f"{a:g}" for a in t.excluded)]
+                for t in thresholds])
+    files += [out_dir / "peaks.csv", out_dir / "thresholds.csv"]
+    # figures
+    figures: list[tuple[str, Path]] = []
+    for key, (name, label, scale) in INDICATORS.items():
+        curves = {}
+        for record in records:
+            rows = sorted((r for r in data.rows if r["record"] == record), key=lambda r: float(r["amplitude_g"]))
+            curves[record] = (np.array([float(r["amplitude_g"]) for r in rows]),
+                              np.array([float(r[key]) if r["status"] == "done" else np.nan for r in rows]))
+        lims = [lim for lim in limits if lim.key == key]
+        figures.append((label, peaks_figure(out_dir / name, curves, lims, label, scale, colours,
+                                            f"{label} against amplitude")))
+    jobs = history_jobs if history_jobs is not None else default_history_jobs(data)
+    series, window = _histories(data, jobs)
+    if series:
+        figures.append(("time histories of chosen jobs",
+                        histories_figure(out_dir / "histories.png", series, window)))
+    files += [p for _, p in figures]
+    # text
+    failed = [r for r in data.rows if r["status"] != "done"]
+    missing = json.loads(str(data.attrs.get("missing_records", "[]")))
+    md = _markdown(data, limits, thresholds, figures, failed, missing)
+    (out_dir / "report.md").write_text(md, "utf-8")
+    (out_dir / "report.html").write_text(_html(data, limits, thresholds, figures, failed, missing), "utf-8")
+    files += [out_dir / "report.md", out_dir / "report.html"]
+    return files
+
+
+def _header(data: SweepData) -> list[str]:
+    return [f"ttbsim {__version__} report of `{data.path.name}` (sweep file `{data.attrs.get('sweep', '?')}`, "
+            f"made with ttbsim {data.attrs.get('ttbsim_version', '?')}), {time.strftime('%Y-%m-%d')}"]
+
+
+def _markdown(data, limits, thresholds, figures, failed, missing) -> str:
+    lines = ["# Derailment and comfort thresholds under vertical earthquakes", "", *_header(data), "",
+             "## Scenario", ""]
+    lines += [f"- **{k}**: {v}" for k, v in _scenario_lines(data)]
+    lines += ["", "## Conclusions", ""]
+    for lim in limits:
+        lines.append(f"- {conclusion(lim, [t for t in thresholds if t.limit is lim])}")
+    lines += ["", "## Thresholds", "",
+              "Lowest amplitude at which the peak over the whole train exceeds the limit, interpolated "
+              "linearly between the tested amplitudes.", ""]
+    header = ["record", *[f"{lim.label} > {lim.shown()}" for lim in limits]]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for record in data.records():
+        cells = [t.text() for lim in limits for t in thresholds if t.record == record and t.limit is lim]
+        lines.append("| " + " | ".join([record, *cells]) + " |")
+    lines += ["", "Limits and their sources:", ""]
+    lines += [f"- {lim.label} {lim.shown()}: {lim.source}" for lim in limits]
+    lines += ["", "## Figures", ""]
+    lines += [f"![{label}]({path.name})" for label, path in figures]
+    lines += ["", "## Failed or missing jobs", ""]
+    if failed or missing:
+        lines += [f"- record not on disk, not run: {m}" for m in missing]
+        lines += [f"- `{r['job']}`: {r['status']} — {r['message']}" for r in failed]
+        lines += ["", "These are left out of the thresholds, not counted as zero."]
+    else:
+        lines.append("None: every job of the sweep finished.")
+    return "\n".join(lines) + "\n"
+
+
+def _html(data, limits, thresholds, figures, failed, missing) -> str:
+    e = html.escape
+    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>ttbsim report</title><style>"
+             "body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}"
+             "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:.25em .6em}"
+             "img{max-width:100%}</style></head><body>",
+             "<h1>Derailment and comfort thresholds under vertical earthquakes</h1>",
+             f"<p>{e(_header(data)[0])}</p><h2>Scenario</h2><ul>"]
+    parts += [f"<li><b>{e(k)}</b>: {e(v)}</li>" for k, v in _scenario_lines(data)]
+    parts.append("</ul><h2>Conclusions</h2><ul>")
+    parts += [f"<li>{e(conclusion(lim, [t for t in thresholds if t.limit is lim]))}</li>" for lim in limits]
+    parts.append("</ul><h2>Thresholds</h2><table><tr><th>record</th>")
+    parts += [f"<th>{e(lim.label)} &gt; {e(lim.shown())}</th>" for lim in limits]
+    parts.append("</tr>")
+    for record in data.records():
+        cells = [t.text() for lim in limits for t in thresholds if t.record == record and t.limit is lim]
+        parts.append("<tr><td>" + "</td><td>".join(e(c) for c in [record, *cells]) + "</td></tr>")
+    parts.append("</table><ul>")
+    parts += [f"<li>{e(lim.label)} {e(lim.shown())}: {e(lim.source)}</li>" for lim in limits]
+    parts.append("</ul><h2>Figures</h2>")
+    for label, path in figures:
+        b64 = base64.b64encode(path.read_bytes()).decode()
+        parts.append(f"<figure><img alt='{e(label)}' src='data:image/png;base64,{b64}'>"
+                     f"<figcaption>{e(label)}</figcaption></figure>")
+    parts.append("<h2>Failed or missing jobs</h2><ul>")
+    parts += [f"<li>record not on disk, not run: {e(m)}</li>" for m in missing]
+    parts += [f"<li><code>{e(str(r['job']))}</code>: {e(str(r['status']))} — {e(str(r['message']))}</li>"
+              for r in failed]
+    if not failed and not missing:
+        parts.append("<li>None: every job of the sweep finished.</li>")
+    parts.append("</ul></body></html>")
+    return "\n".join(parts)

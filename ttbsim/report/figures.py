@@ -1,0 +1,64 @@
+"""Report figures (matplotlib, Agg backend: no display needed). Only the report imports this."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ttbsim.report.thresholds import Limit  # noqa: E402
+
+
+def record_colours(records: list[str]) -> dict[str, str]:
+    """One colour per record, the same in every figure (matplotlib's tab10 cycle)."""
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    return {r: cycle[i % len(cycle)] for i, r in enumerate(records)}
+
+
+def peaks_figure(path: Path, curves: dict[str, tuple[np.ndarray, np.ndarray]], limits: list[Limit],
+                 ylabel: str, scale: float, colours: dict[str, str], title: str) -> Path:
+    """Peak indicator against amplitude, one line per record, the limits drawn (paper Fig. 16)."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
+    for record, (amps, values) in curves.items():
+        ok = ~np.isnan(values)
+        ax.plot(amps[ok], values[ok] * scale, "o-", color=colours[record], label=record, ms=4)
+    for lim in limits:
+        ax.axhline(lim.value * scale, color="crimson", ls="--", lw=1.2)
+        ax.annotate(f"limit {lim.shown()}", xy=(0.01, lim.value * scale),
+                    xycoords=("axes fraction", "data"), va="bottom", fontsize=8, color="crimson")
+    ax.set_xlabel("peak ground acceleration of the record, g")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def histories_figure(path: Path, series: list[tuple[str, np.ndarray, dict[str, np.ndarray]]],
+                     window_start_s: float) -> Path:
+    """Car-body acceleration (car 1), wheel–rail force and LRR (wheelset 1) of chosen jobs (Fig. 14)."""
+    fig, axes = plt.subplots(3, 1, figsize=(7.0, 7.2), dpi=120, sharex=True)
+    panels = [("train/carbody_acceleration", 1.0, "car-body acceleration\ncar 1, m/s²"),
+              ("train/wheel_rail_force", 1e-3, "wheel–rail force\nwheelset 1, kN"),
+              ("train/load_reduction_ratio", 1.0, "load reduction ratio\nwheelset 1")]
+    for label, t, channels in series:
+        for ax, (name, scale, _) in zip(axes, panels):
+            if name in channels:
+                ax.plot(t, channels[name][:, 0] * scale, lw=0.7, label=label)
+    for ax, (_, _, ylabel) in zip(axes, panels):
+        ax.set_ylabel(ylabel)
+        ax.axvline(window_start_s, color="grey", lw=0.8, ls=":")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("time, s (dotted: the analysis window opens)")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
