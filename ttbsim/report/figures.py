@@ -30,6 +30,7 @@ def peaks_figure(path: Path, curves: dict[str, tuple[np.ndarray, np.ndarray]], l
         ax.axhline(lim.value * scale, color="crimson", ls="--", lw=1.2)
         ax.annotate(f"limit {lim.shown()}", xy=(0.01, lim.value * scale),
                     xycoords=("axes fraction", "data"), va="bottom", fontsize=8, color="crimson")
+    ax.set_ylim(bottom=0.0)
     ax.set_xlabel("peak ground acceleration of the record, g")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
@@ -57,7 +58,8 @@ def histories_figure(path: Path, series: list[tuple[str, np.ndarray, dict[str, n
         ax.axvline(window_start_s, color="grey", lw=0.8, ls=":")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8, loc="upper right")
-    axes[-1].set_xlabel("time, s (dotted: the analysis window opens)")
+    step_ms = 1e3 * float(np.median(np.diff(series[0][1]))) if series and len(series[0][1]) > 1 else float("nan")
+    axes[-1].set_xlabel(f"time, s (one sample every {step_ms:.3g} ms as stored; dotted: the analysis window opens)")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
