@@ -14,7 +14,7 @@ The resolved scenario dumped to JSON and read back gives the same run.
 from __future__ import annotations
 
 import math
-from typing import Any, Literal, Union
+from typing import Any, ClassVar, Literal, Union
 
 from pydantic import (
     BaseModel,
@@ -43,6 +43,20 @@ def _deep_merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
         else:
             out[key] = value
     return out
+
+
+class _FromPreset(_Component):
+    """A component whose fields default to those of a named parameter set (``preset``)."""
+
+    SETS: ClassVar[dict[str, dict[str, object]]] = {}
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_preset(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        preset = cls.SETS.get(data.get("preset", "CRTS-II-32m"))
+        return _deep_merge(preset, data) if preset is not None else data
 
 
 class Simulation(_Component):
@@ -101,7 +115,8 @@ class Bearing(_Component):
     damping_ns_per_m: NonNegativeFloat
 
 
-class Track(_Component):
+class Track(_FromPreset):
+    SETS = builtin.TRACK_SETS
     preset: Literal["CRTS-II-32m"] = "CRTS-II-32m"
     element_length_m: PositiveFloat
     rail: BeamLayer
@@ -109,16 +124,10 @@ class Track(_Component):
     slab: BeamLayer
     mortar: Mortar
 
-    @model_validator(mode="before")
-    @classmethod
-    def _from_preset(cls, data: Any) -> Any:
-        if not isinstance(data, dict):
-            return data
-        preset = builtin.TRACK_SETS.get(data.get("preset", "CRTS-II-32m"))
-        return _deep_merge(preset, data) if preset is not None else data
 
 
-class Bridge(_Component):
+class Bridge(_FromPreset):
+    SETS = builtin.BRIDGE_SETS
     preset: Literal["CRTS-II-32m"] = "CRTS-II-32m"
     model: Literal["closed-loop", "conventional"] = "closed-loop"
     n_spans: PositiveInt = 9
@@ -126,13 +135,6 @@ class Bridge(_Component):
     girder: BeamLayer
     bearing: Bearing
 
-    @model_validator(mode="before")
-    @classmethod
-    def _from_preset(cls, data: Any) -> Any:
-        if not isinstance(data, dict):
-            return data
-        preset = builtin.BRIDGE_SETS.get(data.get("preset", "CRTS-II-32m"))
-        return _deep_merge(preset, data) if preset is not None else data
 
 
 class Damping(_Component):
