@@ -115,11 +115,8 @@ def prepare(sc: Scenario) -> Prepared:
         raise TtbsimError("simulation.duration_s is shorter than one time step; lengthen it")
     tb = build_track_bridge(sc)
     vehicles = [sc.vehicles[name] for name in sc.train.cars]
-    if sc.train.start == "approach":
-        train = build_train(vehicles, -sc.train.approach_length_m)
-    else:  # the last wheelset exactly at x = 0 (a rounding error below 0 would leave it on the approach)
-        probe = build_train(vehicles, 0.0)
-        train = build_train(vehicles, 0.0 - float(probe.wheelset_x0_m[-1]))
+    train = build_train(vehicles, -sc.train.approach_length_m)
+    if sc.train.start == "on-bridge":  # the last wheelset exactly at x = 0, none on the approach
         train = replace(train, wheelset_x0_m=train.wheelset_x0_m - train.wheelset_x0_m[-1])
     v = sc.speed_m_s
     entry = max(0.0, -float(train.wheelset_x0_m[-1]) / v)
@@ -133,6 +130,10 @@ def prepare(sc: Scenario) -> Prepared:
     window_end = sc.simulation.duration_s
     if not layout.closed:
         exit_s = (layout.length_m - float(train.wheelset_x0_m[0])) / v
+        if exit_s < 0.0:
+            raise TtbsimError(f"the train ({train.length_m:.1f} m) does not fit on the {layout.n_spans}-span "
+                              f"conventional bridge ({layout.length_m:.1f} m) for train.start = \"on-bridge\"; "
+                              "use more spans (bridge.n_spans)")
         if exit_s < window_end:
             window_end = exit_s
             if exit_s <= window:

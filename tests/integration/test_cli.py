@@ -241,3 +241,23 @@ def test_calibrate_spans_on_a_short_train(tmp_path: Path) -> None:
         assert f["loops/1"].attrs["shorter_than_train"]
         assert abs(f["loops/3"].attrs["peak_error"]) < 0.05 < abs(f["loops/1"].attrs["peak_error"])
         assert f["loops/3/span1_midspan_displacement"].shape == f["time"].shape
+
+
+def test_peaks_are_the_extremes_of_the_full_resolution_window(tmp_path: Path) -> None:
+    out = tmp_path / "full.h5"
+    result = invoke("run", "-o", str(out), *SHORT, "--set", "simulation.output_every=1")
+    assert result.exit_code == 0, result.stderr
+    with h5py.File(out) as f:
+        t = f["time"][()]
+        p = f["peaks"]
+        window = (t >= p.attrs["window_start_s"] - 1e-12) & (t <= p.attrs["window_end_s"] + 1e-12)
+        assert 0 < window.sum() < len(t)  # the entry is outside the window
+        force = f["train/wheel_rail_force"][()][window]
+        np.testing.assert_array_equal(p["wheel_rail_force_max"][()], force.max(axis=0))
+        np.testing.assert_array_equal(p["wheel_rail_force_min"][()], force.min(axis=0))
+        np.testing.assert_array_equal(p["load_reduction_ratio_max"][()],
+                                      f["train/load_reduction_ratio"][()][window].max(axis=0))
+        np.testing.assert_array_equal(p["carbody_acceleration_max_abs"][()],
+                                      np.abs(f["train/carbody_acceleration"][()][window]).max(axis=0))
+        np.testing.assert_array_equal(p["midspan_displacement_max_abs"][()],
+                                      np.abs(f["bridge/midspan_displacement"][()][window]).max(axis=0))

@@ -159,3 +159,16 @@ def test_dask_backend_gives_the_loky_results(case: Path, tmp_path: Path) -> None
                                      "--scheduler", cluster.scheduler_address])
         assert result.exit_code == 0, result.stdout + result.stderr
     _assert_same_summary(_summary(loky), _summary(dask))
+
+
+def test_resume_refuses_jobs_of_another_scenario(case: Path, tmp_path: Path) -> None:
+    out = tmp_path / "s.h5"
+    _sweep(case, out, n_jobs=1)
+    result = runner.invoke(app, ["sweep", str(case), "-o", str(out), "--set", "train.speed_kmh=250"])
+    assert result.exit_code == 1
+    assert "holds jobs of another scenario" in " ".join(result.stderr.split())
+
+
+def test_repeated_amplitudes_are_refused(case: Path, tmp_path: Path) -> None:
+    result = runner.invoke(app, ["sweep", str(case), "-o", str(tmp_path / "d.h5"), "--amplitudes", "0.1,0.2,0.1"])
+    assert result.exit_code == 1 and "repeat a value" in result.stderr

@@ -39,7 +39,7 @@ def calibrate_command(
     spans: str = typer.Option("5,7,9,11", "--spans", help="Closed-loop span counts to try."),
     reference_spans: str = typer.Option("auto", "--reference-spans",
                                         help="Spans of the conventional reference, or 'auto'."),
-    tolerance: float = typer.Option(0.01, "--tolerance", min=0.0, help="Allowed relative error of the peaks."),
+    tolerance: float = typer.Option(0.01, "--tolerance", help="Allowed relative error of the peaks (0-1)."),
     jobs: int = typer.Option(2, "-j", "--jobs", min=1, help="Worker processes."),
     output: Optional[Path] = typer.Option(None, "-o", "--output", help="HDF5 file (default: SCENARIO-spans.h5)."),
     set_: list[str] = typer.Option([], "--set", help="Override a field: PATH=VALUE (TOML value), repeatable."),
@@ -49,6 +49,8 @@ def calibrate_command(
 
     from ttbsim.scenario.load import load_scenario
 
+    if not 0.0 < tolerance < 1.0:
+        raise TtbsimError(f"--tolerance {tolerance:g} must lie between 0 and 1 (e.g. 0.01 for 1 %)")
     base = load_scenario(scenario, set_)
     counts = _spans(spans)
     probe = prepare(with_bridge(base, "closed-loop", counts[-1]))

@@ -10,6 +10,7 @@ from typing import Any, TypeVar
 
 import typer
 from rich.console import Console
+from rich.text import Text  # user text is never parsed as rich markup ("[vehicles.X]" must survive)
 
 from ttbsim.errors import TtbsimError
 
@@ -31,10 +32,12 @@ def handle_errors(func: F) -> F:
             try:
                 return func(*args, **kwargs)
             except TtbsimError as exc:
-                err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+                err_console.print(Text("error: ", style="bold red") + Text(str(exc)), highlight=False,
+                                  soft_wrap=True)
                 raise typer.Exit(code=1) from None
             finally:
                 for w in caught:
-                    err_console.print(f"[yellow]warning:[/] {w.message}", highlight=False, soft_wrap=True)
+                    err_console.print(Text("warning: ", style="yellow") + Text(str(w.message)), highlight=False,
+                                      soft_wrap=True)
 
     return wrapper  # type: ignore[return-value]

@@ -18,9 +18,9 @@ from ttbsim.scenario.load import load_scenario
 @handle_errors
 def modes_command(
     scenario: Optional[Path] = typer.Argument(None, help="Scenario TOML file (default: the built-in quickstart)."),
-    n: int = typer.Option(10, "-n", help="How many modes, lowest first."),
+    n: int = typer.Option(10, "-n", min=1, help="How many modes, lowest first."),
     compare_spans: Optional[int] = typer.Option(
-        None, "--compare-spans", help="Also a conventional bridge of this many spans, side by side."),
+        None, "--compare-spans", min=1, help="Also a conventional bridge of this many spans, side by side."),
     set_: list[str] = typer.Option([], "--set", help="Override a field: PATH=VALUE (TOML value), repeatable."),
 ) -> None:
     """Print the lowest natural frequencies of the scenario's track–bridge model."""

@@ -10,6 +10,7 @@ import typer
 from rich import box
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
+from rich.text import Text
 
 from ttbsim.cli.common import console, handle_errors
 from ttbsim.errors import TtbsimError
@@ -74,6 +75,6 @@ def sweep_command(
         for col in ("job", "status", "message"):
             bad.add_column(col)
         for r in failed:
-            bad.add_row(r.key, r.status, r.message)
+            bad.add_row(Text(r.key), Text(r.status), Text(r.message))
         console.print(bad)
         raise typer.Exit(code=1)

@@ -321,7 +321,8 @@ def read_one_column(path: str | os.PathLike, time_step_s: float,
     factor = _unit_factor(name, unit)
     if time_step_s is None:
         raise _error(name, "has one column and no time step",
-                     "give earthquake.record_time_step_s, the sample interval in s")
+                     "give the sample interval in s (earthquake.record_time_step_s in a scenario, "
+                     "--dt for ttbsim record)")
     if not (math.isfinite(time_step_s) and time_step_s > 0):
         raise _error(name, f"was given a time step of {time_step_s} s",
                      "give earthquake.record_time_step_s as a positive number of seconds")

@@ -29,6 +29,8 @@ def sperling_line(amplitude_m_s2: np.ndarray, f_hz: np.ndarray) -> np.ndarray:
 def sperling_index(acceleration_m_s2: np.ndarray, time_step_s: float) -> np.ndarray:
     """Sperling index of each column of ``acceleration_m_s2`` (shape (n,) or (n, k))."""
     acc = np.asarray(acceleration_m_s2, dtype=float)
+    if len(acc) < 2:  # a window shorter than two stored samples has no spectrum
+        return np.full(acc.shape[1:], np.nan) if acc.ndim > 1 else np.nan
     acc2 = acc.reshape(len(acc), -1)
     n = acc2.shape[0]
     spectrum = np.fft.rfft(acc2 - acc2.mean(axis=0), axis=0)

@@ -254,8 +254,11 @@ class CoupledStepper:
         def cols(v: np.ndarray) -> np.ndarray:
             return np.repeat(v[:, None], nb, axis=1)
 
+        # M a = -C v - M iota a_g at t = 0 (the springs balance the weight and the static loads);
+        # the train's mass matrix is diagonal
+        a_v = -train.iota[:, None] * a_g - (train.damping @ v_v / np.diag(train.mass))[:, None]
         return State(cols(u_b), np.zeros((tb.n_dofs, nb)), -tb.iota[:, None] * a_g,
-                     np.zeros((train.n_dofs, nb)), cols(v_v), -train.iota[:, None] * a_g, cols(loads))
+                     np.zeros((train.n_dofs, nb)), cols(v_v), a_v, cols(loads))
 
     # -- one step -------------------------------------------------------------------------------
     def step(self, s: State, n: int) -> State:
@@ -287,7 +290,7 @@ class CoupledStepper:
             force = s.force_n
             u_v = s.u_v
         u_b = u_b0 + self.solver_b.solve(self.rail_load(shape, dofs, force)) if np.any(on) else u_b0
-        if not np.isfinite(u_b.sum()):
+        if not (np.isfinite(u_b.sum()) and np.isfinite(u_v.sum())):
             raise SimulationError(f"the state is not finite at step {n + 1} (t = {t:.4f} s); "
                                   "reduce simulation.time_step_s or check the parameters")
         a_b = c.a0 * (u_b - s.u_b) - c.a2 * s.v_b - c.a3 * s.a_b
@@ -312,6 +315,8 @@ class CoupledStepper:
             jac = self.eye[None, :, :] + k.T[:, :, None] * flex[None, :, :]
             step = np.linalg.solve(jac, (force[:, active] - f).T[:, :, None])[:, :, 0].T
             force[:, active] -= step
+            if not np.isfinite(step).all():
+                break
             active = active[np.max(np.abs(step), axis=0) >= self.tolerance_n]
             if active.size == 0:
                 self.newton_iterations += it

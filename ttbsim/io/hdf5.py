@@ -107,7 +107,3 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
-
-
-def read_peaks(group: h5py.Group) -> dict[str, np.ndarray]:
-    return {name: ds[()] for name, ds in group["peaks"].items()}

@@ -11,7 +11,7 @@ whose motor car gives exactly the paper's static axle load (156.8 kN with g = 9.
 layout gives exactly its DOF counts. Car length 2·(lc + a_o) with a_o = 3.45 m (PARAMETERS.md §1).
 The wheel radius 0.43 m is from [S7] Huo & Dai, Shock and Vibration 2019, 2015465, Table 1.
 
-``tests/unit/test_builtin.py`` checks every number here against the tables.
+``tests/unit/test_scenario.py`` checks every number here against the tables.
 """
 
 from __future__ import annotations

@@ -77,20 +77,35 @@ def _resolve_paths(data: dict[str, Any], base: Path | None) -> None:
             table[key] = str(path if path.is_absolute() else (base / path).resolve())
 
 
+_UNION_TAGS = ("constrained-", "literal[", "tuple[", "function-")
+
+
+def _field_path(loc: tuple) -> str:
+    """Dotted field path of a pydantic error location, without the union-member tags pydantic adds."""
+    parts = [str(x) for x in loc]
+    parts = [x for x in parts if not x.startswith(_UNION_TAGS) and x not in ("float", "int", "str", "bool")]
+    return ".".join(parts)
+
+
 def format_validation_error(exc: ValidationError, source: str) -> str:
     """One sentence per problem: ``SOURCE: train.speed_kmh: Input should be greater than 0``."""
-    parts = []
+    parts, missing = [], {}
     for err in exc.errors():
-        loc = [str(x) for x in err["loc"] if not str(x).startswith("function-")]
-        loc = [x for x in loc if x not in {"float", "literal['train-on-bridge']", "tuple[...]"}]
-        field = ".".join(loc)
+        field = _field_path(err["loc"])
         if err["type"] == "extra_forbidden":
             parts.append(f"{source}: unknown key '{field}' (check the spelling; `ttbsim schema` lists every key)")
+            continue
+        if err["type"] == "missing":
+            parent, _, name = field.rpartition(".")
+            missing.setdefault(parent, []).append(name)
             continue
         msg = err["msg"].removeprefix("Value error, ")
         got = err.get("input")
         shown = "" if isinstance(got, (dict, list)) or got is None else f" (got {got!r})"
         parts.append(f"{source}: {field}: {msg}{shown}" if field else f"{source}: {msg}{shown}")
+    for parent, names in missing.items():
+        parts.append(f"{source}: {parent or 'scenario'} lacks {', '.join(names)}; give every field of a new "
+                     "table (or name a built-in set to start from)")
     return "; ".join(parts)
 
 

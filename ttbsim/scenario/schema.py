@@ -172,7 +172,7 @@ class Irregularity(_Component):
     file: str | None = None
     min_wavelength_m: PositiveFloat = 1.0
     max_wavelength_m: PositiveFloat = 80.0
-    n_frequencies: PositiveInt = 2048
+    n_frequencies: int = Field(2048, ge=16, le=65536)
 
     @model_validator(mode="after")
     def _consistent(self) -> "Irregularity":
@@ -251,7 +251,9 @@ class Scenario(_Component):
         given = data.get("vehicles") or {}
         if not isinstance(given, dict):
             return data
-        cars = (data.get("train") or {}).get("cars", builtin.ICE3_TRAIN)
+        train = data.get("train")
+        cars = train.get("cars", builtin.ICE3_TRAIN) if isinstance(train, dict) else builtin.ICE3_TRAIN
+        cars = cars if isinstance(cars, list) else []  # a wrong type is reported by the field's own check
         names = list(given) + [c for c in cars if isinstance(c, str) and c not in given]
         resolved: dict[str, Any] = {}
         for name in names:

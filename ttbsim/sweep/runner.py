@@ -8,6 +8,7 @@ Results come back to the main process, which alone writes the output (``SweepSto
 
 from __future__ import annotations
 
+import hashlib
 import json
 import tomllib
 import warnings
@@ -18,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from ttbsim.errors import TtbsimError
-from ttbsim.run import Result, TtbsimWarning, batch_signature, run_batch
+from ttbsim.excitation.ground_motion import read_record
+from ttbsim.run import Result, TtbsimWarning, batch_signature, prepare, run_batch
 from ttbsim.scenario.load import load_scenario
 from ttbsim.scenario.schema import Scenario
 from ttbsim.sweep.spec import DECIMATION, RecordRef, SweepSpec, load_sweep_spec, parse_amplitudes, resolve_records
@@ -43,7 +45,7 @@ class SweepPlan:
 
 
 def job_key(label: str, amplitude_g: float) -> str:
-    return f"{label}_{amplitude_g:g}g"
+    return f"{label}_{amplitude_g:.6g}g"
 
 
 def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | None = None,
@@ -78,6 +80,9 @@ def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | N
         names = "; ".join(f"{r.label} (expected at '{r.path}'{': ' + r.hint if r.hint else ''})" for r in missing)
         raise TtbsimError(f"{len(missing)} record(s) not on disk: {names}; get them from the PEER database as "
                           "records/README.md describes, or pass --skip-missing to run the others")
+    keys = [job_key("x", a) for a in amps]
+    if len(set(keys)) != len(keys):
+        raise TtbsimError(f"the amplitudes {', '.join(f'{a:g}' for a in amps)} repeat a value; list each once")
     jobs = []
     for ref in refs:
         if ref in missing:
@@ -139,32 +144,81 @@ class Progress:
     skipped: int = 0
 
 
+def plan_fingerprint(plan: SweepPlan) -> str:
+    """What finished jobs depend on besides their record and amplitude: a resume must match it."""
+    text = batch_signature(plan.base) + "|histories=" + plan.histories
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _check_records(jobs: list[Job]) -> dict[str, str]:
+    """Read every record once, in the main process: job key -> message for the jobs of bad records."""
+    bad: dict[str, str] = {}
+    seen: dict[Path, str | None] = {}
+    for job in jobs:
+        path = job.record.path
+        if path not in seen:
+            try:
+                sc = job.scenario.earthquake
+                read_record(path, fmt=sc.format, unit=sc.unit, time_step_s=sc.record_time_step_s)
+                seen[path] = None
+            except TtbsimError as exc:
+                seen[path] = str(exc)
+        if seen[path] is not None:
+            bad[job.key] = seen[path]  # type: ignore[assignment]
+    return bad
+
+
 def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str = "loky",
               scheduler: str | None = None, batch_size: int = 10,
               on_progress: Callable[[Progress], None] | None = None) -> list[JobRow]:
-    """Run the jobs not yet done, write each as it finishes, assemble the output; returns the summary."""
+    """Run the jobs not yet done, write each as it finishes, assemble the output; returns the summary.
+
+    Checked in this process before any job starts: the plan matches the one the finished jobs were
+    made with, every record reads (a record that does not fails its jobs, the others go on), and the
+    base scenario prepares (its warnings reach the caller). A worker that dies fails its jobs only.
+    """
     import joblib
 
+    store.claim(plan_fingerprint(plan))
     done = store.completed()
     todo = [j for j in plan.jobs if j.key not in done]
     progress = Progress(total=len(plan.jobs), skipped=len(plan.jobs) - len(todo), done=len(plan.jobs) - len(todo))
+    if todo:
+        prepare(todo[0].scenario)
+    for key, message in _check_records(todo).items():
+        store.save_failure(key, message)
+        progress.failed += 1
+    todo = [j for j in todo if store.failure(j.key) is None]
     if on_progress:
         on_progress(progress)
     batches = make_batches(todo, batch_size)
+    pending = {j.key for j in todo}
     if batches:
         payloads = [[(j.key, j.scenario) for j in b] for b in batches]
-        for outcomes in _map(execute_batch, payloads, n_jobs, backend, scheduler, joblib):
-            for key, status, value in outcomes:
-                if status == "done":
-                    store.save(key, value, plan.histories)  # type: ignore[arg-type]
-                    progress.done += 1
-                else:
-                    store.save_failure(key, str(value))
-                    progress.failed += 1
-                if on_progress:
-                    on_progress(progress)
+        try:
+            for outcomes in _map(execute_batch, payloads, n_jobs, backend, scheduler, joblib):
+                for key, status, value in outcomes:
+                    if status == "done":
+                        store.save(key, value, plan.histories)  # type: ignore[arg-type]
+                        progress.done += 1
+                    else:
+                        store.save_failure(key, str(value))
+                        progress.failed += 1
+                    pending.discard(key)
+                    if on_progress:
+                        on_progress(progress)
+        except TtbsimError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a worker killed (out of memory, signal): fail what it held
+            for key in sorted(pending):
+                store.save_failure(key, f"the worker process running it died ({type(exc).__name__}: {exc}); "
+                                        "run the sweep again to retry")
+                progress.failed += 1
+            if on_progress:
+                on_progress(progress)
     attrs = {"sweep": plan.source, "scenario": plan.base.model_dump_json(), "histories": plan.histories,
-             "missing_records": json.dumps([r.label for r in plan.missing])}
+             "missing_records": json.dumps([r.label for r in plan.missing]),
+             "plan_fingerprint": plan_fingerprint(plan)}
     rows = store.assemble([(j.key, j.record.label, j.amplitude_g) for j in plan.jobs], attrs)
     return rows
 
@@ -198,9 +252,3 @@ def _map(func, payloads, n_jobs: int, backend: str, scheduler: str | None, jobli
         return
     yield from joblib.Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered")(
         joblib.delayed(func)(p) for p in payloads)
-
-
-def summary_array(rows: list[JobRow]) -> dict[str, np.ndarray]:
-    """The summary as columns (for tests and notebooks)."""
-    return {"job": np.array([r.key for r in rows]), "status": np.array([r.status for r in rows]),
-            **{c: np.array([r.peaks[c] for r in rows]) for c in (rows[0].peaks if rows else {})}}

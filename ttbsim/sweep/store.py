@@ -106,6 +106,21 @@ class SweepStore:
             os.close(self._lock_fd)
             self._lock_fd = None
 
+    def claim(self, fingerprint: str) -> None:
+        """Refuse to resume jobs made from another base scenario; record the plan for later runs."""
+        plan = self.jobs_dir / "plan.json"
+        previous = json.loads(plan.read_text())["fingerprint"] if plan.is_file() else None
+        if previous is None and self.output.is_file():
+            try:
+                with h5py.File(self.output, "r") as f:
+                    previous = f.attrs.get("plan_fingerprint")
+            except OSError:
+                previous = None
+        if previous is not None and previous != fingerprint:
+            raise TtbsimError(f"'{self.output}' holds jobs of another scenario or --histories setting; give another "
+                              "-o, or delete it (and its .jobs folder) to start afresh")
+        plan.write_text(json.dumps({"fingerprint": fingerprint}))
+
     # -- jobs -----------------------------------------------------------------------------------
     def _job_file(self, key: str) -> Path:
         return self.jobs_dir / f"{key}.h5"
