@@ -39,6 +39,8 @@ from ttbsim.model.vehicle import Train
 def _columns(a: np.ndarray, x: np.ndarray) -> np.ndarray:
     """a @ x one column at a time: a batch column gets the very arithmetic of a single run
     (a matrix-matrix product would sum in another order and break bitwise equality)."""
+    if x.shape[1] == 1:
+        return (a @ x[:, 0])[:, None]
     return np.stack([a @ x[:, j] for j in range(x.shape[1])], axis=1)
 
 
