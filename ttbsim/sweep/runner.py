@@ -185,10 +185,11 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     progress = Progress(total=len(plan.jobs), skipped=len(plan.jobs) - len(todo), done=len(plan.jobs) - len(todo))
     if todo:
         prepare(todo[0].scenario)
-    for key, message in _check_records(todo).items():
+    unreadable = _check_records(todo)
+    for key, message in unreadable.items():
         store.save_failure(key, message)
         progress.failed += 1
-    todo = [j for j in todo if store.failure(j.key) is None]
+    todo = [j for j in todo if j.key not in unreadable]  # earlier failures are retried
     if on_progress:
         on_progress(progress)
     batches = make_batches(todo, batch_size)
