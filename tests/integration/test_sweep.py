@@ -153,7 +153,7 @@ def test_dask_backend_gives_the_loky_results(case: Path, tmp_path: Path) -> None
     loky = tmp_path / "loky.h5"
     _sweep(case, loky, n_jobs=2)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+                      dashboard_address=":0") as cluster:
         dask = tmp_path / "dask.h5"
         result = runner.invoke(app, ["sweep", str(case), "-o", str(dask), "--backend", "dask",
                                      "--scheduler", cluster.scheduler_address])

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import numpy as np
 
 from ttbsim.integrate.recorder import Recorder
 from ttbsim.integrate.stepper import CoupledStepper, State

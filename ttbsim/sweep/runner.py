@@ -8,6 +8,7 @@ Results come back to the main process, which alone writes the output (``SweepSto
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import tomllib
@@ -16,15 +17,14 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.ground_motion import read_record
 from ttbsim.run import Result, TtbsimWarning, batch_signature, prepare, run_batch
 from ttbsim.scenario.load import load_scenario
 from ttbsim.scenario.schema import Scenario
-from ttbsim.sweep.spec import DECIMATION, RecordRef, SweepSpec, load_sweep_spec, parse_amplitudes, resolve_records
-from ttbsim.sweep.store import JobRow, SweepStore
+from ttbsim.sweep.spec import DECIMATION, RecordRef, load_sweep_spec, parse_amplitudes, resolve_records
+from ttbsim.sweep.store import JobRow, SweepStore, trim
 
 
 @dataclass(frozen=True)
@@ -117,8 +117,12 @@ def make_batches(jobs: list[Job], batch_size: int) -> list[list[Job]]:
     return [group[i:i + batch_size] for group in groups.values() for i in range(0, len(group), batch_size)]
 
 
-def execute_batch(batch: list[tuple[str, Scenario]]) -> list[tuple[str, str, Result | str]]:
-    """Run one batch (in a worker); every job comes back as (key, "done", Result) or (key, "failed", msg)."""
+def execute_batch(batch: list[tuple[str, Scenario]], histories: str = "full") -> list[tuple[str, str, Result | str]]:
+    """Run one batch (in a worker); every job comes back as (key, "done", Result) or (key, "failed", msg).
+
+    The results are trimmed to the histories the sweep keeps here, in the worker, so that only what
+    is written travels back to the main process.
+    """
     keys = [k for k, _ in batch]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TtbsimWarning)  # kept in each Result.warnings
@@ -128,12 +132,12 @@ def execute_batch(batch: list[tuple[str, Scenario]]) -> list[tuple[str, str, Res
             if len(batch) == 1:
                 return [(keys[0], "failed", str(exc))]
             # one bad job (e.g. a record that does not read) must not fail its batch: run them one by one
-            return [out for item in batch for out in execute_batch([item])]
+            return [out for item in batch for out in execute_batch([item], histories)]
         except Exception as exc:  # noqa: BLE001 - a bug must not stop the other jobs; it is reported
             if len(batch) == 1:
                 return [(keys[0], "failed", f"{type(exc).__name__}: {exc}")]
-            return [out for item in batch for out in execute_batch([item])]
-    return [(k, "done", r) for k, r in zip(keys, outcomes)]
+            return [out for item in batch for out in execute_batch([item], histories)]
+    return [(k, "done", trim(r, histories)) for k, r in zip(keys, outcomes)]
 
 
 @dataclass
@@ -197,10 +201,11 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     if batches:
         payloads = [[(j.key, j.scenario) for j in b] for b in batches]
         try:
-            for outcomes in _map(execute_batch, payloads, n_jobs, backend, scheduler, joblib):
+            run_one = functools.partial(execute_batch, histories=plan.histories)
+            for outcomes in _map(run_one, payloads, n_jobs, backend, scheduler, joblib):
                 for key, status, value in outcomes:
                     if status == "done":
-                        store.save(key, value, plan.histories)  # type: ignore[arg-type]
+                        store.save(key, value)  # type: ignore[arg-type]
                         progress.done += 1
                     else:
                         store.save_failure(key, str(value))
@@ -231,7 +236,7 @@ def _map(func, payloads, n_jobs: int, backend: str, scheduler: str | None, jobli
         except ImportError:
             raise TtbsimError("--backend dask needs dask.distributed: pip install 'ttbsim[dask]'") from None
         cluster = None if scheduler else LocalCluster(n_workers=n_jobs, threads_per_worker=1, processes=True,
-                                                      host="127.0.0.1", dashboard_address=None)
+                                                      host="127.0.0.1", dashboard_address=":0")
         try:
             client = Client(scheduler or cluster)
         except OSError as exc:

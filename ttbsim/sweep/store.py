@@ -144,9 +144,10 @@ class SweepStore:
         done = {p.name[:-3] for p in self.jobs_dir.glob("*.h5")} if self.jobs_dir.is_dir() else set()
         return done | self._assembled_keys()
 
-    def save(self, key: str, result: Result, histories: str) -> None:
+    def save(self, key: str, result: Result) -> None:
+        """Write a finished job (already trimmed to the sweep's histories, see :func:`trim`)."""
         self._failed_file(key).unlink(missing_ok=True)
-        write_result(self._job_file(key), _trim(result, histories))
+        write_result(self._job_file(key), result)
 
     def save_failure(self, key: str, message: str) -> None:
         path = self._failed_file(key)
@@ -209,7 +210,7 @@ class SweepStore:
         return rows
 
 
-def _trim(result: Result, histories: str) -> Result:
+def trim(result: Result, histories: str) -> Result:
     """The result with the histories the sweep keeps (full, every 10th row, or none)."""
     if histories == "full":
         return result
