@@ -261,3 +261,12 @@ def test_peaks_are_the_extremes_of_the_full_resolution_window(tmp_path: Path) ->
                                       np.abs(f["train/carbody_acceleration"][()][window]).max(axis=0))
         np.testing.assert_array_equal(p["midspan_displacement_max_abs"][()],
                                       np.abs(f["bridge/midspan_displacement"][()][window]).max(axis=0))
+
+
+def test_calibrate_spans_bad_options_are_one_sentence(tmp_path: Path) -> None:
+    case = tmp_path / "c.toml"
+    case.write_text("[simulation]\nduration_s = 8.0\n")
+    assert_one_sentence_error(invoke("calibrate-spans", str(case), "--spans", "5,x"), "--spans '5,x'")
+    assert_one_sentence_error(invoke("calibrate-spans", str(case), "--tolerance", "0"), "--tolerance 0")
+    assert_one_sentence_error(invoke("calibrate-spans", str(case), "--reference-spans", "3"),
+                              "--reference-spans 3 is too short")

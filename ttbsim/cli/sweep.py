@@ -52,7 +52,7 @@ def sweep_command(
         task = bar.add_task("jobs", total=len(plan.jobs), state="")
 
         def show(p: SweepProgress) -> None:
-            running = min(jobs, p.total - p.done - p.failed)
+            running = min(jobs * batch_size, p.total - p.done - p.failed)  # a worker runs a batch
             bar.update(task, completed=p.done + p.failed,
                        state=f"running {running}, failed {p.failed}, resumed {p.skipped}")
 
