@@ -23,7 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from ttbsim.model.elements import beam_consistent_mass, beam_stiffness, hermite_shape, hermite_shape_derivative
+from ttbsim.model.elements import (
+    beam_consistent_mass,
+    beam_stiffness,
+    hermite_shape,
+    hermite_shape_derivative,
+    spring,
+)
 from ttbsim.scenario.schema import BeamLayer, Scenario
 
 DOFS_PER_STATION = 6
@@ -148,13 +154,14 @@ class _Assembler:
         self.cols: dict[str, list[np.ndarray]] = {"M": [], "C": [], "K": []}
         self.vals: dict[str, list[np.ndarray]] = {"M": [], "C": [], "K": []}
 
-    def add(self, which: str, dofs: np.ndarray, block: np.ndarray) -> None:
-        """Add ``block`` (b, b) at each row of ``dofs`` (n_el, b)."""
+    def add(self, which: str, dofs: np.ndarray, block: np.ndarray, scale: np.ndarray | float = 1.0) -> None:
+        """Add ``scale[e] * block`` (b, b) at each row e of ``dofs`` (n_el, b)."""
         dofs = np.atleast_2d(dofs)
-        b = dofs.shape[1]
+        n_el, b = dofs.shape
         self.rows[which].append(np.repeat(dofs, b, axis=1).ravel())
         self.cols[which].append(np.tile(dofs, (1, b)).ravel())
-        self.vals[which].append(np.broadcast_to(block.ravel(), (dofs.shape[0], b * b)).ravel())
+        scale = np.broadcast_to(np.asarray(scale, dtype=float), (n_el,))
+        self.vals[which].append((scale[:, None] * block.ravel()[None, :]).ravel())
 
     def add_diagonal(self, which: str, dofs: np.ndarray, values: np.ndarray) -> None:
         dofs = np.asarray(dofs).ravel()
@@ -162,13 +169,10 @@ class _Assembler:
         self.cols[which].append(dofs)
         self.vals[which].append(np.broadcast_to(values, dofs.shape).astype(float))
 
-    def add_link(self, which: str, dof_a: np.ndarray, dof_b: np.ndarray, values: np.ndarray) -> None:
-        """A spring/damper of value(s) ``values`` between DOF pairs a-b."""
-        a, b = np.asarray(dof_a).ravel(), np.asarray(dof_b).ravel()
-        v = np.broadcast_to(values, a.shape).astype(float)
-        self.rows[which] += [a, b, a, b]
-        self.cols[which] += [a, b, b, a]
-        self.vals[which] += [v, v, -v, -v]
+    def add_link(self, which: str, dof_a: np.ndarray, dof_b: np.ndarray, values: np.ndarray | float) -> None:
+        """A spring (or damper) of value(s) ``values`` between each DOF pair a-b."""
+        pairs = np.stack([np.asarray(dof_a).ravel(), np.asarray(dof_b).ravel()], axis=1)
+        self.add(which, pairs, spring(1.0), values)
 
     def matrix(self, which: str) -> sp.csr_array:
         if not self.rows[which]:

@@ -27,6 +27,7 @@ from ttbsim import __version__
 from ttbsim.errors import TtbsimError
 from ttbsim.io.hdf5 import write_result
 from ttbsim.run import Result
+from ttbsim.sweep.spec import DECIMATION
 
 #: Summary columns from a job's peaks: name -> (peak dataset, reduction, column index or None, unit).
 SUMMARY_PEAKS: dict[str, tuple[str, str, int | None, str]] = {
@@ -214,8 +215,6 @@ def trim(result: Result, histories: str) -> Result:
     """The result with the histories the sweep keeps (full, every 10th row, or none)."""
     if histories == "full":
         return result
-    from ttbsim.sweep.spec import DECIMATION
-
     step = DECIMATION if histories == "decimated" else len(result.time_s) + 1
     return Result(result.scenario, result.dofs, result.time_s[::step],
                   {k: v[::step] for k, v in result.histories.items()}, result.peaks, result.wall_time_s,
