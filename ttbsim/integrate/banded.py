@@ -55,6 +55,21 @@ class BandedCholesky:
         self._factor = factor
         self.n = n
 
+    def factor_rows_and_columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The factor A = U^T U in the permuted ordering, by rows and by columns of U.
+
+        rows[j, k] = U[j, j + k] and cols[j, k] = U[j - k, j] for k = 0..u (zero outside the
+        matrix), diag = U[j, j]: the forward and back substitutions in axpy form read them
+        contiguously (ttbsim.integrate.kernel.band_solve scales them by 1 / diag).
+        """
+        u, n, ab = self.bandwidth, self.n, self._factor
+        rows = np.zeros((n, u + 1))
+        cols = np.zeros((n, u + 1))
+        for k in range(u + 1):
+            rows[: n - k, k] = ab[u - k, k:]
+            cols[k:, k] = ab[u - k, k:]
+        return rows, cols, ab[u].copy()
+
     def solve(self, b: np.ndarray) -> np.ndarray:
         x, info = lapack.dpbtrs(self._factor, b[self.perm], lower=0)
         if info != 0:  # pragma: no cover - LAPACK argument error

@@ -45,17 +45,25 @@ class Recorder:
     def record(self, step: int, ground: np.ndarray, carbody: np.ndarray | None, force: np.ndarray,
                mid_u: np.ndarray, mid_a: np.ndarray) -> None:
         """Channels of one step: ground (B,), the others (width, B) as the stepper holds them."""
-        i = self._fill
-        b = self.buffers
-        b["ground/acceleration"][i] = ground
-        b["train/wheel_rail_force"][i] = force.T
-        b["bridge/midspan_displacement"][i] = mid_u.T
-        b["bridge/midspan_acceleration"][i] = mid_a.T
+        self.record_chunk(ground[None], None if carbody is None else carbody.T[None], force.T[None],
+                          mid_u.T[None], mid_a.T[None])
+
+    def record_chunk(self, ground: np.ndarray, carbody: np.ndarray | None, force: np.ndarray,
+                     mid_u: np.ndarray, mid_a: np.ndarray) -> None:
+        """Channels of consecutive steps: ground (k, B), the others (k, B, width)."""
+        channels = {"ground/acceleration": ground, "train/wheel_rail_force": force,
+                    "bridge/midspan_displacement": mid_u, "bridge/midspan_acceleration": mid_a}
         if carbody is not None:
-            b["train/carbody_acceleration"][i] = carbody.T
-        self._fill += 1
-        if self._fill == CHUNK_STEPS:
-            self._flush()
+            channels["train/carbody_acceleration"] = carbody
+        done, k = 0, len(ground)
+        while done < k:
+            m = min(CHUNK_STEPS - self._fill, k - done)
+            for name, values in channels.items():
+                self.buffers[name][self._fill:self._fill + m] = values[done:done + m]
+            self._fill += m
+            done += m
+            if self._fill == CHUNK_STEPS:
+                self._flush()
 
     def _flush(self) -> None:
         n, first = self._fill, self._chunk_start

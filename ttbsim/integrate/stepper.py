@@ -36,6 +36,25 @@ from ttbsim.model.track_bridge import RAIL, TrackBridge, dof
 from ttbsim.model.vehicle import Train
 
 
+CHUNK_STEPS = 1024  # steps per call of the compiled loop (ttbsim.integrate.compiled)
+
+
+def state_not_finite(step: int, t: float) -> SimulationError:
+    return SimulationError(f"the state is not finite at step {step} (t = {t:.4f} s); "
+                           "reduce simulation.time_step_s or check the parameters")
+
+
+def force_not_finite(step: int, t: float) -> SimulationError:
+    return SimulationError(f"the contact forces are not finite at step {step} (t = {t:.4f} s); "
+                           "reduce simulation.time_step_s")
+
+
+def not_converged(step: int, t: float, max_iterations: int) -> SimulationError:
+    return SimulationError(
+        f"the wheel–rail contact did not converge in {max_iterations} Newton iterations at step "
+        f"{step} (t = {t:.4f} s); raise contact.max_iterations or reduce simulation.time_step_s")
+
+
 def _columns(a: np.ndarray, x: np.ndarray) -> np.ndarray:
     """a @ x one column at a time: a batch column gets the very arithmetic of a single run
     (a matrix-matrix product would sum in another order and break bitwise equality)."""
@@ -111,13 +130,18 @@ class RailCompliance:
             self.owner[sl] = pos
         self.computed += len(positions)
 
-    def block(self, positions: np.ndarray, step: int) -> np.ndarray:
-        """G[p_ja, p_kb] for rail positions ``positions`` (m, 4): shape (m, 4, m, 4)."""
+    def ensure(self, positions: np.ndarray, step: int) -> np.ndarray:
+        """Make the columns of rail positions ``positions`` (any shape) present; their slots."""
         slots = self.slot_of[positions]
         if np.any(slots < 0):
             self._make_room(positions, step)
             slots = self.slot_of[positions]
         self.last_used[slots] = step
+        return slots
+
+    def block(self, positions: np.ndarray, step: int) -> np.ndarray:
+        """G[p_ja, p_kb] for rail positions ``positions`` (m, 4): shape (m, 4, m, 4)."""
+        slots = self.ensure(positions, step)
         return self.columns[positions[:, :, None, None], slots[None, None, :, :]]
 
     def _make_room(self, positions: np.ndarray, step: int) -> None:
@@ -160,7 +184,8 @@ class CoupledStepper:
 
     def __init__(self, tb: TrackBridge, train: Train, contact: AxleContact | None, profile: Profile,
                  ground_m_s2: np.ndarray, speed_m_s: float, coeffs: NewmarkCoefficients,
-                 tolerance_n: float = 1e-3, max_iterations: int = 50) -> None:
+                 tolerance_n: float = 1e-3, max_iterations: int = 50,
+                 compliance_memory_bytes: float = 512e6) -> None:
         self.tb, self.train, self.contact, self.profile = tb, train, contact, profile
         ground = np.asarray(ground_m_s2, dtype=float)
         self.ground = ground[:, None] if ground.ndim == 1 else ground  # (n_steps + 1, B): one column a job
@@ -179,8 +204,12 @@ class CoupledStepper:
             [2 * stations[:, 0], 2 * stations[:, 0] + 1, 2 * stations[:, 1], 2 * stations[:, 1] + 1], axis=1)
         rail_dofs = np.stack([dof(np.arange(tb.layout.n_stations), RAIL),
                               dof(np.arange(tb.layout.n_stations), RAIL, True)], axis=1).ravel()
-        footprint = int(np.ceil((train.wheelset_x0_m[0] - train.wheelset_x0_m[-1]) / tb.layout.element_length_m))
-        self.compliance = RailCompliance(self.solver_b, rail_dofs, capacity=2 * (footprint + 8) + 16)
+        # rail elements under the train, plus those it reaches in one chunk of the compiled loop
+        le = tb.layout.element_length_m
+        footprint = int(np.ceil((train.wheelset_x0_m[0] - train.wheelset_x0_m[-1]) / le))
+        footprint += int(np.ceil(abs(speed_m_s) * coeffs.dt * CHUNK_STEPS / le))
+        self.compliance = RailCompliance(self.solver_b, rail_dofs, capacity=2 * (footprint + 8) + 16,
+                                         memory_bytes=compliance_memory_bytes)
         self.newton_iterations = 0
         self.max_newton_iterations = 0
         if self.sprung:
@@ -293,8 +322,7 @@ class CoupledStepper:
             u_v = s.u_v
         u_b = u_b0 + self.solver_b.solve(self.rail_load(shape, dofs, force)) if np.any(on) else u_b0
         if not (np.isfinite(u_b.sum()) and np.isfinite(u_v.sum())):
-            raise SimulationError(f"the state is not finite at step {n + 1} (t = {t:.4f} s); "
-                                  "reduce simulation.time_step_s or check the parameters")
+            raise state_not_finite(n + 1, t)
         a_b = c.a0 * (u_b - s.u_b) - c.a2 * s.v_b - c.a3 * s.a_b
         v_b = s.v_b + c.dt * ((1.0 - c.gamma) * s.a_b + c.gamma * a_b)
         if self.sprung:
@@ -325,8 +353,5 @@ class CoupledStepper:
                 self.max_newton_iterations = max(self.max_newton_iterations, it)
                 return force
         if not np.all(np.isfinite(force)):
-            raise SimulationError(f"the contact forces are not finite at step {n + 1} (t = {t:.4f} s); "
-                                  "reduce simulation.time_step_s")
-        raise SimulationError(
-            f"the wheel–rail contact did not converge in {self.max_iterations} Newton iterations at step "
-            f"{n + 1} (t = {t:.4f} s); raise contact.max_iterations or reduce simulation.time_step_s")
+            raise force_not_finite(n + 1, t)
+        raise not_converged(n + 1, t, self.max_iterations)

@@ -1,0 +1,114 @@
+"""The compiled time loop against the numpy reference stepper (issue 6: results must not change).
+
+Both engines integrate the same equations from the same static state; they differ by rounding
+(the kernel sums CSR rows in the permuted order and multiplies by 1/U[j, j] where LAPACK divides).
+State-like channels — wheel–rail forces, load reduction ratios, displacements — are held to 1e-9
+of their peak. Accelerations get 1e-7: the average-acceleration rule has no numerical damping, so
+rounding differences of 1e-16 excite the stiff rail–fastener modes (omega dt >> 1) and stay; their
+accelerations scale with omega^2 and after a few thousand steps differ by ~1e-9 of the peak
+(measured 4e-9 after 3000 steps), while their displacements stay at ~1e-11.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ttbsim.errors import SimulationError
+from ttbsim.integrate.driver import simulate
+from ttbsim.integrate.recorder import Recorder
+from ttbsim.integrate.stepper import CoupledStepper, NewmarkCoefficients
+from ttbsim.run import prepare
+from ttbsim.scenario.load import scenario_from_dict
+
+STATE_TOLERANCE = 1e-9
+ACCELERATION_TOLERANCE = 1e-7
+
+
+def integrate(sc, engine: str, scale: tuple[float, ...] = (1.0,), compliance_memory_bytes: float = 512e6):
+    p = prepare(sc)
+    ground = np.stack([p.ground_m_s2 * s for s in scale], axis=1)
+    stepper = CoupledStepper(p.track_bridge, p.train, p.contact, p.profile, ground, sc.speed_m_s,
+                             NewmarkCoefficients(sc.simulation.time_step_s, 0.5, 0.25),
+                             max_iterations=sc.contact.max_iterations,
+                             compliance_memory_bytes=compliance_memory_bytes)
+    recorder = Recorder(p.n_steps, 1, (0, p.n_steps), p.train.n_cars if p.contact else None, p.train.n_wheelsets,
+                        p.track_bridge.layout.n_spans, p.train.static_axle_load_n, batch_size=len(scale))
+    state = simulate(stepper, recorder, p.n_steps, engine=engine)
+    return recorder.finish(), state, stepper
+
+
+def scenario(**overrides):
+    base = {"simulation": {"duration_s": 0.25, "time_step_s": 1e-4, "discard_initial_s": 0.0,
+                           "settle_after_entry_s": 0.0},
+            "train": {"start": "on-bridge", "cars": ["ICE3-motor", "ICE3-trailer", "ICE3-motor"]},
+            "bridge": {"model": "closed-loop", "n_spans": 9},
+            "earthquake": {"record": "synthetic", "amplitude_g": 0.4, "start_s": 0.0}}
+    for key, value in overrides.items():
+        base.setdefault(key, {}).update(value)
+    return scenario_from_dict(base)
+
+
+def assert_same_run(compiled, reference) -> None:
+    checked = 0
+    for (hc, pc), (hr, pr) in zip(compiled, reference):
+        for name, ref in hr.items():
+            tol = ACCELERATION_TOLERANCE if "acceleration" in name and name != "ground/acceleration" else STATE_TOLERANCE
+            scale = max(float(np.max(np.abs(ref))), 1e-30)
+            assert np.max(np.abs(hc[name] - ref)) <= tol * scale, name
+            checked += 1
+        for name, ref in pr.items():
+            tol = ACCELERATION_TOLERANCE if "acceleration" in name else STATE_TOLERANCE
+            np.testing.assert_allclose(pc[name], ref, rtol=tol, atol=tol * float(np.max(np.abs(ref))), err_msg=name)
+    assert checked > 0
+
+
+@pytest.mark.parametrize("overrides", [
+    {},  # 9-span ring, nonlinear Hertz, German irregularity, synthetic earthquake
+    {"contact": {"model": "hertz-linearized", "separation": True}},
+    # one car entering a conventional bridge, the rail compliance kept for the train's stretch only
+    {"bridge": {"model": "conventional", "n_spans": 4}, "train": {"start": "approach", "approach_length_m": 5.0,
+                                                                 "cars": ["ICE3-motor"]},
+     "simulation": {"duration_s": 1.0}},
+], ids=["ring-hertz", "ring-linearized", "conventional-entry-lru"])
+def test_compiled_loop_reproduces_the_reference(overrides) -> None:
+    sc = scenario(**overrides)
+    memory = 0.0 if sc.bridge.model == "conventional" else 512e6
+    compiled, state_c, st_c = integrate(sc, "compiled", compliance_memory_bytes=memory)
+    reference, state_r, st_r = integrate(sc, "reference", compliance_memory_bytes=memory)
+    if memory == 0.0:  # the cache did evict: it computed more columns than it holds
+        assert st_c.compliance.capacity < st_c.compliance.computed
+    assert_same_run(compiled, reference)
+    # the final state handed back is the reference's, in the original DOF ordering
+    np.testing.assert_allclose(state_c.u_b, state_r.u_b, rtol=0, atol=STATE_TOLERANCE * np.abs(state_r.u_b).max())
+    np.testing.assert_allclose(state_c.force_n, state_r.force_n, rtol=STATE_TOLERANCE)
+    assert st_c.newton_iterations == st_r.newton_iterations > 0
+
+
+def test_compiled_moving_forces_reproduce_the_reference() -> None:
+    sc = scenario(train={"model": "moving-force"})
+    compiled, _, _ = integrate(sc, "compiled")
+    reference, _, _ = integrate(sc, "reference")
+    assert "train/carbody_acceleration" not in compiled[0][0]
+    assert_same_run(compiled, reference)
+
+
+def test_batch_columns_are_bitwise_the_single_runs() -> None:
+    """Columns innermost, no reduction across them: a batch column is the run alone, to the bit."""
+    sc = scenario(simulation={"duration_s": 0.12})
+    batch, _, _ = integrate(sc, "compiled", (0.5, 1.0, 1.5))
+    for j, s in enumerate((0.5, 1.0, 1.5)):
+        (alone,), _, _ = integrate(sc, "compiled", (s,))
+        for name, values in alone[0].items():
+            assert np.array_equal(batch[j][0][name], values), (name, s)
+
+
+def test_compiled_loop_names_the_failing_step_as_the_reference_does() -> None:
+    sc = scenario(contact={"max_iterations": 1}, simulation={"duration_s": 0.01})
+    messages = []
+    for engine in ("compiled", "reference"):
+        with pytest.raises(SimulationError) as err:
+            integrate(sc, engine)
+        messages.append(str(err.value))
+    assert messages[0] == messages[1]
+    assert "did not converge in 1 Newton iterations at step 1 " in messages[0]

@@ -1,0 +1,118 @@
+"""The compiled time loop: :func:`ttbsim.integrate.kernel.advance` fed a chunk at a time.
+
+:class:`CompiledLoop` takes a :class:`~ttbsim.integrate.stepper.CoupledStepper` (its matrices,
+factor, contact law and rail-compliance cache) and its initial state, moves the track–bridge into
+the solver's ordering, and per chunk computes in numpy what depends only on time — wheel positions,
+shape functions, irregularity, the rail-compliance slots — before the kernel integrates the chunk.
+Positions and times are computed with the very expressions of ``CoupledStepper.contact_geometry``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from ttbsim.integrate import kernel
+from ttbsim.integrate.stepper import (CoupledStepper, State, force_not_finite, not_converged,
+                                      state_not_finite)
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """Recorded channels of the steps n0 + 1 .. n0 + k: (k, B) ground and (k, B, width) others."""
+
+    ground: np.ndarray
+    carbody: np.ndarray | None
+    force: np.ndarray
+    mid_u: np.ndarray
+    mid_a: np.ndarray
+
+
+class CompiledLoop:
+    def __init__(self, stepper: CoupledStepper, state: State) -> None:
+        self.stepper = st = stepper
+        tb, train, c = st.tb, st.train, st.c
+        solver = st.solver_b
+        perm, self.inv = solver.perm, solver.inverse_perm
+        n = tb.n_dofs
+        mc = sp.csr_array(st.mc_b)[perm][:, np.concatenate([perm, n + perm])]
+        mc = sp.csr_array(mc)
+        mc.sort_indices()
+        rows, cols, diag = solver.factor_rows_and_columns()
+        self.coef = np.array([c.dt, c.gamma, c.a0, c.a2, c.a3, c.a1, c.a4, c.a5])
+        self.tb_args = (mc.indptr.astype(np.int64), mc.indices.astype(np.int64), mc.data,
+                        np.ascontiguousarray(st.m_iota_b[perm]), rows / diag[:, None], cols / diag[:, None],
+                        1.0 / diag)
+        n_w = train.n_wheelsets
+        if st.sprung:
+            w = train.wheelset_dofs
+            self.train_args = (True, np.ascontiguousarray(st.mc_v.T), np.ascontiguousarray(st.kinv_v.T),
+                               np.ascontiguousarray(st.kinv_v_w.T), np.ascontiguousarray(st.u_vs[w]),
+                               st.static_load_v.copy(), st.m_iota_v.copy(), np.ascontiguousarray(st.h),
+                               np.asarray(w, dtype=np.int64))
+            ct = st.contact
+            model = kernel.HERTZ if ct.model == "hertz" else kernel.LINEARIZED
+            self.law_args = (model, bool(ct.separation), np.asarray(ct.g_coeff, dtype=float),
+                             np.asarray(ct.stiffness_n_per_m, dtype=float), float(st.tolerance_n),
+                             int(st.max_iterations))
+            body = np.asarray(train.carbody_dofs, dtype=np.int64)
+        else:  # moving forces: no train state, no contact law
+            z1, z2 = np.zeros(1), np.zeros((1, 1))
+            self.train_args = (False, z2, z2, np.zeros((n_w, 1)), np.zeros(n_w), z1, z1,
+                               np.zeros((n_w, n_w)), np.zeros(n_w, dtype=np.int64))
+            self.law_args = (kernel.HERTZ, False, np.ones(n_w), np.ones(n_w), 1.0, 1)
+            body = np.zeros(0, dtype=np.int64)
+        self.body = body
+        self.mid = np.ascontiguousarray(self.inv[tb.midspan_dofs()], dtype=np.int64)
+        self.dofs_perm = self.inv[st.element_dofs]
+        self.state = (np.ascontiguousarray(state.u_b[perm]), np.ascontiguousarray(state.v_b[perm]),
+                      np.ascontiguousarray(state.a_b[perm]), np.ascontiguousarray(state.u_v),
+                      np.ascontiguousarray(state.v_v), np.ascontiguousarray(state.a_v),
+                      np.ascontiguousarray(state.force_n))
+        self.stats = np.zeros(4, dtype=np.int64)
+
+    def geometry(self, n0: int, k: int) -> tuple:
+        st = self.stepper
+        t = (np.arange(n0, n0 + k) + 1) * st.c.dt
+        x = st.train.wheelset_x0_m[None, :] + st.speed * t[:, None]
+        element, xi, on = st.tb.layout.locate(x)
+        shape = np.ascontiguousarray(st.tb.shape(xi) * on[:, :, None])
+        pos = st.element_rail_pos[element]
+        slots = np.zeros(pos.shape, dtype=np.int64)
+        if np.any(on):
+            slots[on] = st.compliance.ensure(pos[on], n0)
+        r = np.ascontiguousarray(st.profile(x))
+        local = np.ascontiguousarray(st.tb.local_flexibility(xi) * on)
+        return (shape, self.dofs_perm[element], slots, pos, on, r, local, st.compliance.columns)
+
+    def advance(self, n0: int, k: int) -> Chunk:
+        """Integrate the steps n0 + 1 .. n0 + k; raises SimulationError naming the failing step."""
+        st = self.stepper
+        nb = st.batch_size
+        ground = np.ascontiguousarray(st.ground[n0 + 1:n0 + k + 1])
+        n_w = st.train.n_wheelsets
+        n_mid = len(self.mid)
+        record = (self.mid, self.body, np.empty((k, nb, n_w)), np.empty((k, nb, len(self.body))),
+                  np.empty((k, nb, n_mid)), np.empty((k, nb, n_mid)))
+        self.stats[:] = 0
+        kernel.advance(n0, k, self.coef, self.tb_args, self.train_args, self.law_args, self.geometry(n0, k),
+                       ground, self.state, record, self.stats)
+        status, failing = int(self.stats[0]), int(self.stats[1])
+        st.newton_iterations += int(self.stats[2])
+        st.max_newton_iterations = max(st.max_newton_iterations, int(self.stats[3]))
+        if status != kernel.OK:
+            t = failing * st.c.dt
+            if status == kernel.STATE_NOT_FINITE:
+                raise state_not_finite(failing, t)
+            if status == kernel.FORCE_NOT_FINITE:
+                raise force_not_finite(failing, t)
+            raise not_converged(failing, t, st.max_iterations)
+        _, _, force, body, mid_u, mid_a = record
+        return Chunk(ground, body if st.sprung else None, force, mid_u, mid_a)
+
+    def current_state(self) -> State:
+        u_b, v_b, a_b, u_v, v_v, a_v, force = self.state
+        inv = self.inv
+        return State(u_b[inv], v_b[inv], a_b[inv], u_v.copy(), v_v.copy(), a_v.copy(), force.copy())
