@@ -1,13 +1,18 @@
-"""Benchmarks that print numbers: one JSON line per case (case, dofs, steps, wall_s, steps_per_s).
+"""Benchmarks that print numbers: one JSON line per case.
 
-    python scripts/bench.py                 # 9-span closed loop vs 115-span conventional, same steps
-    python scripts/bench.py --steps 20000
-    python scripts/bench.py --elcentro      # also the paper's 45-s El Centro case at dt = 1e-4 (minutes)
+    python scripts/bench.py                    # per-step cost: 9-span loop (both engines), 115-span bridge
+    python scripts/bench.py --elcentro         # issue 6 figure 1: one 45-s El Centro 0.4 g run, one core
+    python scripts/bench.py --batch            # figure 2: ten amplitudes integrated together vs one run
+    python scripts/bench.py --sweep            # figure 3: the paper sweep, 2 workers (tens of minutes)
+    python scripts/bench.py --conventional-45  # figure 4: 45-s run of the 115-span bridge, peak memory
+    python scripts/bench.py --all              # all of them
 
 Every case: 8-car ICE-3 at 300 km/h, nonlinear Hertz contact, German low-interference irregularity,
-dt = 1e-4 s, one core (BLAS threads pinned to 1 before numpy loads). The per-step cases start with
-the train on the bridge so both models carry the whole train over the measured steps; wall_s counts
-the time loop only, setup_s the assembly, factorisation and rail-compliance columns.
+dt = 1e-4 s, one core per run (BLAS threads pinned to 1 before numpy loads). The per-step cases start
+with the train on the bridge so both models carry the whole train over the measured steps; wall_s
+counts the time loop only (after a short warm-up that loads the compiled kernel), setup_s the
+assembly, factorisation and rail-compliance columns. The ratio of cost per step, 115 spans / 9 spans,
+is figure 4's first half. Records come from ../shared/records (``--records``).
 """
 
 from __future__ import annotations
@@ -21,19 +26,26 @@ import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import resource  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+
+import h5py  # noqa: E402
+import numba  # noqa: E402
 
 from ttbsim.integrate.driver import simulate  # noqa: E402
 from ttbsim.integrate.recorder import Recorder  # noqa: E402
 from ttbsim.integrate.stepper import CoupledStepper, NewmarkCoefficients  # noqa: E402
-from ttbsim.run import prepare, run  # noqa: E402
+from ttbsim.run import prepare, run, run_batch  # noqa: E402
 from ttbsim.scenario.load import load_scenario, scenario_from_dict  # noqa: E402
+from ttbsim.scenario.schema import Scenario  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def per_step_case(name: str, bridge_model: str, n_spans: int, steps: int) -> dict[str, object]:
+def per_step_case(name: str, bridge_model: str, n_spans: int, steps: int, engine: str = "compiled") -> dict[str, object]:
     dt = 1e-4
     sc = scenario_from_dict({
         "simulation": {"duration_s": steps * dt, "time_step_s": dt, "discard_initial_s": 0.0,
@@ -44,44 +56,114 @@ def per_step_case(name: str, bridge_model: str, n_spans: int, steps: int) -> dic
     t0 = time.perf_counter()
     p = prepare(sc)
     c = NewmarkCoefficients(dt, 0.5, 0.25)
-    stepper = CoupledStepper(p.track_bridge, p.train, p.contact, p.profile, p.ground_m_s2, sc.speed_m_s, c)
-    recorder = Recorder(p.n_steps, sc.simulation.output_every, (0, p.n_steps), p.train.n_cars, p.train.n_wheelsets,
-                        p.track_bridge.layout.n_spans, p.train.static_axle_load_n)
+
+    def loop(n_steps: int) -> tuple[CoupledStepper, float]:
+        stepper = CoupledStepper(p.track_bridge, p.train, p.contact, p.profile, p.ground_m_s2, sc.speed_m_s, c)
+        recorder = Recorder(n_steps, sc.simulation.output_every, (0, n_steps), p.train.n_cars, p.train.n_wheelsets,
+                            p.track_bridge.layout.n_spans, p.train.static_axle_load_n)
+        t1 = time.perf_counter()
+        simulate(stepper, recorder, n_steps, engine=engine)
+        return stepper, time.perf_counter() - t1
+
+    loop(20)  # warm-up: loads (or compiles) the kernel
     setup = time.perf_counter() - t0
-    t1 = time.perf_counter()
-    simulate(stepper, recorder, p.n_steps)
-    wall = time.perf_counter() - t1
-    return {"case": name, "dofs": p.dofs, "steps": p.n_steps, "wall_s": round(wall, 3),
+    stepper, wall = loop(p.n_steps)
+    return {"case": name, "engine": engine, "dofs": p.dofs, "steps": p.n_steps, "wall_s": round(wall, 3),
             "steps_per_s": round(p.n_steps / wall, 1), "setup_s": round(setup, 3),
             "half_bandwidth": stepper.solver_b.bandwidth}
 
 
+def elcentro(record: Path, extra: list[str]) -> Scenario:
+    return load_scenario(ROOT / "configs" / "elcentro-9.toml", [f"earthquake.record={json.dumps(str(record))}", *extra])
+
+
 def elcentro_case(record: Path) -> dict[str, object]:
-    sc = load_scenario(ROOT / "configs" / "elcentro-9.toml", [f"earthquake.record={json.dumps(str(record))}"])
-    result = run(sc)
+    run(elcentro(record, ["simulation.duration_s=6"]))  # warm-up: loads (or compiles) the kernel
+    result = run(elcentro(record, []))
     s = result.solver
-    return {"case": "closed-loop-9 El Centro 0.4 g, 45 s", "dofs": result.dofs, "steps": s["steps"],
-            "wall_s": round(result.wall_time_s, 1), "steps_per_s": round(s["steps_per_s"], 1)}
+    return {"case": "figure 1: closed-loop-9 El Centro 0.4 g, 45 s, one core", "dofs": result.dofs,
+            "steps": s["steps"], "wall_s": round(result.wall_time_s, 1), "steps_per_s": round(s["steps_per_s"], 1),
+            "target_s": 60, "paper_s": 950}
+
+
+def batch_case(record: Path, duration_s: float) -> dict[str, object]:
+    """Ten amplitudes of one record integrated together vs one alone (same duration)."""
+    extra = [f"simulation.duration_s={duration_s}"]
+    run(elcentro(record, ["simulation.duration_s=6"]))  # warm-up
+    one = run(elcentro(record, extra)).solver["batch_wall_time_s"]
+    amplitudes = [round(0.1 * k, 1) for k in range(1, 11)]
+    ten = run_batch([elcentro(record, [*extra, f"earthquake.amplitude_g={a}"]) for a in amplitudes])
+    wall = ten[0].solver["batch_wall_time_s"]
+    return {"case": f"figure 2: ten amplitudes of El Centro together vs one run ({duration_s:g} s each)",
+            "one_run_wall_s": round(one, 1), "ten_together_wall_s": round(wall, 1),
+            "ratio": round(wall / one, 2), "target_ratio": 3.0, "per_job_gain": round(10 * one / wall, 2)}
+
+
+def sweep_case(jobs: int) -> dict[str, object]:
+    """configs/paper-sweep.toml with the records on disk; the 63-job figure scales the wall by the job count."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "paper-sweep.h5"
+        cmd = [sys.executable, "-m", "ttbsim", "sweep", str(ROOT / "configs" / "paper-sweep.toml"), "-j", str(jobs),
+               "--skip-missing", "--histories", "none", "-o", str(out)]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        wall = time.perf_counter() - t0
+        with h5py.File(out, "r") as f:
+            status = [s.decode() if isinstance(s, bytes) else str(s) for s in f["summary"]["status"]]
+    done = sum(s == "done" for s in status)
+    return {"case": f"figure 3: paper sweep, {jobs} workers", "jobs_run": done, "jobs_in_status": len(status),
+            "wall_s": round(wall, 1), "wall_min": round(wall / 60, 2),
+            "for_63_jobs_min_scaled": round(wall / 60 * 63 / max(done, 1), 1), "target_min": 15}
+
+
+def conventional_45_case(record: Path) -> dict[str, object]:
+    """The 45-s El Centro run on the 115-span conventional bridge, in a child process: wall and peak RSS."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "ttbsim", "run", str(ROOT / "configs" / "conventional-115.toml"),
+               "--set", "simulation.duration_s=45", "--set", f"earthquake.record={json.dumps(str(record))}",
+               "--set", "earthquake.amplitude_g=0.4", "--set", 'earthquake.start_s="train-on-bridge"',
+               "-o", str(Path(tmp) / "conventional-45.h5")]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        wall = time.perf_counter() - t0
+    peak_mib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    return {"case": "figure 4: conventional-115 El Centro 0.4 g, 45 s, one core", "wall_s": round(wall, 1),
+            "peak_rss_mib": round(peak_mib, 1), "target_peak_mib": 2048}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=5000, help="time steps per per-step case (default 5000)")
-    parser.add_argument("--elcentro", action="store_true", help="also run the 45-s El Centro case")
-    parser.add_argument("--record", type=Path, default=ROOT.parent / "shared" / "records" / "ELCENTRO1940_ELC-UP.AT2",
-                        help="El Centro record (default ../shared/records/ELCENTRO1940_ELC-UP.AT2)")
+    parser.add_argument("--elcentro", action="store_true", help="figure 1: the 45-s El Centro run")
+    parser.add_argument("--batch", action="store_true", help="figure 2: ten amplitudes together vs one run")
+    parser.add_argument("--batch-duration", type=float, default=45.0, help="duration of figure 2's runs (s)")
+    parser.add_argument("--sweep", action="store_true", help="figure 3: the paper sweep with 2 workers")
+    parser.add_argument("--conventional-45", action="store_true", help="figure 4: 45-s run of the 115-span bridge")
+    parser.add_argument("--all", action="store_true", help="every figure")
+    parser.add_argument("--records", type=Path, default=ROOT.parent / "shared" / "records",
+                        help="folder of the PEER records (default ../shared/records)")
     args = parser.parse_args()
+    record = args.records / "ELCENTRO1940_ELC-UP.AT2"
     print(json.dumps({"machine": platform.machine(), "cpus": os.cpu_count(), "python": platform.python_version(),
-                      "date": time.strftime("%Y-%m-%d")}), flush=True)
+                      "numba": numba.__version__, "date": time.strftime("%Y-%m-%d")}), flush=True)
     rows = [per_step_case("closed-loop-9", "closed-loop", 9, args.steps),
+            per_step_case("closed-loop-9", "closed-loop", 9, args.steps, engine="reference"),
             per_step_case("conventional-115", "conventional", 115, args.steps)]
     for row in rows:
         print(json.dumps(row), flush=True)
-    ratio = rows[0]["steps_per_s"] / rows[1]["steps_per_s"]
-    print(json.dumps({"case": "ratio conventional-115 / closed-loop-9 cost per step", "value": round(ratio, 2),
-                      "dof_ratio": round(rows[1]["dofs"] / rows[0]["dofs"], 2)}), flush=True)
-    if args.elcentro:
-        print(json.dumps(elcentro_case(args.record)), flush=True)
+    ratio = rows[0]["steps_per_s"] / rows[2]["steps_per_s"]
+    print(json.dumps({"case": "figure 4: cost per step, conventional-115 / closed-loop-9", "value": round(ratio, 2),
+                      "dof_ratio": round(rows[2]["dofs"] / rows[0]["dofs"], 2), "target": 14,
+                      "compiled_vs_reference_9_span": round(rows[0]["steps_per_s"] / rows[1]["steps_per_s"], 2)}),
+          flush=True)
+    if args.elcentro or args.all:
+        print(json.dumps(elcentro_case(record)), flush=True)
+    if args.batch or args.all:
+        print(json.dumps(batch_case(record, args.batch_duration)), flush=True)
+    if args.conventional_45 or args.all:
+        print(json.dumps(conventional_45_case(record)), flush=True)
+    if args.sweep or args.all:
+        print(json.dumps(sweep_case(2)), flush=True)
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps({"case": "peak memory of this process", "value_mib": round(peak_mib, 1)}), flush=True)
 

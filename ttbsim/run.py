@@ -211,7 +211,7 @@ def run_batch(scenarios: list[Scenario], progress: Callable[[int, int], None] | 
         if body is not None:
             peaks["sperling_index"] = sperling_index(body[in_window], c.dt * sim.output_every)
         solver = {
-            "method": f"Newmark gamma={c.gamma} beta={c.beta}, condensed contact Newton",
+            "method": f"Newmark gamma={c.gamma} beta={c.beta}, condensed contact Newton, compiled loop",
             "steps": p.n_steps,
             "time_step_s": c.dt,
             "batch_size": nb,
@@ -219,7 +219,7 @@ def run_batch(scenarios: list[Scenario], progress: Callable[[int, int], None] | 
             "half_bandwidth": stepper.solver_b.bandwidth,
             "newton_iterations_total": stepper.newton_iterations,
             "newton_iterations_max": stepper.max_newton_iterations,
-            "newton_iterations_mean": stepper.newton_iterations / p.n_steps if p.contact is not None else 0.0,
+            "newton_iterations_mean": stepper.newton_iterations / (p.n_steps * nb) if p.contact is not None else 0.0,
             "rail_compliance_columns": stepper.compliance.computed,
             "setup_s": setup_s,
             "loop_s": loop_s,

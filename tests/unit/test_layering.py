@@ -1,4 +1,9 @@
-"""Imports point downward: the numerical core never pulls in the I/O and CLI libraries."""
+"""Imports point downward: the numerical core never pulls in the I/O and CLI libraries.
+
+The core is numpy and scipy; numba comes in with the compiled time loop only
+(ttbsim.integrate.kernel, the README says why), so the model, contact and excitation modules load
+without it.
+"""
 
 from __future__ import annotations
 
@@ -6,11 +11,20 @@ import subprocess
 import sys
 
 
-def test_core_imports_numpy_and_scipy_only() -> None:
-    code = (
-        "import sys, ttbsim.run, ttbsim.model.track_bridge, ttbsim.contact.hertz, ttbsim.integrate.driver;"
-        "bad = [m for m in ('h5py', 'rich', 'typer', 'matplotlib', 'joblib') if m in sys.modules];"
-        "print(','.join(bad))"
-    )
+def imported(modules: str, candidates: tuple[str, ...]) -> list[str]:
+    code = (f"import sys, {modules};"
+            f"print(','.join(m for m in {candidates!r} if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == ""
+    return [m for m in out.stdout.strip().split(",") if m]
+
+
+def test_core_imports_no_io_or_cli_library() -> None:
+    assert imported("ttbsim.run, ttbsim.model.track_bridge, ttbsim.contact.hertz, ttbsim.integrate.driver",
+                    ("h5py", "rich", "typer", "matplotlib", "joblib")) == []
+
+
+def test_only_the_compiled_loop_needs_numba() -> None:
+    assert imported("ttbsim.model.track_bridge, ttbsim.model.vehicle, ttbsim.contact.hertz, "
+                    "ttbsim.excitation.irregularity, ttbsim.excitation.ground_motion, ttbsim.integrate.stepper",
+                    ("numba",)) == []
+    assert imported("ttbsim.integrate.driver", ("numba",)) == ["numba"]
