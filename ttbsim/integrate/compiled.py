@@ -37,12 +37,14 @@ class CompiledLoop:
         solver = st.solver_b
         perm, self.inv = solver.perm, solver.inverse_perm
         n = tb.n_dofs
-        mc = sp.csr_array(st.mc_b)[perm][:, np.concatenate([perm, n + perm])]
-        mc = sp.csr_array(mc)
-        mc.sort_indices()
+        # M and C in the solver's ordering, on the union of their patterns: M + iC holds both
+        union = sp.csr_array(sp.csr_array(tb.mass, dtype=complex) + 1j * sp.csr_array(tb.damping))[perm][:, perm]
+        union = sp.csr_array(union)
+        union.sort_indices()
         rows, cols, diag = solver.factor_rows_and_columns()
         self.coef = np.array([c.dt, c.gamma, c.a0, c.a2, c.a3, c.a1, c.a4, c.a5])
-        self.tb_args = (mc.indptr.astype(np.int64), mc.indices.astype(np.int64), mc.data,
+        self.tb_args = (union.indptr.astype(np.int64), union.indices.astype(np.int64),
+                        np.ascontiguousarray(union.data.real), np.ascontiguousarray(union.data.imag),
                         np.ascontiguousarray(st.m_iota_b[perm]), rows / diag[:, None], cols / diag[:, None],
                         1.0 / diag)
         n_w = train.n_wheelsets

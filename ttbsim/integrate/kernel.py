@@ -34,25 +34,27 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def csr_times(indptr, indices, data, x, out):
-    """out = A @ x for A in CSR, x and out (., B)."""
-    nb = x.shape[1]
+def mass_damping_times(indptr, indices, m_data, c_data, pq, out):
+    """out = M p + C q for M and C in CSR on the union of their patterns (one index, two values per
+    entry), p = pq[:n] and q = pq[n:], all (., B)."""
+    n, nb = out.shape
     if nb == 1:  # the same sums, without the batch loop
-        x1 = x.reshape(x.shape[0])
-        for i in range(out.shape[0]):
+        p, q = pq[:n].reshape(n), pq[n:].reshape(n)
+        for i in range(n):
             acc = 0.0
             for jj in range(indptr[i], indptr[i + 1]):
-                acc += data[jj] * x1[indices[jj]]
+                j = indices[jj]
+                acc += m_data[jj] * p[j] + c_data[jj] * q[j]
             out[i, 0] = acc
         return
-    for i in range(out.shape[0]):
+    for i in range(n):
         for b in range(nb):
             out[i, b] = 0.0
         for jj in range(indptr[i], indptr[i + 1]):
-            a = data[jj]
             j = indices[jj]
+            m, c = m_data[jj], c_data[jj]
             for b in range(nb):
-                out[i, b] += a * x[j, b]
+                out[i, b] += m * pq[j, b] + c * pq[n + j, b]
 
 
 @_jit
@@ -113,6 +115,42 @@ def band_solve(rows, cols, inv_diag, x, first):
 
 
 @_jit
+def _update_track(coef, u0, load, u, v, a, pq):
+    """u = u0 + load (load left zero), the Newmark update of v and a, and p, q of the new state for
+    the next step's right-hand side; False if any new displacement is not finite."""
+    dt, gamma, a0, a2, a3, a1, a4, a5 = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7]
+    n, nb = u.shape
+    finite = True
+    if nb == 1:  # the same operations on flat views: the loop vectorises
+        u0_, load_, u_, v_, a_, pq_ = u0.reshape(n), load.reshape(n), u.reshape(n), v.reshape(n), a.reshape(n), pq.reshape(2 * n)
+        for i in range(n):
+            u_new = u0_[i] + load_[i]
+            finite &= u_new - u_new == 0.0
+            a_new = a0 * (u_new - u_[i]) - a2 * v_[i] - a3 * a_[i]
+            v_new = v_[i] + dt * ((1.0 - gamma) * a_[i] + gamma * a_new)
+            a_[i] = a_new
+            v_[i] = v_new
+            u_[i] = u_new
+            load_[i] = 0.0
+            pq_[i] = a0 * u_new + a2 * v_new + a3 * a_new
+            pq_[n + i] = a1 * u_new + a4 * v_new + a5 * a_new
+        return finite
+    for i in range(n):
+        for b in range(nb):
+            u_new = u0[i, b] + load[i, b]
+            finite &= u_new - u_new == 0.0
+            a_new = a0 * (u_new - u[i, b]) - a2 * v[i, b] - a3 * a[i, b]
+            v_new = v[i, b] + dt * ((1.0 - gamma) * a[i, b] + gamma * a_new)
+            a[i, b] = a_new
+            v[i, b] = v_new
+            u[i, b] = u_new
+            load[i, b] = 0.0
+            pq[i, b] = a0 * u_new + a2 * v_new + a3 * a_new
+            pq[n + i, b] = a1 * u_new + a4 * v_new + a5 * a_new
+    return finite
+
+
+@_jit
 def _law(model, separation, g_coeff, k_lin, comp, f, k):
     """Axle force and slope of every wheelset (see ttbsim.contact.hertz.AxleContact.force_and_slope)."""
     for w in range(comp.shape[0]):
@@ -136,7 +174,8 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     """Advance every column from step n0 by k_steps; returns the number of steps done.
 
     coef = (dt, gamma, a0, a2, a3, a1, a4, a5) as an array.
-    tb = (indptr, indices, data, m_iota, rows, cols, inv_diag) of [M C] (permuted) and the factor.
+    tb = (indptr, indices, m_data, c_data, m_iota, rows, cols, inv_diag): M and C (permuted, CSR on
+    the union of their patterns) and the factor.
     train = (sprung, mc_v_t, kinv_t, kinv_w_t, u_vs_w, static_load, m_iota_v, h, wheel_dofs).
     law = (model, separation, g_coeff, k_lin, tolerance_n, max_iterations).
     geometry = (shape, dofs, slots, pos, on, r, local, columns), per chunk step (k_steps, n_w, ...).
@@ -145,7 +184,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     stats = [status, failing step, Newton iterations total, max] (int64), updated in place.
     """
     dt, gamma, a0, a2, a3, a1, a4, a5 = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7]
-    indptr, indices, data, m_iota, rows, cols, inv_diag = tb
+    indptr, indices, m_data, c_data, m_iota, rows, cols, inv_diag = tb
     sprung, mc_v_t, kinv_t, kinv_w_t, u_vs_w, static_load, m_iota_v, h, wheel_dofs = train
     model, separation, g_coeff, k_lin, tolerance, max_it = law
     shape, dofs, slots, pos, on, r, local, columns = geometry
@@ -178,7 +217,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     for s in range(k_steps):
         step = n0 + s
         # -- track–bridge predictor: Kb u0 = M p + C q - M iota a_g
-        csr_times(indptr, indices, data, pq, u0)
+        mass_damping_times(indptr, indices, m_data, c_data, pq, u0)
         for i in range(n):
             for b in range(nb):
                 u0[i, b] -= m_iota[i] * ground[s, b]
@@ -284,23 +323,11 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
                         load[d, b] += shape[s, w, a] * force[w, b]
         if any_on:
             band_solve(rows, cols, inv_diag, load, first)
-        total = 0.0
-        for i in range(n):
-            for b in range(nb):
-                u_new = u0[i, b] + load[i, b] if any_on else u0[i, b]
-                total += u_new
-                a_new = a0 * (u_new - u_b[i, b]) - a2 * v_b[i, b] - a3 * a_b[i, b]
-                v_new = v_b[i, b] + dt * ((1.0 - gamma) * a_b[i, b] + gamma * a_new)
-                a_b[i, b] = a_new
-                v_b[i, b] = v_new
-                u_b[i, b] = u_new
-                load[i, b] = 0.0
-                pq[i, b] = a0 * u_new + a2 * v_new + a3 * a_new
-                pq[n + i, b] = a1 * u_new + a4 * v_new + a5 * a_new
+        finite = _update_track(coef, u0, load, u_b, v_b, a_b, pq)
         for i in range(n_v):
             for b in range(nb):
-                total += u_v[i, b]
-        if not np.isfinite(total):
+                finite &= u_v[i, b] - u_v[i, b] == 0.0
+        if not finite:
             stats[0] = STATE_NOT_FINITE
             stats[1] = step + 1
             return s
