@@ -350,8 +350,8 @@ def sensitivity_variants(sc) -> list[tuple[str, list[str]]]:
         ("fastener stiffness × 2", [f"track.fastener.stiffness_n_per_m={2 * tr.fastener.stiffness_n_per_m}"]),
         ("mortar stiffness × 0.5", [f"track.mortar.stiffness_n_per_m2={0.5 * tr.mortar.stiffness_n_per_m2}"]),
         ("mortar stiffness × 2", [f"track.mortar.stiffness_n_per_m2={2 * tr.mortar.stiffness_n_per_m2}"]),
-        ("damping ratio 0.02", ["damping.ratio=0.02"]),
-        ("damping ratio 0.05", ["damping.ratio=0.05"]),
+        (f"damping ratio 0.02 (default {sc.damping.ratio:g})", ["damping.ratio=0.02"]),
+        ("damping ratio 0.10", ["damping.ratio=0.10"]),
         ("irregularity seed 1", ["irregularity.seed=1"]),
         ("irregularity seed 2", ["irregularity.seed=2"]),
         ("irregularity band 3–80 m", ["irregularity.min_wavelength_m=3.0"]),
@@ -444,9 +444,11 @@ def render(res: dict) -> str:
           "shorter than the train and superposes its own vibration on each lap, as the paper says. Our "
           f"reference peak is {pct(rel(sp['loops']['9']['peak_reference_m'], 0.91e-3))} from the paper's: "
           "the girder, bearing and track values are PARAMETERS.md's sourced estimates, not the paper's "
-          "(unpublished) Table 2. The 9-span error is larger than the paper's < 0.2 %: on the ring the "
-          "entry impact lands on the ring's free first node and the unloaded spans behind the train are still "
-          "ringing when it comes round (MODEL.md §3.2; issue 2's note, point 7).", ""]
+          "(unpublished) Table 2. "
+          + (f"The 9-span error, {pct(sp['loops']['9']['peak_error'])}, is larger than the paper's < 0.2 %: on "
+             "the ring the entry impact lands on the ring's free first node and the spans behind the train are "
+             "still ringing when it comes round (MODEL.md §3.2)." if abs(sp['loops']['9']['peak_error']) > 0.002
+             else "The 9-span error is within the paper's 0.2 %."), ""]
     md = res["modes"]
     L += ["## Table 3: first five frequencies (§3)", "", "The paper gives no values, only that they are similar.", "",
           "| mode | 9-span loop | 30-span bridge | difference |", "|---|---|---|---|"]
@@ -474,9 +476,10 @@ def render(res: dict) -> str:
           f"| 115-span bridge, 45 s | ≥ 14 × the loop | {co['loop_s']:.0f} s |",
           f"| ratio of wall times | ≥ 14 | {co['loop_s'] / lo['loop_s']:.1f} (cost per step {ratio:.1f}; DOF ratio "
           f"{co['dofs'] / lo['dofs']:.1f}) |", "",
-          "ttbsim's ratio is below the paper's because the conventional model's cost grows with its DOFs "
-          "(one banded solve is linear in n) while the paper's grew faster; the loop is what saves the time "
-          "either way.", "",
+          "Both runs here shared the machine's two cores with other stages of this script, which slows each by "
+          "20–40 %; the README's Performance section has the figures of an idle machine (`scripts/bench.py`). "
+          + ("ttbsim's ratio is below the paper's: its cost grows with the DOFs (a banded solve is linear in n), "
+             "the paper's grew faster than its DOF ratio (12.4)." if co["loop_s"] / lo["loop_s"] < 14 else ""), "",
           "## Figures 11–13: El Centro 0.4 g, loop against conventional (§4.1)", "",
           f"Window {lo['window_s'][0]:.2f}–{lo['window_s'][1]:.2f} s (loop) and {co['window_s'][0]:.2f}–"
           f"{co['window_s'][1]:.2f} s (conventional: it closes when the train reaches the subgrade).", "",
@@ -489,11 +492,16 @@ def render(res: dict) -> str:
                                            ("ws 1 LRR, min", "lrr_min", "−0.289", "", 1.0)):
         L.append(f"| {label} | {paper} {unit} | {scale * lo[key]:.3f} {unit} | {scale * co[key]:.3f} {unit} | "
                  f"{pct(rel(lo[key], co[key]))} |")
-    L += ["", "The paper's loop and conventional model agree to 0.1 %; so do the physics of ours in the part of "
-          "the run where the train sees the same track, and the differences above come from the windows (the "
-          "conventional window is shorter) and from the irregularity sample under each wheel, which is the same "
-          "function of distance on both models but reached at other times near the ends. The force and LRR "
-          "ranges are wider than the paper's for the reason of Figure 9: the irregularity band.", ""]
+    worst = max(abs(rel(lo[k], co[k])) for k in ("carbody_acc_max", "carbody_acc_min", "force_max_n", "lrr_min"))
+    L += ["", f"The loop and the 115-span bridge agree to {100 * worst:.2f} % or better on every indicator with a "
+          "non-zero peak (the paper: 0.1 %): the closed loop does what it is for. Against the paper, the car-body "
+          f"acceleration is {pct(rel(lo['carbody_acc_max'], 1.82))} (max) and "
+          f"{pct(rel(lo['carbody_acc_min'], -1.74))} (min): the record is scaled to the same PGA, so the "
+          "difference is in the train's vertical response (PARAMETERS.md §1's ICE-3 suspension, the paper's "
+          "Table 1 is not printed) and in the record itself (PEER RSN 6, El Centro Array #9, UP; the paper does "
+          "not name its station or component). The force and LRR ranges are much wider than the paper's for "
+          "the reason of Figure 9 — the wheels unload completely under the default irregularity band, with or "
+          "without an earthquake.", ""]
     sw = res["sweep"]
     pr = sw["per_record"]
     L += ["## Figure 14: Kobe at 0.1, 0.2, 0.4 g (§4.2)", ""]
@@ -517,9 +525,10 @@ def render(res: dict) -> str:
         L += ["", f"Car-body accelerations are linear in the amplitude, as in the paper, and {pct(min(diffs))} to "
               f"{pct(max(diffs))} from its values: the "
               "paper's car-body suspension and the Kobe record's station are not given; ttbsim uses the "
-              "ICE-3 set of PARAMETERS.md §1 and the record of records/manifest.toml. The LRR of the first "
-              "wheelset reaches 1.0 (a wheel unloads completely) at every amplitude because of the irregularity "
-              "band, not the earthquake (Sensitivity).", ""]
+              "ICE-3 set of PARAMETERS.md §1 and the record of records/manifest.toml. "
+              + (f"The LRR of the first wheelset is {min(k['lrr_ws1_max']):.2f} or more at every amplitude — a "
+                 "wheel unloads (nearly) completely — because of the irregularity band, not the earthquake "
+                 "(Sensitivity)." if min(k["lrr_ws1_max"]) > 0.9 else ""), ""]
     L += ["## Figure 16 and the §4.3 thresholds", "",
           f"`ttbsim sweep configs/paper-sweep.toml -j 2 --skip-missing` ({sw['jobs_done']} jobs done, "
           f"{sw['wall_s'] / 60:.1f} min with 2 workers), then `ttbsim report`.", "",
@@ -537,10 +546,11 @@ def render(res: dict) -> str:
                  f"{r['lrr_max'][i]:.2f} / {r['lrr_ws1_max'][i]:.2f} | {PAPER_LRR_THRESHOLD_G[key]} g | "
                  f"{r['lrr_threshold_train']} | {r['lrr_threshold_ws1']} |")
     L += ["", "Not reproduced: " + "; ".join(sw["not_reproduced_how"].values()) + ".", "",
-          "With the default irregularity band (1–80 m) the wheels lift off momentarily even without an earthquake, "
-          "so the wheel load reduction ratio of the whole train is 1.0 at every amplitude and every LRR threshold "
-          "reads \"≤ 0.1 g\"; the paper's thresholds (0.6–1.0 g) are what a band without the shortest "
-          "wavelengths gives. The Sensitivity table shows it; the band is a scenario field "
+          "With the default irregularity band (1–80 m) the wheels lift off momentarily even without an earthquake "
+          f"(Figure 9: the first wheelset's force goes down to {nq['force_ws1_min_n'] / 1e3:.1f} kN), so the train's "
+          "LRR is near 1.0 at every amplitude and the LRR thresholds read \"≤ 0.1 g\" where they are crossed at "
+          "the lowest amplitude; the paper's thresholds (0.6–1.0 g) are what a band without the shortest "
+          "wavelengths gives (Sensitivity: 3–80 m). The band is a scenario field "
           "(`irregularity.min_wavelength_m`). The car-body peaks are linear in the amplitude as in the paper.", ""]
     se = res["sensitivity"]
     base = se["rows"][0]
@@ -553,9 +563,20 @@ def render(res: dict) -> str:
         L.append(f"| {r['label']} | {q['carbody_car1_m_s2']:.2f} m/s²{d} | {q['force_ws1_min_n'] / 1e3:.0f}–{q['force_ws1_max_n'] / 1e3:.0f} kN | "
                  f"{q['lrr_max']:.2f} | {n['force_ws1_min_n'] / 1e3:.0f}–{n['force_ws1_max_n'] / 1e3:.0f} kN | {n['lrr_max']:.2f} | "
                  f"{1e3 * n['midspan_max_m']:.3f} mm |")
-    L += ["", "Reading it: the car-body acceleration under the earthquake is robust (a few per cent for any of "
-          "these); the wheel–rail force range and the LRR — and with them the derailment thresholds — are decided "
-          "by the irregularity: its band above all, then its sample; track stiffness and damping move them less.", "",
+    irr = [r for r in se["rows"] if "irregularity" in r["label"]]
+    other = [r for r in se["rows"][1:] if r not in irr]
+
+    def spread(rows, key, tag="quake"):
+        return max(abs(rel(r[tag][key], base[tag][key])) for r in rows)
+
+    L += ["", f"Reading it: the car-body acceleration under the earthquake moves by at most "
+          f"{100 * spread(other, 'carbody_car1_m_s2'):.1f} % for the contact, track and damping variants and by up "
+          f"to {100 * spread(irr, 'carbody_car1_m_s2'):.1f} % for the irregularity (sample, band, none): the "
+          "irregularity carries part of it. The wheel–rail force range and the LRR — and with them the derailment "
+          "thresholds — are decided by the irregularity band and by the fastener stiffness (the wheel–rail "
+          "resonance), far more than by the earthquake: without the shortest wavelengths, or with softer "
+          "fasteners, the first wheelset stays loaded; the contact constant, the mortar and the damping move them "
+          "little.", "",
           "## Figures", "", "Written by the script to `figures/` next to this file:", ""]
     for png in res["figures"]:
         L.append(f"- [{png}](figures/{png})")
@@ -604,7 +625,8 @@ def main() -> None:
     stage("modes", modes)
     stage("no_quake", no_quake, out)
     stage("spans", spans, out, 1)
-    stage("sensitivity", sensitivity, record, 1, args.sensitivity_duration)
+    # beside the conventional run, one core is free; alone, all of them
+    stage("sensitivity", sensitivity, record, 1 if conventional is not None else args.jobs, args.sensitivity_duration)
     stage("elcentro", elcentro, out, record, conventional)
     stage("sweep", sweep, out, args.jobs, args.records)
     if not only:

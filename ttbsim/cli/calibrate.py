@@ -69,7 +69,8 @@ def calibrate_command(
     scenarios = [with_bridge(base, "conventional", n_ref)] + [with_bridge(base, "closed-loop", n) for n in counts]
     prepare(scenarios[0])  # bad input fails here, before any run
     console.print(f"running a {n_ref}-span conventional reference and loops of {', '.join(map(str, counts))} "
-                  f"spans on {jobs} workers ({base.simulation.duration_s:g} s at {base.simulation.time_step_s:g} s)",
+                  f"spans on {jobs} worker{'s' if jobs > 1 else ''} "
+                  f"({base.simulation.duration_s:g} s at {base.simulation.time_step_s:g} s)",
                   highlight=False)
     with console.status("integrating"):
         results = joblib.Parallel(n_jobs=jobs, backend="loky")(joblib.delayed(_run_quietly)(s) for s in scenarios)
