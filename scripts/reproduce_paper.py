@@ -68,8 +68,8 @@ def ttbsim(*args: str) -> None:
 
 
 def rel(a: float, b: float) -> float:
-    """(a - b) / |b|: ttbsim against the paper (or one model against another)."""
-    return (a - b) / abs(b)
+    """(a - b) / |b|: ttbsim against the paper (or one model against another); NaN when b = 0."""
+    return (a - b) / abs(b) if b != 0 else float("nan")
 
 
 # -- fixed points ------------------------------------------------------------------------------
@@ -323,9 +323,7 @@ def sweep(out_dir: Path, jobs: int, records: Path) -> dict:
         fig.suptitle("Figure 14: Kobe, car 1 body acceleration")
         fig.savefig(out_dir / "figures" / "fig14-kobe.png", dpi=110)
         plt.close(fig)
-    for png in sorted(report_dir.glob("*.png")):
-        if png.name.startswith("peaks"):
-            shutil.copy(png, out_dir / "figures" / f"fig16-{png.name}")
+    copy_report_figures(out_dir)
     return {"wall_s": wall, "jobs": len(rows), "jobs_done": sum(r["status"] == "done" for r in rows),
             "per_record": per_record, "thresholds": thresholds, "not_reproduced": missing,
             "not_reproduced_how": {k: f"{manifest[k].event} {manifest[k].year} ({manifest[k].station}): download it "
@@ -337,6 +335,42 @@ def sweep(out_dir: Path, jobs: int, records: Path) -> dict:
                       "carbody_1g_m_s2": {"northr1994": 14.0, "trinidad1980": 11.5},
                       "lrr_threshold_g": PAPER_LRR_THRESHOLD_G, "lrr_others_max": 0.94,
                       "impvall_force_ratio_1g_at_least": 3.9}}
+
+
+def copy_report_figures(out_dir: Path) -> None:
+    """Figure 16 is the report's peaks-against-amplitude figures."""
+    for name in ("carbody", "force", "lrr"):
+        png = out_dir / "paper-sweep-report" / f"{name}.png"
+        if png.is_file():
+            shutil.copy(png, out_dir / "figures" / f"fig16-{name}.png")
+
+
+def sweep_band(out_dir: Path, jobs: int) -> dict:
+    """The sweep again with the irregularity band cut to 3–80 m (every other amplitude, peaks only):
+    how the derailment thresholds depend on the band (Figure 9 and Sensitivity)."""
+    h5 = out_dir / "paper-sweep-3-80m.h5"
+    ttbsim("sweep", str(CONFIGS / "paper-sweep.toml"), "-j", str(jobs), "--skip-missing", "--amplitudes",
+           "0.2:1.0:0.2", "--histories", "none", "--set", "irregularity.min_wavelength_m=3.0", "-o", str(h5))
+    manifest = {e.key: e for e in load_manifest()}
+    out: dict = {"min_wavelength_m": 3.0, "per_record": {}}
+    with h5py.File(h5, "r") as f:
+        rows = [{n: (r[n].decode() if isinstance(r[n], bytes) else r[n].item()) for n in r.dtype.names}
+                for r in f["summary"][()]]
+    for key in PAPER_KEYS:
+        e = manifest[key]
+        rs = sorted((r for r in rows if r["status"] == "done" and (r["record"] == key or
+                     Path(r["record"]).stem == Path(e.file_name).stem)), key=lambda r: r["amplitude_g"])
+        if not rs:
+            continue
+        amps = [r["amplitude_g"] for r in rs]
+        out["per_record"][key] = {
+            "amplitude_g": amps, "lrr_max": [r["load_reduction_ratio_max"] for r in rs],
+            "lrr_ws1_max": [r["load_reduction_ratio_ws1_max"] for r in rs],
+            "carbody_max_m_s2": [r["carbody_acceleration_max_m_s2"] for r in rs],
+            "lrr_threshold_train": threshold(key, amps, [r["load_reduction_ratio_max"] for r in rs], LRR_LIMIT).text(),
+            "lrr_threshold_ws1": threshold(key, amps, [r["load_reduction_ratio_ws1_max"] for r in rs],
+                                           LRR_LIMIT).text()}
+    return out
 
 
 # -- sensitivity ------------------------------------------------------------------------------------
@@ -386,7 +420,7 @@ def sensitivity(record: Path, jobs: int, duration_s: float) -> dict:
 
 # -- validation.md ------------------------------------------------------------------------------------
 def pct(x: float) -> str:
-    return f"{100 * x:+.1f} %"
+    return "—" if x != x else f"{100 * x:+.1f} %"
 
 
 def render(res: dict) -> str:
@@ -481,8 +515,9 @@ def render(res: dict) -> str:
           + ("ttbsim's ratio is below the paper's: its cost grows with the DOFs (a banded solve is linear in n), "
              "the paper's grew faster than its DOF ratio (12.4)." if co["loop_s"] / lo["loop_s"] < 14 else ""), "",
           "## Figures 11–13: El Centro 0.4 g, loop against conventional (§4.1)", "",
-          f"Window {lo['window_s'][0]:.2f}–{lo['window_s'][1]:.2f} s (loop) and {co['window_s'][0]:.2f}–"
-          f"{co['window_s'][1]:.2f} s (conventional: it closes when the train reaches the subgrade).", "",
+          f"Analysis window {lo['window_s'][0]:.2f}–{lo['window_s'][1]:.2f} s (loop) and {co['window_s'][0]:.2f}–"
+          f"{co['window_s'][1]:.2f} s (conventional); the earthquake starts when the last wheelset is on the bridge, "
+          "the first second after it is left out, as in the paper.", "",
           "| indicator | paper | loop | conventional | loop vs conventional |", "|---|---|---|---|---|"]
     for label, key, paper, unit, scale in (("car 1 body acceleration, max", "carbody_acc_max", "1.82", "m/s²", 1.0),
                                            ("car 1 body acceleration, min", "carbody_acc_min", "−1.74", "m/s²", 1.0),
@@ -492,11 +527,13 @@ def render(res: dict) -> str:
                                            ("ws 1 LRR, min", "lrr_min", "−0.289", "", 1.0)):
         L.append(f"| {label} | {paper} {unit} | {scale * lo[key]:.3f} {unit} | {scale * co[key]:.3f} {unit} | "
                  f"{pct(rel(lo[key], co[key]))} |")
-    worst = max(abs(rel(lo[k], co[k])) for k in ("carbody_acc_max", "carbody_acc_min", "force_max_n", "lrr_min"))
+    worst = max(abs(rel(lo[k], co[k])) for k in ("carbody_acc_max", "carbody_acc_min", "force_max_n", "lrr_min")
+                if co[k] != 0)
     L += ["", f"The loop and the 115-span bridge agree to {100 * worst:.2f} % or better on every indicator with a "
           "non-zero peak (the paper: 0.1 %): the closed loop does what it is for. Against the paper, the car-body "
           f"acceleration is {pct(rel(lo['carbody_acc_max'], 1.82))} (max) and "
-          f"{pct(rel(lo['carbody_acc_min'], -1.74))} (min): the record is scaled to the same PGA, so the "
+          f"{pct(rel(abs(lo['carbody_acc_min']), 1.74))} (min, in magnitude): the record is scaled to the same PGA, "
+          "so the "
           "difference is in the train's vertical response (PARAMETERS.md §1's ICE-3 suspension, the paper's "
           "Table 1 is not printed) and in the record itself (PEER RSN 6, El Centro Array #9, UP; the paper does "
           "not name its station or component). The force and LRR ranges are much wider than the paper's for "
@@ -545,6 +582,12 @@ def render(res: dict) -> str:
         L.append(f"| {name} | {paper_acc} | {r['carbody_max_m_s2'][i]:.1f} m/s² | {r['force_max_n'][i] / 1e3:.0f} kN | "
                  f"{r['lrr_max'][i]:.2f} / {r['lrr_ws1_max'][i]:.2f} | {PAPER_LRR_THRESHOLD_G[key]} g | "
                  f"{r['lrr_threshold_train']} | {r['lrr_threshold_ws1']} |")
+    nr = pr.get("northr1994")
+    if nr and nr["amplitude_g"]:
+        L += ["", f"At 1.0 g the paper's largest car-body acceleration is Northridge's, 14.0 m/s²; ours is "
+              f"{nr['carbody_max_m_s2'][-1]:.1f} m/s² ({pct(rel(nr['carbody_max_m_s2'][-1], 14.0))}) with the record "
+              "of records/manifest.toml (PEER RSN 953, Beverly Hills–Mulholland, UP): the paper does not name its "
+              "Northridge station, and vertical records of one event differ by station far more than that."]
     L += ["", "Not reproduced: " + "; ".join(sw["not_reproduced_how"].values()) + ".", "",
           "With the default irregularity band (1–80 m) the wheels lift off momentarily even without an earthquake "
           f"(Figure 9: the first wheelset's force goes down to {nq['force_ws1_min_n'] / 1e3:.1f} kN), so the train's "
@@ -552,6 +595,19 @@ def render(res: dict) -> str:
           "the lowest amplitude; the paper's thresholds (0.6–1.0 g) are what a band without the shortest "
           "wavelengths gives (Sensitivity: 3–80 m). The band is a scenario field "
           "(`irregularity.min_wavelength_m`). The car-body peaks are linear in the amplitude as in the paper.", ""]
+    band = res.get("sweep_band")
+    if band and band["per_record"]:
+        L += [f"The same sweep with the irregularity band cut to {band['min_wavelength_m']:g}–80 m "
+              "(amplitudes 0.2–1.0 g in steps of 0.2, `--set irregularity.min_wavelength_m=3`):", "",
+              "| record | LRR max (train) at 0.2 / 1.0 g | LRR 0.6 threshold: paper | ttbsim, train | ttbsim, ws 1 |",
+              "|---|---|---|---|---|"]
+        for key, name in PAPER_KEYS.items():
+            b = band["per_record"].get(key)
+            if b is None:
+                continue
+            L.append(f"| {name} | {b['lrr_max'][0]:.2f} / {b['lrr_max'][-1]:.2f} | {PAPER_LRR_THRESHOLD_G[key]} g | "
+                     f"{b['lrr_threshold_train']} | {b['lrr_threshold_ws1']} |")
+        L.append("")
     se = res["sensitivity"]
     base = se["rows"][0]
     L += ["## Sensitivity: what moves our numbers", "", se["case"] + ". Each row changes one thing from the baseline.", "",
@@ -593,7 +649,7 @@ def main() -> None:
     parser.add_argument("--docs", action="store_true", help="also write docs/validation.md, .json and figures")
     parser.add_argument("--sensitivity-duration", type=float, default=12.0, help="seconds per sensitivity run")
     parser.add_argument("--only", default="", help="comma list of stages to rerun into the existing -o DIR "
-                        "(fixed_points, analytic, modes, no_quake, spans, sensitivity, elcentro, sweep)")
+                        "(fixed_points, analytic, modes, no_quake, spans, sensitivity, elcentro, sweep, sweep_band)")
     args = parser.parse_args()
     if not args.records.is_dir():
         raise SystemExit(f"error: --records {args.records} is not a folder; get the records as records/README.md "
@@ -629,6 +685,8 @@ def main() -> None:
     stage("sensitivity", sensitivity, record, 1 if conventional is not None else args.jobs, args.sensitivity_duration)
     stage("elcentro", elcentro, out, record, conventional)
     stage("sweep", sweep, out, args.jobs, args.records)
+    stage("sweep_band", sweep_band, out, args.jobs)
+    copy_report_figures(out)
     if not only:
         res["meta"]["total_wall_min"] = (time.perf_counter() - t_start) / 60
     res["figures"] = sorted(p.name for p in (out / "figures").glob("*.png"))

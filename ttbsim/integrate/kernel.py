@@ -7,17 +7,23 @@ the time goes: the reference spends a step in ~40 numpy calls and two LAPACK ban
 one call advances a chunk of steps, the geometry of the whole chunk (shape functions, irregularity,
 rail-compliance slots) is computed beforehand in numpy, and the rest runs compiled:
 
-- the track–bridge state lives in the banded solver's (RCM) ordering, so the sparse product, the
-  banded forward/back substitution and the Newmark update run over contiguous memory;
-- the banded substitutions are written in axpy form (no reductions), so they vectorise along the
-  band for one run and across the batch columns for a batch;
+- the track–bridge state lives in the banded solver's (RCM) ordering, so the product M p + C q
+  (one pass over the union of the two patterns), the banded forward/back substitution and the
+  Newmark update run over contiguous memory;
+- the banded substitutions are written in axpy form on the LAPACK factor scaled by 1/U[j, j] (no
+  reductions), so they vectorise along the band for one run and across the batch columns for a batch;
 - the arrays are (n, B), batch columns innermost. No reduction runs across columns, and no
   floating-point contraction or reassociation is allowed (numba's default), so each column gets
   the same arithmetic whatever B: a batch column is bitwise the run alone.
 
-Results agree with the reference to rounding (the reference divides by the factor's diagonal,
-here its reciprocal multiplies; sums over a CSR row follow the permuted column order):
-tests/integration/test_kernel.py holds them to 1e-9 relative.
+Results agree with the reference to rounding, not bitwise (sums in another order: the CSR rows in
+the permuted order, M and C entry by entry, the flexibility's upper triangle mirrored; a
+multiplication by 1/U[j, j] where LAPACK divides). tests/integration/test_kernel.py holds forces
+and displacements to 1e-9 of their peak and accelerations to 1e-7 (why: see that module).
+
+Measured (scripts/bench.py, 9-span ring, one column): ≈ 140 µs a step against ≈ 580 µs for the
+reference; of it the two substitutions ≈ 80 µs (latency-bound: each row waits for the one before),
+Newton ≈ 24 µs, M p + C q ≈ 20 µs, the flexibility ≈ 10 µs, the updates ≈ 10 µs.
 """
 
 from __future__ import annotations
