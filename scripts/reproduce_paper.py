@@ -34,6 +34,7 @@ import shutil  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+import tomllib  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import h5py  # noqa: E402
@@ -42,6 +43,7 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import tomli_w  # noqa: E402
 from joblib import Parallel, delayed  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,7 +57,7 @@ from ttbsim.model.track_bridge import build_track_bridge  # noqa: E402
 from ttbsim.modes import natural_modes  # noqa: E402
 from ttbsim.report.thresholds import DEFAULT_LIMITS, threshold  # noqa: E402
 from ttbsim.run import prepare, run  # noqa: E402
-from ttbsim.scenario.load import load_scenario, scenario_from_dict  # noqa: E402
+from ttbsim.scenario.load import load_scenario  # noqa: E402
 
 CONFIGS = ROOT / "configs"
 G = 9.81
@@ -262,10 +264,20 @@ PAPER_LRR_THRESHOLD_G = {"kobe1995": 0.6, "impvall1979": 0.6, "lomap1989": 0.6, 
                          "northr1994": 0.8, "trinidad1980": "> 1.0"}
 
 
+def sweep_file(out_dir: Path, records: Path) -> Path:
+    """configs/paper-sweep.toml with its records looked up in ``records`` (--records)."""
+    spec = tomllib.loads((CONFIGS / "paper-sweep.toml").read_text())
+    spec["scenario"] = str((CONFIGS / spec["scenario"]).resolve())
+    spec["records_dir"] = str(records.resolve())
+    path = out_dir / "paper-sweep.toml"
+    path.write_text(tomli_w.dumps(spec))
+    return path
+
+
 def sweep(out_dir: Path, jobs: int, records: Path) -> dict:
     h5 = out_dir / "paper-sweep.h5"
     t0 = time.perf_counter()
-    ttbsim("sweep", str(CONFIGS / "paper-sweep.toml"), "-j", str(jobs), "--skip-missing", "-o", str(h5))
+    ttbsim("sweep", str(sweep_file(out_dir, records)), "-j", str(jobs), "--skip-missing", "-o", str(h5))
     wall = time.perf_counter() - t0
     report_dir = out_dir / "paper-sweep-report"
     ttbsim("report", str(h5), "-o", str(report_dir))
@@ -345,11 +357,11 @@ def copy_report_figures(out_dir: Path) -> None:
             shutil.copy(png, out_dir / "figures" / f"fig16-{name}.png")
 
 
-def sweep_band(out_dir: Path, jobs: int) -> dict:
+def sweep_band(out_dir: Path, jobs: int, records: Path) -> dict:
     """The sweep again with the irregularity band cut to 3–80 m (every other amplitude, peaks only):
     how the derailment thresholds depend on the band (Figure 9 and Sensitivity)."""
     h5 = out_dir / "paper-sweep-3-80m.h5"
-    ttbsim("sweep", str(CONFIGS / "paper-sweep.toml"), "-j", str(jobs), "--skip-missing", "--amplitudes",
+    ttbsim("sweep", str(sweep_file(out_dir, records)), "-j", str(jobs), "--skip-missing", "--amplitudes",
            "0.2:1.0:0.2", "--histories", "none", "--set", "irregularity.min_wavelength_m=3.0", "-o", str(h5))
     manifest = {e.key: e for e in load_manifest()}
     out: dict = {"min_wavelength_m": 3.0, "per_record": {}}
@@ -685,7 +697,7 @@ def main() -> None:
     stage("sensitivity", sensitivity, record, 1 if conventional is not None else args.jobs, args.sensitivity_duration)
     stage("elcentro", elcentro, out, record, conventional)
     stage("sweep", sweep, out, args.jobs, args.records)
-    stage("sweep_band", sweep_band, out, args.jobs)
+    stage("sweep_band", sweep_band, out, args.jobs, args.records)
     copy_report_figures(out)
     if not only:
         res["meta"]["total_wall_min"] = (time.perf_counter() - t_start) / 60

@@ -31,12 +31,13 @@ class Chunk:
 
 
 class CompiledLoop:
+    """The state of a run (or batch) in the kernel's layout, advanced a chunk per :meth:`advance`."""
+
     def __init__(self, stepper: CoupledStepper, state: State) -> None:
         self.stepper = st = stepper
         tb, train, c = st.tb, st.train, st.c
         solver = st.solver_b
         perm, self.inv = solver.perm, solver.inverse_perm
-        n = tb.n_dofs
         # M and C in the solver's ordering, on the union of their patterns: M + iC holds both
         union = sp.csr_array(sp.csr_array(tb.mass, dtype=complex) + 1j * sp.csr_array(tb.damping))[perm][:, perm]
         union = sp.csr_array(union)
