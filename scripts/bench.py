@@ -116,19 +116,30 @@ def sweep_case(jobs: int) -> dict[str, object]:
             "for_63_jobs_min_scaled": round(wall / 60 * 63 / max(done, 1), 1), "target_min": 15}
 
 
+# runs ttbsim's CLI in the child and prints the child's own peak RSS (VmHWM, reset at exec) at exit;
+# getrusage(RUSAGE_CHILDREN) would report at least the parent's RSS at fork time instead
+_CHILD = ("import atexit, re, runpy, sys\n"
+          "def _peak():\n"
+          "    text = open('/proc/self/status').read()\n"
+          "    print('VmHWM_kB', re.search(r'VmHWM:\\s+(\\d+)', text).group(1), file=sys.stderr)\n"
+          "atexit.register(_peak)\n"
+          "sys.argv = ['ttbsim', *sys.argv[1:]]\n"
+          "runpy.run_module('ttbsim', run_name='__main__')\n")
+
+
 def conventional_45_case(record: Path) -> dict[str, object]:
     """The 45-s El Centro run on the 115-span conventional bridge, in a child process: wall and peak RSS."""
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "ttbsim", "run", str(ROOT / "configs" / "conventional-115.toml"),
+        cmd = [sys.executable, "-c", _CHILD, "run", str(ROOT / "configs" / "conventional-115.toml"),
                "--set", "simulation.duration_s=45", "--set", f"earthquake.record={json.dumps(str(record))}",
                "--set", "earthquake.amplitude_g=0.4", "--set", 'earthquake.start_s="train-on-bridge"',
                "-o", str(Path(tmp) / "conventional-45.h5")]
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        done = subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         wall = time.perf_counter() - t0
-    peak_mib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    peak_kb = int(done.stderr.split("VmHWM_kB")[-1].split()[0])
     return {"case": "figure 4: conventional-115 El Centro 0.4 g, 45 s, one core", "wall_s": round(wall, 1),
-            "peak_rss_mib": round(peak_mib, 1), "target_peak_mib": 2048}
+            "peak_rss_mib": round(peak_kb / 1024, 1), "target_peak_mib": 2048}
 
 
 def main() -> None:
