@@ -17,7 +17,9 @@ wheel (``TrackBridge.local_flexibility``). N Kb^-1 N^T needs Kb^-1 only at rail 
 are cached (:class:`RailCompliance`). The train is integrated about its static state (see State).
 
 The stepper knows nothing of outputs: it owns the state and stops with a SimulationError that names
-the step and time; a driver records.
+the step and time; a driver records. ``step`` is the numpy reference of the step: runs go through
+the compiled loop (ttbsim.integrate.kernel, driven by ttbsim.integrate.compiled), which takes its
+matrices, factor and caches from this class and integrates the same equations.
 """
 
 from __future__ import annotations
