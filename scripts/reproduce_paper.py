@@ -476,8 +476,8 @@ def render(res: dict) -> str:
     L += ["## Figure 7 and Table 4: how many spans the loop needs (§3)", "",
           f"`ttbsim calibrate-spans configs/closed-loop-9.toml`: span 1 of each loop against the spans of a "
           f"{sp['reference_spans']}-span conventional bridge it stands for (1, N+1, 2N+1, …; the paper uses 30 "
-          "spans; ttbsim sizes the reference so that the train crosses as many spans as it does laps on the "
-          "loop), 15 s, no earthquake. Peaks are the girder midspan displacement of span 1.", "",
+          "spans; ttbsim sizes the reference so that the front wheelset does not leave it before the end of the "
+          "run), 15 s, no earthquake. Peaks are the girder midspan displacement of span 1.", "",
           "| loop | paper peak | ttbsim peak | reference peak (paper / ttbsim) | loop vs reference: paper | ttbsim |",
           "|---|---|---|---|---|---|"]
     for n in sorted(lp, key=int):
@@ -661,7 +661,8 @@ def main() -> None:
     parser.add_argument("--docs", action="store_true", help="also write docs/validation.md, .json and figures")
     parser.add_argument("--sensitivity-duration", type=float, default=12.0, help="seconds per sensitivity run")
     parser.add_argument("--only", default="", help="comma list of stages to rerun into the existing -o DIR "
-                        "(fixed_points, analytic, modes, no_quake, spans, sensitivity, elcentro, sweep, sweep_band)")
+                        "(fixed_points, analytic, modes, no_quake, spans, sensitivity, elcentro, sweep, sweep_band); "
+                        "--only render runs none and renders validation.md again from validation.json")
     args = parser.parse_args()
     if not args.records.is_dir():
         raise SystemExit(f"error: --records {args.records} is not a folder; get the records as records/README.md "
@@ -673,7 +674,15 @@ def main() -> None:
     only = [x for x in args.only.split(",") if x]
     res: dict = {"meta": {"date": time.strftime("%Y-%m-%d"), "ttbsim": __version__, "machine": platform.machine(),
                           "cpus": os.cpu_count(), "python": platform.python_version()}, "stage_wall_s": {}}
+    stages = ("fixed_points", "analytic", "modes", "no_quake", "spans", "sensitivity", "elcentro", "sweep",
+              "sweep_band", "render")
+    unknown = [x for x in only if x not in stages]
+    if unknown:
+        raise SystemExit(f"error: --only {','.join(unknown)}: no such stage; choose from {', '.join(stages)}")
     if only:
+        if not (out / "validation.json").is_file():
+            raise SystemExit(f"error: --only needs {out / 'validation.json'} from an earlier full run; "
+                             "run without --only first")
         res = json.loads((out / "validation.json").read_text())
 
     def stage(name: str, fn, *a):
