@@ -1,12 +1,23 @@
 """The compiled time loop against the numpy reference stepper (issue 6: results must not change).
 
-Both engines integrate the same equations from the same static state; they differ by rounding
-(the kernel sums CSR rows in the permuted order and multiplies by 1/U[j, j] where LAPACK divides).
-State-like channels — wheel–rail forces, load reduction ratios, displacements — are held to 1e-9
-of their peak. Accelerations get 1e-7: the average-acceleration rule has no numerical damping, so
-rounding differences of 1e-16 excite the stiff rail–fastener modes (omega dt >> 1) and stay; their
-accelerations scale with omega^2 and after a few thousand steps differ by ~1e-9 of the peak
-(measured 4e-9 after 3000 steps), while their displacements stay at ~1e-11.
+Both engines integrate the same equations from the same static state; they differ by rounding. The
+kernel factors the effective track–bridge matrix from both ends (banded.TwoEndedFactor) where the
+reference uses LAPACK's dpbtrf from the top: two equally accurate factors, i.e. two matrices that
+differ by about one rounding unit in each entry. How far that alone moves the results was measured
+by refactoring the reference with every entry of its matrix perturbed by 2.2e-16 (relative, random):
+over the 2500 steps of the ring cases below its midspan displacements move by 3.8e-9 of their peak,
+its wheel–rail forces by < 1e-10. The average-acceleration rule has no numerical damping, so the
+bridge's slow modes integrate such a difference step after step instead of forgetting it.
+
+Hence the tolerances, each relative to the channel's peak:
+- wheel–rail forces and load reduction ratios: 1e-9 (measured 4e-11);
+- displacements: 1e-8 — the 3.8e-9 above is what a different but equally exact factorisation of
+  the same matrix does; the compiled loop measures 3.9e-9;
+- accelerations: 1e-7 — rounding differences excite the stiff rail–fastener modes (omega dt >> 1),
+  whose accelerations scale with omega^2 (measured 4e-9 to 7e-9 of the peak).
+One step from the same state is held much tighter (displacements and forces to 1e-12 of their
+largest value; measured <= 2.2e-14): over one step there is nothing to accumulate, so a wrong term
+cannot hide in the drift.
 """
 
 from __future__ import annotations
@@ -15,14 +26,23 @@ import numpy as np
 import pytest
 
 from ttbsim.errors import SimulationError
+from ttbsim.integrate.compiled import CompiledLoop
 from ttbsim.integrate.driver import simulate
 from ttbsim.integrate.recorder import Recorder
 from ttbsim.integrate.stepper import CoupledStepper, NewmarkCoefficients
 from ttbsim.run import prepare
 from ttbsim.scenario.load import scenario_from_dict
 
-STATE_TOLERANCE = 1e-9
+FORCE_TOLERANCE = 1e-9
+DISPLACEMENT_TOLERANCE = 1e-8
 ACCELERATION_TOLERANCE = 1e-7
+ONE_STEP_TOLERANCE = 1e-12
+
+
+def tolerance(name: str) -> float:
+    if "acceleration" in name:
+        return ACCELERATION_TOLERANCE
+    return DISPLACEMENT_TOLERANCE if "displacement" in name else FORCE_TOLERANCE
 
 
 def integrate(sc, engine: str, scale: tuple[float, ...] = (1.0,), compliance_memory_bytes: float = 512e6):
@@ -53,12 +73,12 @@ def assert_same_run(compiled, reference) -> None:
     checked = 0
     for (hc, pc), (hr, pr) in zip(compiled, reference):
         for name, ref in hr.items():
-            tol = ACCELERATION_TOLERANCE if "acceleration" in name and name != "ground/acceleration" else STATE_TOLERANCE
+            tol = FORCE_TOLERANCE if name == "ground/acceleration" else tolerance(name)
             scale = max(float(np.max(np.abs(ref))), 1e-30)
             assert np.max(np.abs(hc[name] - ref)) <= tol * scale, name
             checked += 1
         for name, ref in pr.items():
-            tol = ACCELERATION_TOLERANCE if "acceleration" in name else STATE_TOLERANCE
+            tol = tolerance(name)
             np.testing.assert_allclose(pc[name], ref, rtol=tol, atol=tol * float(np.max(np.abs(ref))), err_msg=name)
     assert checked > 0
 
@@ -80,9 +100,30 @@ def test_compiled_loop_reproduces_the_reference(overrides) -> None:
         assert st_c.compliance.capacity < st_c.compliance.computed
     assert_same_run(compiled, reference)
     # the final state handed back is the reference's, in the original DOF ordering
-    np.testing.assert_allclose(state_c.u_b, state_r.u_b, rtol=0, atol=STATE_TOLERANCE * np.abs(state_r.u_b).max())
-    np.testing.assert_allclose(state_c.force_n, state_r.force_n, rtol=STATE_TOLERANCE)
+    np.testing.assert_allclose(state_c.u_b, state_r.u_b, rtol=0, atol=DISPLACEMENT_TOLERANCE * np.abs(state_r.u_b).max())
+    np.testing.assert_allclose(state_c.force_n, state_r.force_n, rtol=FORCE_TOLERANCE)
     assert st_c.newton_iterations == st_r.newton_iterations > 0
+
+
+@pytest.mark.parametrize("batch", [1, 9], ids=["one-column", "two-lane-groups"])
+def test_one_step_from_the_same_state_matches_the_reference(batch) -> None:
+    sc = scenario()
+    p = prepare(sc)
+    ground = np.stack([p.ground_m_s2 * (1 + 0.1 * j) for j in range(batch)], axis=1)
+    st = CoupledStepper(p.track_bridge, p.train, p.contact, p.profile, ground, sc.speed_m_s,
+                        NewmarkCoefficients(sc.simulation.time_step_s, 0.5, 0.25))
+    state = st.static_state()
+    for n in range(300):  # a state with the quake, the contact and the bridge all moving
+        state = st.step(state, n)
+    expected = st.step(state, 300)
+    loop = CompiledLoop(st, state)
+    loop.advance(300, 1)
+    got = loop.current_state()
+    # measured <= 2.2e-14; velocities and accelerations carry the displacement's rounding times
+    # 2/dt and 4/dt^2 (~1e-12 and ~2e-11 of their peak), so they are left to the runs above
+    for name in ("u_b", "u_v", "force_n"):
+        ref = getattr(expected, name)
+        assert np.max(np.abs(getattr(got, name) - ref)) <= ONE_STEP_TOLERANCE * np.max(np.abs(ref)), name
 
 
 def test_compiled_moving_forces_reproduce_the_reference() -> None:

@@ -56,3 +56,49 @@ def test_lazy_rail_compliance_equals_the_full_one() -> None:
     assert lazy.computed > lazy.capacity  # columns were evicted and computed again
     inverse = np.linalg.inv(k.toarray())
     np.testing.assert_allclose(full.columns, inverse[np.ix_(rail, rail)], rtol=1e-8, atol=1e-20)
+
+
+def _two_ended_solve(solver: BandedCholesky, b: np.ndarray, first: int, last: int) -> np.ndarray:
+    """The kernel's substitutions on the two-ended factor, b (n, B) in the solver's ordering."""
+    from ttbsim.integrate import kernel
+    from ttbsim.integrate.compiled import vectorising
+
+    f = solver.two_ended()
+    n, nb = b.shape
+    width = 1 if nb == 1 else kernel.LANES * -(-nb // kernel.LANES)
+    z = np.zeros((n + 2 * f.u, width))
+    z[f.u:f.u + n, :nb] = b
+    with vectorising():
+        kernel.two_ended_solve((f.m, f.rows, f.cols, f.inv_diag, f.border_t, f.border_b, f.sep), z, first, last,
+                               np.zeros((f.u, width)))
+    assert not np.any(z[:f.u]) and not np.any(z[f.u + n:]) and not np.any(z[:, nb:])  # padding stays zero
+    return z[f.u:f.u + n, :nb]
+
+
+def test_two_ended_factor_solves_the_same_system() -> None:
+    # ring and chain, a full right-hand side and loads confined to rows of the top block T, of the
+    # separator S and of the bottom block B (the forward passes skip the zero rows before and after)
+    for model in ("closed-loop", "conventional"):
+        _, k = _keff(model, 3)
+        solver = BandedCholesky(k)
+        a = k.toarray()[np.ix_(solver.perm, solver.perm)]
+        n, f = a.shape[0], solver.two_ended()
+        assert f.u == solver.bandwidth and f.m == (n - f.u) // 2
+        rng = np.random.default_rng(7)
+        for first, last in ((0, n - 1), (5, 40), (f.m - 3, f.m + f.u + 2), (f.m + 2, f.m + 9), (n - 30, n - 1)):
+            b = np.zeros((n, 3))
+            b[first:last + 1] = rng.standard_normal((last + 1 - first, 3))
+            x = _two_ended_solve(solver, b, first, last)
+            np.testing.assert_allclose(a @ x, b, rtol=0, atol=1e-12 * np.abs(b).max())
+            np.testing.assert_allclose(x, solver.solve(b[solver.inverse_perm])[solver.perm], rtol=1e-10,
+                                       atol=1e-12 * np.abs(x).max())
+
+
+def test_two_ended_batch_lanes_are_bitwise_one_column() -> None:
+    # 11 columns: two lane groups, the second padded with zero columns
+    _, k = _keff("closed-loop", 3)
+    solver = BandedCholesky(k)
+    b = np.random.default_rng(11).standard_normal((k.shape[0], 11))
+    batch = _two_ended_solve(solver, b, 0, k.shape[0] - 1)
+    for j in (0, 7, 8, 10):
+        assert np.array_equal(batch[:, j], _two_ended_solve(solver, b[:, j:j + 1], 0, k.shape[0] - 1)[:, 0])

@@ -3,13 +3,18 @@
 The ordering is reverse Cuthill–McKee (scipy.sparse.csgraph). On the closed loop it folds the ring
 (0, n-1, 1, n-2, …), so the pseudo-element does not destroy the band (MODEL.md §3.2). The factor is
 computed once with LAPACK dpbtrf; each solve is one dpbtrs call on permuted vectors.
+
+:meth:`BandedCholesky.two_ended` gives the compiled loop the same matrix factored from both ends
+(see :class:`TwoEndedFactor`): two substitution chains of n/2 rows that run side by side.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse as sp
-from scipy.linalg import lapack
+from scipy.linalg import cholesky, lapack, solve_triangular
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from ttbsim.errors import SimulationError
@@ -46,6 +51,7 @@ class BandedCholesky:
         u = self.bandwidth
         ab = np.zeros((u + 1, n))
         np.add.at(ab, (u + r - c, c), v)
+        self._band = ab
         factor, info = lapack.dpbtrf(ab, lower=0)
         if info != 0:
             raise SimulationError(
@@ -55,23 +61,118 @@ class BandedCholesky:
         self._factor = factor
         self.n = n
 
-    def factor_rows_and_columns(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The factor A = U^T U in the permuted ordering, by rows and by columns of U.
-
-        rows[j, k] = U[j, j + k] and cols[j, k] = U[j - k, j] for k = 0..u (zero outside the
-        matrix), diag = U[j, j]: the forward and back substitutions in axpy form read them
-        contiguously (ttbsim.integrate.kernel.band_solve scales them by 1 / diag).
-        """
-        u, n, ab = self.bandwidth, self.n, self._factor
-        rows = np.zeros((n, u + 1))
-        cols = np.zeros((n, u + 1))
-        for k in range(u + 1):
-            rows[: n - k, k] = ab[u - k, k:]
-            cols[k:, k] = ab[u - k, k:]
-        return rows, cols, ab[u].copy()
+    def two_ended(self) -> TwoEndedFactor:
+        """The factor of the permuted matrix from both ends (see :class:`TwoEndedFactor`)."""
+        return TwoEndedFactor.of_band(self._band)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         x, info = lapack.dpbtrs(self._factor, b[self.perm], lower=0)
         if info != 0:  # pragma: no cover - LAPACK argument error
             raise SimulationError(f"banded solve failed (LAPACK dpbtrs info={info})")
         return x[self.inverse_perm]
+
+
+def _band_factor(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """dpbtrf of an upper band (u + 1, n); rows[j, k] = U[j, j + k], cols[j, k] = U[j - k, j], diag."""
+    factor, info = lapack.dpbtrf(ab, lower=0)
+    if info != 0:
+        raise SimulationError(
+            f"the effective matrix is not positive definite (LAPACK dpbtrf info={info}); "
+            "check that every stiffness, mass and damping value is positive"
+        )
+    u, n = ab.shape[0] - 1, ab.shape[1]
+    rows = np.zeros((n, u + 1))
+    cols = np.zeros((n, u + 1))
+    for k in range(u + 1):
+        rows[: n - k, k] = factor[u - k, k:]
+        cols[k:, k] = factor[u - k, k:]
+    return rows, cols, factor[u].copy()
+
+
+def _dense_from_band(ab: np.ndarray, lo: int, hi: int, clo: int, chi: int) -> np.ndarray:
+    """A[lo:hi, clo:chi] of the symmetric matrix whose upper band is ab (u + 1, n)."""
+    u = ab.shape[0] - 1
+    out = np.zeros((hi - lo, chi - clo))
+    for i in range(lo, hi):
+        for j in range(clo, chi):
+            r, c = min(i, j), max(i, j)
+            if c - r <= u:
+                out[i - lo, j - clo] = ab[u + r - c, c]
+    return out
+
+
+@dataclass(frozen=True)
+class TwoEndedFactor:
+    """A = L L^T of a banded SPD matrix (half-bandwidth u, rows 0..n-1) in the order top, bottom, middle.
+
+    The rows split into a top block T = [0, m), a separator S = [m, m + u) and a bottom block
+    B = [m + u, n), with m = (n - u) // 2 so that T and B have (nearly) the same length. T and B do
+    not touch (their rows are more than u apart), so in the order (T, B reversed, S) the Cholesky
+    factor is two independent band factors, T's from the top and B's from the bottom, plus a dense
+    u-row border for S: ``L_st = A_st U_T^-1`` lives on T's last u columns only (A_st does, and
+    U_T^-1 is upper triangular), likewise ``L_sb`` on B's u rows next to S, and
+    ``L_ss = chol(A_ss - L_st L_st^T - L_sb L_sb^T)``. No fill, no approximation: the same matrix,
+    factored in another order. Its point is that a substitution is two chains of n/2 dependent rows
+    that run side by side instead of one of n (ttbsim.integrate.kernel.two_ended_solve).
+
+    Storage, by row of the banded ordering, scaled as the substitutions use them:
+    rows[j, k] = U[j, j ± k] / U[j, j] and cols[j, k] = U[j ∓ k, j] / U[j, j] (k = 1..u; + for T,
+    − for B, whose factor runs upwards), inv_diag = 1 / U[j, j] (S rows zero); border_t = L_st on
+    T's rows m - u .. m - 1, border_b = L_sb on B's rows m + u .. m + 2u - 1, both (u, u); sep =
+    L_ss, lower triangular (u, u).
+    """
+
+    m: int
+    u: int
+    rows: np.ndarray
+    cols: np.ndarray
+    inv_diag: np.ndarray
+    border_t: np.ndarray
+    border_b: np.ndarray
+    sep: np.ndarray
+
+    @classmethod
+    def of_band(cls, ab: np.ndarray) -> TwoEndedFactor:
+        u, n = ab.shape[0] - 1, ab.shape[1]
+        m = (n - u) // 2
+        if m < u or n - m - u < u:
+            raise ValueError(f"a two-ended factor needs at least 3 u rows (n = {n}, u = {u})")
+        s0, b0 = m, m + u
+        # T: the leading block, factored from the top
+        rows_t, cols_t, diag_t = _band_factor(np.ascontiguousarray(ab[:, :m]))
+        # B reversed: the band of the reversed block is the mirrored band
+        nb = n - b0
+        ab_b = np.zeros((u + 1, nb))
+        for k in range(u + 1):  # A[i, i + k] for i, i + k in B -> reversed rows r = n-1-(i+k), r + k
+            vals = ab[u - k, b0 + k:]  # A[i, i + k], i = b0 .. n-1-k
+            ab_b[u - k, k:] = vals[::-1]
+        rows_r, cols_r, diag_r = _band_factor(ab_b)
+        rows = np.zeros((n, u + 1))
+        cols = np.zeros((n, u + 1))
+        diag = np.ones(n)
+        rows[:m], cols[:m], diag[:m] = rows_t, cols_t, diag_t
+        rows[b0:], cols[b0:], diag[b0:] = rows_r[::-1], cols_r[::-1], diag_r[::-1]
+        inv_diag = 1.0 / diag
+        inv_diag[s0:b0] = 0.0
+        # border: L_st U_T[last u] = A_st[:, last u]; U_T's trailing u x u block from its band
+        ut = np.zeros((u, u))
+        for i in range(u):
+            for k in range(u - i):
+                ut[i, i + k] = rows_t[m - u + i, k]
+        border_t = solve_triangular(ut, _dense_from_band(ab, s0, b0, m - u, m).T, trans="T", lower=False).T
+        ub = np.zeros((u, u))  # reversed order: B's rows next to S are the last u of the reversed block
+        for i in range(u):
+            for k in range(u - i):
+                ub[i, i + k] = rows_r[nb - u + i, k]
+        # reversed position nb - u + i is row n - 1 - (nb - u + i) = b0 + u - 1 - i
+        a_sb = _dense_from_band(ab, s0, b0, b0, b0 + u)[:, ::-1]
+        border_b_rev = solve_triangular(ub, a_sb.T, trans="T", lower=False).T
+        schur = (_dense_from_band(ab, s0, b0, s0, b0) - border_t @ border_t.T
+                 - border_b_rev @ border_b_rev.T)
+        try:
+            sep = cholesky(schur, lower=True)
+        except np.linalg.LinAlgError as exc:
+            raise SimulationError("the effective matrix is not positive definite (separator block); "
+                                  "check that every stiffness, mass and damping value is positive") from exc
+        return cls(m, u, rows / diag[:, None], cols / diag[:, None], inv_diag,
+                   np.ascontiguousarray(border_t), np.ascontiguousarray(border_b_rev[:, ::-1]), sep)

@@ -9,14 +9,42 @@ Positions and times are computed with the very expressions of ``CoupledStepper.c
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 
 from ttbsim.integrate import kernel
-from ttbsim.integrate.stepper import (CoupledStepper, State, force_not_finite, not_converged,
-                                      state_not_finite)
+from ttbsim.integrate.stepper import (
+    CoupledStepper,
+    State,
+    force_not_finite,
+    not_converged,
+    state_not_finite,
+)
+
+
+@contextmanager
+def vectorising() -> Iterator[None]:
+    """LLVM's SLP vectoriser on while the kernel compiles (numba leaves it off by default).
+
+    The kernel's batch substitutions hold a group of columns in locals (kernel.LANES); only the SLP
+    vectoriser packs those into vector operations (≈ 3× fewer cycles a column, scripts/bench.py
+    --batch). numba reads the setting each time it builds an optimisation pipeline, so switching it
+    on around the call scopes it to what compiles inside — the kernel, on its first call — and
+    leaves the rest of the process's numba code as it was. It changes no result: SLP packs
+    independent lanes, it does not reorder a lane's arithmetic, and tests/integration/test_kernel.py
+    holds the kernel to the numpy reference and a batch column bitwise to its run alone.
+    """
+    before = numba.config.SLP_VECTORIZE
+    numba.config.SLP_VECTORIZE = 1
+    try:
+        yield
+    finally:
+        numba.config.SLP_VECTORIZE = before
 
 
 @dataclass(frozen=True)
@@ -42,12 +70,12 @@ class CompiledLoop:
         union = sp.csr_array(sp.csr_array(tb.mass, dtype=complex) + 1j * sp.csr_array(tb.damping))[perm][:, perm]
         union = sp.csr_array(union)
         union.sort_indices()
-        rows, cols, diag = solver.factor_rows_and_columns()
+        f = solver.two_ended()
+        factor = (f.m, f.rows, f.cols, f.inv_diag, f.border_t, f.border_b, f.sep)
         self.coef = np.array([c.dt, c.gamma, c.a0, c.a2, c.a3, c.a1, c.a4, c.a5])
         self.tb_args = (union.indptr.astype(np.int64), union.indices.astype(np.int64),
                         np.ascontiguousarray(union.data.real), np.ascontiguousarray(union.data.imag),
-                        np.ascontiguousarray(st.m_iota_b[perm]), rows / diag[:, None], cols / diag[:, None],
-                        1.0 / diag)
+                        np.ascontiguousarray(st.m_iota_b[perm]), factor)
         n_w = train.n_wheelsets
         if st.sprung:
             w = train.wheelset_dofs
@@ -100,8 +128,9 @@ class CompiledLoop:
         record = (self.mid, self.body, np.empty((k, nb, n_w)), np.empty((k, nb, len(self.body))),
                   np.empty((k, nb, n_mid)), np.empty((k, nb, n_mid)))
         self.stats[:] = 0
-        kernel.advance(n0, k, self.coef, self.tb_args, self.train_args, self.law_args, self.geometry(n0, k),
-                       ground, self.state, record, self.stats)
+        with vectorising():
+            kernel.advance(n0, k, self.coef, self.tb_args, self.train_args, self.law_args, self.geometry(n0, k),
+                           ground, self.state, record, self.stats)
         status, failing = int(self.stats[0]), int(self.stats[1])
         st.newton_iterations += int(self.stats[2])
         st.max_newton_iterations = max(st.max_newton_iterations, int(self.stats[3]))

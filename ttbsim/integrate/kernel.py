@@ -8,22 +8,22 @@ one call advances a chunk of steps, the geometry of the whole chunk (shape funct
 rail-compliance slots) is computed beforehand in numpy, and the rest runs compiled:
 
 - the track–bridge state lives in the banded solver's (RCM) ordering, so the product M p + C q
-  (one pass over the union of the two patterns), the banded forward/back substitution and the
-  Newmark update run over contiguous memory;
-- the banded substitutions are written in axpy form on the LAPACK factor scaled by 1/U[j, j] (no
-  reductions), so they vectorise along the band for one run and across the batch columns for a batch;
+  (one pass over the union of the two patterns), the banded substitutions and the Newmark update
+  run over contiguous memory;
+- the matrix is factored from both ends (banded.TwoEndedFactor), so each substitution is two
+  independent chains of n/2 rows advanced side by side (a row's update waits for the row before;
+  two chains fill each other's waits), in axpy form on the factor scaled by 1/U[j, j];
+- a batch runs its substitutions in groups of LANES columns, one vector operation per band entry
+  for the whole group (see the block comment above two_ended_solve);
 - the arrays are (n, B), batch columns innermost. No reduction runs across columns, and no
   floating-point contraction or reassociation is allowed (numba's default), so each column gets
   the same arithmetic whatever B: a batch column is bitwise the run alone.
 
-Results agree with the reference to rounding, not bitwise (sums in another order: the CSR rows in
-the permuted order, M and C entry by entry, the flexibility's upper triangle mirrored; a
-multiplication by 1/U[j, j] where LAPACK divides). tests/integration/test_kernel.py holds forces
-and displacements to 1e-9 of their peak and accelerations to 1e-7 (why: see that module).
-
-Measured (scripts/bench.py, 9-span ring, one column): ≈ 140 µs a step against ≈ 580 µs for the
-reference; of it the two substitutions ≈ 80 µs (latency-bound: each row waits for the one before),
-Newton ≈ 24 µs, M p + C q ≈ 20 µs, the flexibility ≈ 10 µs, the updates ≈ 10 µs.
+Results agree with the reference to rounding, not bitwise (another factorisation order, sums in
+another order: the CSR rows in the permuted order, M and C entry by entry, the flexibility's upper
+triangle mirrored; a multiplication by 1/U[j, j] where LAPACK divides). tests/integration/
+test_kernel.py says how far that goes and why (forces to 1e-9 of their peak, displacements 1e-8,
+accelerations 1e-7; one step from the same state to 1e-12).
 """
 
 from __future__ import annotations
@@ -40,10 +40,10 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def mass_damping_times(indptr, indices, m_data, c_data, pq, out):
-    """out = M p + C q for M and C in CSR on the union of their patterns (one index, two values per
-    entry), p = pq[:n] and q = pq[n:], all (., B)."""
-    n, nb = out.shape
+def mass_damping_times(indptr, indices, m_data, c_data, pq, out, off):
+    """out[off + i] = (M p + C q)[i] for M and C in CSR on the union of their patterns (one index,
+    two values per entry), p = pq[:n] and q = pq[n:], pq (2n, B); out's columns past B untouched."""
+    n, nb = pq.shape[0] // 2, pq.shape[1]
     if nb == 1:  # the same sums, without the batch loop
         p, q = pq[:n].reshape(n), pq[n:].reshape(n)
         for i in range(n):
@@ -51,16 +51,16 @@ def mass_damping_times(indptr, indices, m_data, c_data, pq, out):
             for jj in range(indptr[i], indptr[i + 1]):
                 j = indices[jj]
                 acc += m_data[jj] * p[j] + c_data[jj] * q[j]
-            out[i, 0] = acc
+            out[off + i, 0] = acc
         return
     for i in range(n):
         for b in range(nb):
-            out[i, b] = 0.0
+            out[off + i, b] = 0.0
         for jj in range(indptr[i], indptr[i + 1]):
             j = indices[jj]
             m, c = m_data[jj], c_data[jj]
             for b in range(nb):
-                out[i, b] += m * pq[j, b] + c * pq[n + j, b]
+                out[off + i, b] += m * pq[j, b] + c * pq[n + j, b]
 
 
 @_jit
@@ -78,57 +78,206 @@ def dense_times(a_t, x, out):
                     out[i, b] += a_t[j, i] * xj
 
 
-@_jit
-def band_solve(rows, cols, inv_diag, x, first):
-    """x <- A^-1 x in place, A = U^T U banded (half-bandwidth u), x (n, B).
+# -- the banded substitutions on the two-ended factor (ttbsim.integrate.banded.TwoEndedFactor) ----
+#
+# A system vector lives in z (n + 2u, width): row i at z[u + i], u rows of padding at each end, so
+# that the band updates of the rows next to either end need no bound on k (they write zeros into the
+# padding: their factor entries are zero there, as they are into the separator S from T's last and
+# B's first rows). A substitution is T's chain and B's chain advanced a row each in turn: the two are
+# independent, so one fills the other's wait. Indices are unsigned: numba then emits no
+# negative-index wraparound, which would keep LLVM from vectorising the band updates.
+#
+# One column runs on the flat view (the band update vectorises along k). A batch runs in groups of
+# LANES columns (width is padded to a multiple of LANES with zero columns, which stay zero): a row
+# updates all lanes of its group with one vector operation per k, the lanes held in locals so that
+# LLVM's SLP vectoriser can pack them (see compiled.vectorising). Each lane gets exactly the
+# operations of the one-column path, in the same order: a batch column is bitwise the run alone.
 
-    rows[j, k] = U[j, j + k] / U[j, j] and cols[j, k] = U[j - k, j] / U[j, j] (k = 1..u), inv_diag =
-    1 / diag(U): scaled so that a row's band update uses its value before the division, which
-    keeps the multiplication by 1 / U[j, j] off the chain of dependent operations between rows.
-    Rows of x before ``first`` are zero on entry (the forward pass leaves them zero and skips them).
-    """
-    n, nb = x.shape
-    u = rows.shape[1] - 1
-    if nb == 1:  # the same operations, without the batch loop (the band update vectorises)
-        y = x.reshape(n)
-        for j in range(first, n):
-            yj = y[j]
-            for k in range(1, min(u, n - 1 - j) + 1):
-                y[j + k] -= rows[j, k] * yj
-            y[j] = yj * inv_diag[j]
-        for j in range(n - 1, -1, -1):
-            xj = y[j]
-            for k in range(1, min(u, j) + 1):
-                y[j - k] -= cols[j, k] * xj
-            y[j] = xj * inv_diag[j]
-        return
-    for j in range(first, n):
-        for k in range(1, min(u, n - 1 - j) + 1):
-            c = rows[j, k]
-            for b in range(nb):
-                x[j + k, b] -= c * x[j, b]
-        d = inv_diag[j]
-        for b in range(nb):
-            x[j, b] *= d
-    for j in range(n - 1, -1, -1):
-        for k in range(1, min(u, j) + 1):
-            c = cols[j, k]
-            for b in range(nb):
-                x[j - k, b] -= c * x[j, b]
-        d = inv_diag[j]
-        for b in range(nb):
-            x[j, b] *= d
+LANES = 8
 
 
 @_jit
-def _update_track(coef, u0, load, u, v, a, pq):
-    """u = u0 + load (load left zero), the Newmark update of v and a, and p, q of the new state for
-    the next step's right-hand side; False if any new displacement is not finite."""
+def _chains_1(rows, cols, inv_diag, z, u, m, first, last, forward):
+    """The band passes of one column (z flat, padded): T and B side by side."""
+    n = np.uint64(z.shape[0]) - u - u
+    b0 = m + u
+    one = np.uint64(1)
+    if forward:  # U^T y = z: T down from `first`, B up from `last`
+        t_first = min(first, m)
+        b_last = max(last, b0 - one)  # below b0: B's part of z is zero
+        len_t = m - t_first
+        len_b = b_last + one - b0
+        for t in range(max(len_t, len_b)):
+            tt = np.uint64(t)
+            if tt < len_t:
+                j = t_first + tt
+                o = u + j
+                yj = z[o]
+                for k in range(u):
+                    kk = np.uint64(k) + one
+                    z[o + kk] -= rows[j, kk] * yj
+                z[o] = yj * inv_diag[j]
+            if tt < len_b:
+                i = b_last - tt
+                p = u + i
+                yi = z[p]
+                for k in range(u):
+                    kk = np.uint64(k) + one
+                    z[p - kk] -= rows[i, kk] * yi
+                z[p] = yi * inv_diag[i]
+    else:  # U x = y: T up from S, B down from S
+        len_b = n - b0
+        for t in range(max(m, len_b)):
+            tt = np.uint64(t)
+            if tt < m:
+                j = m - one - tt
+                o = u + j
+                xj = z[o]
+                for k in range(u):
+                    kk = np.uint64(k) + one
+                    z[o - kk] -= cols[j, kk] * xj
+                z[o] = xj * inv_diag[j]
+            if tt < len_b:
+                i = b0 + tt
+                p = u + i
+                xi = z[p]
+                for k in range(u):
+                    kk = np.uint64(k) + one
+                    z[p + kk] -= cols[i, kk] * xi
+                z[p] = xi * inv_diag[i]
+
+
+@numba.njit(inline="always")
+def _lanes(coef, inv_diag, z, u, j, g, down):
+    """Row j of a band pass for the LANES columns g.. of z: z[j ± k] -= coef[j, k] z[j], k = 1..u."""
+    o = u + j
+    y0 = z[o, g]
+    y1 = z[o, g + 1]
+    y2 = z[o, g + 2]
+    y3 = z[o, g + 3]
+    y4 = z[o, g + 4]
+    y5 = z[o, g + 5]
+    y6 = z[o, g + 6]
+    y7 = z[o, g + 7]
+    for k in range(u):
+        kk = np.uint64(k) + np.uint64(1)
+        w = coef[j, kk]
+        r = o + kk if down else o - kk
+        z[r, g] -= w * y0
+        z[r, g + 1] -= w * y1
+        z[r, g + 2] -= w * y2
+        z[r, g + 3] -= w * y3
+        z[r, g + 4] -= w * y4
+        z[r, g + 5] -= w * y5
+        z[r, g + 6] -= w * y6
+        z[r, g + 7] -= w * y7
+    d = inv_diag[j]
+    z[o, g] = y0 * d
+    z[o, g + 1] = y1 * d
+    z[o, g + 2] = y2 * d
+    z[o, g + 3] = y3 * d
+    z[o, g + 4] = y4 * d
+    z[o, g + 5] = y5 * d
+    z[o, g + 6] = y6 * d
+    z[o, g + 7] = y7 * d
+
+
+@_jit
+def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward):
+    """The band passes of a batch, a group of LANES columns after the other: as _chains_1."""
+    n = np.uint64(z.shape[0]) - u - u
+    b0 = m + u
+    one = np.uint64(1)
+    for group in range(z.shape[1] // LANES):
+        g = np.uint64(group) * np.uint64(LANES)
+        if forward:
+            t_first = min(first, m)
+            b_last = max(last, b0 - one)
+            len_t = m - t_first
+            len_b = b_last + one - b0
+            for t in range(max(len_t, len_b)):
+                tt = np.uint64(t)
+                if tt < len_t:
+                    _lanes(rows, inv_diag, z, u, t_first + tt, g, True)
+                if tt < len_b:
+                    _lanes(rows, inv_diag, z, u, b_last - tt, g, False)
+        else:
+            len_b = n - b0
+            for t in range(max(m, len_b)):
+                tt = np.uint64(t)
+                if tt < m:
+                    _lanes(cols, inv_diag, z, u, m - one - tt, g, False)
+                if tt < len_b:
+                    _lanes(cols, inv_diag, z, u, b0 + tt, g, True)
+
+
+@_jit
+def _separator(border_t, border_b, sep, z, u, m, work):
+    """Between the passes: x_S = L_ss^-T L_ss^-1 (z_S - L_st y_T - L_sb y_B), then T's last and
+    B's first u rows lose the border's share, y -= L_st^T x_S and L_sb^T x_S."""
+    width = z.shape[1]
+    b0 = m + u
+    one = np.uint64(1)
+    for s in range(u):
+        for b in range(width):
+            acc = z[u + m + s, b]
+            for c in range(u):
+                acc -= border_t[s, c] * z[m + c, b]
+            for c in range(u):
+                acc -= border_b[s, c] * z[u + b0 + c, b]
+            for c in range(s):
+                acc -= sep[s, c] * work[c, b]
+            work[s, b] = acc / sep[s, s]
+    for r in range(u):
+        s = u - one - np.uint64(r)
+        for b in range(width):
+            acc = work[s, b]
+            for c in range(s + one, u):
+                acc -= sep[c, s] * z[u + m + c, b]
+            z[u + m + s, b] = acc / sep[s, s]
+    for c in range(u):
+        for b in range(width):
+            acc_t = 0.0
+            acc_b = 0.0
+            for s in range(u):
+                xs = z[u + m + s, b]
+                acc_t += border_t[s, c] * xs
+                acc_b += border_b[s, c] * xs
+            z[m + c, b] -= acc_t
+            z[u + b0 + c, b] -= acc_b
+
+
+@_jit
+def two_ended_solve(factor, z, first, last, work):
+    """z <- A^-1 z in place (layout above); rows outside first..last are zero on entry (the
+    forward passes skip them). factor = (m, rows, cols, inv_diag, border_t, border_b, sep) of
+    TwoEndedFactor; work is (u, width) scratch."""
+    m_, rows, cols, inv_diag, border_t, border_b, sep = factor
+    u = np.uint64(rows.shape[1] - 1)
+    m = np.uint64(m_)
+    lo, hi = np.uint64(first), np.uint64(last)
+    if z.shape[1] == 1:
+        flat = z.reshape(z.shape[0])
+        _chains_1(rows, cols, inv_diag, flat, u, m, lo, hi, True)
+        _separator(border_t, border_b, sep, z, u, m, work)
+        _chains_1(rows, cols, inv_diag, flat, u, m, lo, hi, False)
+    else:
+        _chains_lanes(rows, cols, inv_diag, z, u, m, lo, hi, True)
+        _separator(border_t, border_b, sep, z, u, m, work)
+        _chains_lanes(rows, cols, inv_diag, z, u, m, lo, hi, False)
+
+
+@_jit
+def _update_track(coef, u0, load, off, u, v, a, pq):
+    """u = u0 + load (rows off.. of the padded u0 and load; load left zero), the Newmark update of
+    v and a, and p, q of the new state for the next step's right-hand side; False if any new
+    displacement is not finite."""
     dt, gamma, a0, a2, a3, a1, a4, a5 = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7]
     n, nb = u.shape
     finite = True
     if nb == 1:  # the same operations on flat views: the loop vectorises
-        u0_, load_, u_, v_, a_, pq_ = u0.reshape(n), load.reshape(n), u.reshape(n), v.reshape(n), a.reshape(n), pq.reshape(2 * n)
+        u0_, load_ = u0.reshape(u0.shape[0])[off:off + n], load.reshape(load.shape[0])[off:off + n]
+        u_, v_, a_, pq_ = u.reshape(n), v.reshape(n), a.reshape(n), pq.reshape(2 * n)
         for i in range(n):
             u_new = u0_[i] + load_[i]
             finite &= u_new - u_new == 0.0
@@ -143,14 +292,14 @@ def _update_track(coef, u0, load, u, v, a, pq):
         return finite
     for i in range(n):
         for b in range(nb):
-            u_new = u0[i, b] + load[i, b]
+            u_new = u0[off + i, b] + load[off + i, b]
             finite &= u_new - u_new == 0.0
             a_new = a0 * (u_new - u[i, b]) - a2 * v[i, b] - a3 * a[i, b]
             v_new = v[i, b] + dt * ((1.0 - gamma) * a[i, b] + gamma * a_new)
             a[i, b] = a_new
             v[i, b] = v_new
             u[i, b] = u_new
-            load[i, b] = 0.0
+            load[off + i, b] = 0.0
             pq[i, b] = a0 * u_new + a2 * v_new + a3 * a_new
             pq[n + i, b] = a1 * u_new + a4 * v_new + a5 * a_new
     return finite
@@ -180,8 +329,8 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     """Advance every column from step n0 by k_steps; returns the number of steps done.
 
     coef = (dt, gamma, a0, a2, a3, a1, a4, a5) as an array.
-    tb = (indptr, indices, m_data, c_data, m_iota, rows, cols, inv_diag): M and C (permuted, CSR on
-    the union of their patterns) and the factor.
+    tb = (indptr, indices, m_data, c_data, m_iota, factor): M and C (permuted, CSR on the union of
+    their patterns) and the two-ended factor (see two_ended_solve).
     train = (sprung, mc_v_t, kinv_t, kinv_w_t, u_vs_w, static_load, m_iota_v, h, wheel_dofs).
     law = (model, separation, g_coeff, k_lin, tolerance_n, max_iterations).
     geometry = (shape, dofs, slots, pos, on, r, local, columns), per chunk step (k_steps, n_w, ...).
@@ -190,7 +339,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     stats = [status, failing step, Newton iterations total, max] (int64), updated in place.
     """
     dt, gamma, a0, a2, a3, a1, a4, a5 = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7]
-    indptr, indices, m_data, c_data, m_iota, rows, cols, inv_diag = tb
+    indptr, indices, m_data, c_data, m_iota, factor = tb
     sprung, mc_v_t, kinv_t, kinv_w_t, u_vs_w, static_load, m_iota_v, h, wheel_dofs = train
     model, separation, g_coeff, k_lin, tolerance, max_it = law
     shape, dofs, slots, pos, on, r, local, columns = geometry
@@ -200,8 +349,12 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     n_v = u_v.shape[0]
     n_w = force.shape[0]
     pq = np.empty((2 * n, nb))
-    u0 = np.empty((n, nb))
-    load = np.zeros((n, nb))
+    # the track–bridge solves run on padded vectors: u rows each side, columns to whole lane groups
+    u = factor[1].shape[1] - 1
+    width = 1 if nb == 1 else LANES * ((nb + LANES - 1) // LANES)
+    u0 = np.zeros((n + 2 * u, width))
+    load = np.zeros((n + 2 * u, width))
+    work = np.zeros((u, width))
     pqv = np.empty((2 * n_v, nb))
     rv = np.empty((n_v, nb))
     u_v0 = np.empty((n_v, nb))
@@ -223,11 +376,11 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     for s in range(k_steps):
         step = n0 + s
         # -- track–bridge predictor: Kb u0 = M p + C q - M iota a_g
-        mass_damping_times(indptr, indices, m_data, c_data, pq, u0)
+        mass_damping_times(indptr, indices, m_data, c_data, pq, u0, u)
         for i in range(n):
             for b in range(nb):
-                u0[i, b] -= m_iota[i] * ground[s, b]
-        band_solve(rows, cols, inv_diag, u0, 0)
+                u0[u + i, b] -= m_iota[i] * ground[s, b]
+        two_ended_solve(factor, u0, 0, n - 1, work)
         any_on = False
         for w in range(n_w):
             any_on = any_on or on[s, w]
@@ -246,7 +399,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
                 for b in range(nb):
                     rail = 0.0
                     for a in range(4):
-                        rail += shape[s, w, a] * u0[dofs[s, w, a], b]
+                        rail += shape[s, w, a] * u0[u + dofs[s, w, a], b]
                     delta0[w, b] = (u_vs_w[w] + u_v0[wheel_dofs[w], b]) - rail - r[s, w]
             # -- condensed flexibility D = B Kv^-1 B^T + N Kb^-1 N^T + L (shared by the columns)
             for j in range(n_w):
@@ -319,17 +472,17 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
                     a_v[i, b] = a_new
                     u_v[i, b] = u_new
         # -- track–bridge corrector u = u0 + Kb^-1 N^T F, Newmark update
-        first = n
+        first, last = n, 0
         if any_on:
             for w in range(n_w):
                 for a in range(4):
                     d = dofs[s, w, a]
                     first = min(first, d)
+                    last = max(last, d)
                     for b in range(nb):
-                        load[d, b] += shape[s, w, a] * force[w, b]
-        if any_on:
-            band_solve(rows, cols, inv_diag, load, first)
-        finite = _update_track(coef, u0, load, u_b, v_b, a_b, pq)
+                        load[u + d, b] += shape[s, w, a] * force[w, b]
+            two_ended_solve(factor, load, first, last, work)
+        finite = _update_track(coef, u0, load, u, u_b, v_b, a_b, pq)
         for i in range(n_v):
             for b in range(nb):
                 finite &= u_v[i, b] - u_v[i, b] == 0.0
