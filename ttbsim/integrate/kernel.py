@@ -325,6 +325,47 @@ def _law(model, separation, g_coeff, k_lin, comp, f, k):
 
 
 @_jit
+def _newton_step(flex, k, res, root, t, a, delta):
+    """delta = (I + K D)^-1 res, the Newton update of F = f(delta0 - D F), K = diag(k) >= 0.
+
+    By the Woodbury identity, with S = K^(1/2): (I + K D)^-1 = I - S (I + S D S)^-1 S D, and
+    I + S D S is symmetric positive definite (D, the condensed flexibility, is; S D S >= 0), so a
+    Cholesky factor does where (I + K D) would need LU with pivoting — half the arithmetic, and
+    the same Newton iterate. False if k, res or D is not finite (the caller reports the step).
+    """
+    n = res.shape[0]
+    for i in range(n):
+        if not (np.isfinite(k[i]) and np.isfinite(res[i])):
+            return False
+        root[i] = np.sqrt(k[i])
+    for i in range(n):  # t = S D res (not finite if any entry of D is not)
+        acc = 0.0
+        for j in range(n):
+            acc += flex[i, j] * res[j]
+        if not np.isfinite(acc):
+            return False
+        t[i] = root[i] * acc
+    for i in range(n):  # a = I + S D S
+        for j in range(n):
+            a[i, j] = root[i] * flex[i, j] * root[j]
+        a[i, i] += 1.0
+    low = np.linalg.cholesky(a)
+    for i in range(n):  # t <- (L L^T)^-1 t
+        acc = t[i]
+        for j in range(i):
+            acc -= low[i, j] * t[j]
+        t[i] = acc / low[i, i]
+    for i in range(n - 1, -1, -1):
+        acc = t[i]
+        for j in range(i + 1, n):
+            acc -= low[j, i] * t[j]
+        t[i] = acc / low[i, i]
+    for i in range(n):
+        delta[i] = res[i] - root[i] * t[i]
+    return True
+
+
+@_jit
 def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, stats):
     """Advance every column from step n0 by k_steps; returns the number of steps done.
 
@@ -361,6 +402,9 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     delta0 = np.empty((n_w, nb))
     flex = np.empty((n_w, n_w))
     jac = np.empty((n_w, n_w))
+    root = np.empty(n_w)
+    tmp_w = np.empty(n_w)
+    delta = np.empty(n_w)
     comp = np.empty(n_w)
     f = np.empty(n_w)
     kk = np.empty(n_w)
@@ -435,11 +479,10 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
                         comp[w] = delta0[w, b] - acc
                     _law(model, separation, g_coeff, k_lin, comp, f, kk)
                     for i in range(n_w):
-                        for k in range(n_w):
-                            jac[i, k] = kk[i] * flex[i, k]
-                        jac[i, i] += 1.0
                         res[i] = fw[i] - f[i]
-                    delta = np.linalg.solve(jac, res)
+                    if not _newton_step(flex, kk, res, root, tmp_w, jac, delta):
+                        finite = False
+                        break
                     biggest = 0.0
                     for w in range(n_w):
                         fw[w] -= delta[w]
