@@ -98,8 +98,15 @@ class CompiledLoop:
         self.body = body
         self.mid = np.ascontiguousarray(self.inv[tb.midspan_dofs()], dtype=np.int64)
         self.dofs_perm = self.inv[st.element_dofs]
-        self.state = (np.ascontiguousarray(state.u_b[perm]), np.ascontiguousarray(state.v_b[perm]),
-                      np.ascontiguousarray(state.a_b[perm]), np.ascontiguousarray(state.u_v),
+        nb = st.batch_size
+        width = kernel.batch_width(nb)
+
+        def padded(x: np.ndarray) -> np.ndarray:  # the track–bridge columns to whole lane groups
+            out = np.zeros((x.shape[0], width))
+            out[:, :nb] = x[perm]
+            return out
+
+        self.state = (padded(state.u_b), padded(state.v_b), padded(state.a_b), np.ascontiguousarray(state.u_v),
                       np.ascontiguousarray(state.v_v), np.ascontiguousarray(state.a_v),
                       np.ascontiguousarray(state.force_n))
         self.stats = np.zeros(4, dtype=np.int64)
@@ -146,5 +153,5 @@ class CompiledLoop:
 
     def current_state(self) -> State:
         u_b, v_b, a_b, u_v, v_v, a_v, force = self.state
-        inv = self.inv
-        return State(u_b[inv], v_b[inv], a_b[inv], u_v.copy(), v_v.copy(), a_v.copy(), force.copy())
+        inv, nb = self.inv, force.shape[1]
+        return State(u_b[inv, :nb], v_b[inv, :nb], a_b[inv, :nb], u_v.copy(), v_v.copy(), a_v.copy(), force.copy())

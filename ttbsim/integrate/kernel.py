@@ -42,9 +42,10 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 @_jit
 def mass_damping_times(indptr, indices, m_data, c_data, pq, out, off):
     """out[off + i] = (M p + C q)[i] for M and C in CSR on the union of their patterns (one index,
-    two values per entry), p = pq[:n] and q = pq[n:], pq (2n, B); out's columns past B untouched."""
-    n, nb = pq.shape[0] // 2, pq.shape[1]
-    if nb == 1:  # the same sums, without the batch loop
+    two values per entry), p = pq[:n] and q = pq[n:], pq (2n, width): one column, or whole lane
+    groups (see the block comment above two_ended_solve), the lanes summed in locals."""
+    n, width = pq.shape[0] // 2, pq.shape[1]
+    if width == 1:
         p, q = pq[:n].reshape(n), pq[n:].reshape(n)
         for i in range(n):
             acc = 0.0
@@ -54,13 +55,28 @@ def mass_damping_times(indptr, indices, m_data, c_data, pq, out, off):
             out[off + i, 0] = acc
         return
     for i in range(n):
-        for b in range(nb):
-            out[off + i, b] = 0.0
-        for jj in range(indptr[i], indptr[i + 1]):
-            j = indices[jj]
-            m, c = m_data[jj], c_data[jj]
-            for b in range(nb):
-                out[off + i, b] += m * pq[j, b] + c * pq[n + j, b]
+        for group in range(width // LANES):
+            g = group * LANES
+            s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = 0.0
+            for jj in range(indptr[i], indptr[i + 1]):
+                j = indices[jj]
+                m, c = m_data[jj], c_data[jj]
+                s0 += m * pq[j, g] + c * pq[n + j, g]
+                s1 += m * pq[j, g + 1] + c * pq[n + j, g + 1]
+                s2 += m * pq[j, g + 2] + c * pq[n + j, g + 2]
+                s3 += m * pq[j, g + 3] + c * pq[n + j, g + 3]
+                s4 += m * pq[j, g + 4] + c * pq[n + j, g + 4]
+                s5 += m * pq[j, g + 5] + c * pq[n + j, g + 5]
+                s6 += m * pq[j, g + 6] + c * pq[n + j, g + 6]
+                s7 += m * pq[j, g + 7] + c * pq[n + j, g + 7]
+            out[off + i, g] = s0
+            out[off + i, g + 1] = s1
+            out[off + i, g + 2] = s2
+            out[off + i, g + 3] = s3
+            out[off + i, g + 4] = s4
+            out[off + i, g + 5] = s5
+            out[off + i, g + 6] = s6
+            out[off + i, g + 7] = s7
 
 
 @_jit
@@ -271,38 +287,32 @@ def two_ended_solve(factor, z, first, last, work):
 def _update_track(coef, u0, load, off, u, v, a, pq):
     """u = u0 + load (rows off.. of the padded u0 and load; load left zero), the Newmark update of
     v and a, and p, q of the new state for the next step's right-hand side; False if any new
-    displacement is not finite."""
+    displacement is not finite. All arrays have the same width, so one flat loop does it."""
     dt, gamma, a0, a2, a3, a1, a4, a5 = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7]
-    n, nb = u.shape
+    n, width = u.shape
+    size = n * width
+    u0_ = u0.reshape(u0.shape[0] * width)[off * width:off * width + size]
+    load_ = load.reshape(load.shape[0] * width)[off * width:off * width + size]
+    u_, v_, a_, pq_ = u.reshape(size), v.reshape(size), a.reshape(size), pq.reshape(2 * size)
     finite = True
-    if nb == 1:  # the same operations on flat views: the loop vectorises
-        u0_, load_ = u0.reshape(u0.shape[0])[off:off + n], load.reshape(load.shape[0])[off:off + n]
-        u_, v_, a_, pq_ = u.reshape(n), v.reshape(n), a.reshape(n), pq.reshape(2 * n)
-        for i in range(n):
-            u_new = u0_[i] + load_[i]
-            finite &= u_new - u_new == 0.0
-            a_new = a0 * (u_new - u_[i]) - a2 * v_[i] - a3 * a_[i]
-            v_new = v_[i] + dt * ((1.0 - gamma) * a_[i] + gamma * a_new)
-            a_[i] = a_new
-            v_[i] = v_new
-            u_[i] = u_new
-            load_[i] = 0.0
-            pq_[i] = a0 * u_new + a2 * v_new + a3 * a_new
-            pq_[n + i] = a1 * u_new + a4 * v_new + a5 * a_new
-        return finite
-    for i in range(n):
-        for b in range(nb):
-            u_new = u0[off + i, b] + load[off + i, b]
-            finite &= u_new - u_new == 0.0
-            a_new = a0 * (u_new - u[i, b]) - a2 * v[i, b] - a3 * a[i, b]
-            v_new = v[i, b] + dt * ((1.0 - gamma) * a[i, b] + gamma * a_new)
-            a[i, b] = a_new
-            v[i, b] = v_new
-            u[i, b] = u_new
-            load[off + i, b] = 0.0
-            pq[i, b] = a0 * u_new + a2 * v_new + a3 * a_new
-            pq[n + i, b] = a1 * u_new + a4 * v_new + a5 * a_new
+    for i in range(size):
+        u_new = u0_[i] + load_[i]
+        finite &= u_new - u_new == 0.0
+        a_new = a0 * (u_new - u_[i]) - a2 * v_[i] - a3 * a_[i]
+        v_new = v_[i] + dt * ((1.0 - gamma) * a_[i] + gamma * a_new)
+        a_[i] = a_new
+        v_[i] = v_new
+        u_[i] = u_new
+        load_[i] = 0.0
+        pq_[i] = a0 * u_new + a2 * v_new + a3 * a_new
+        pq_[size + i] = a1 * u_new + a4 * v_new + a5 * a_new
     return finite
+
+
+@_jit
+def batch_width(nb):
+    """Columns of the track–bridge arrays for a batch of nb: 1, or nb rounded up to whole lane groups."""
+    return 1 if nb == 1 else LANES * ((nb + LANES - 1) // LANES)
 
 
 @_jit
@@ -375,7 +385,8 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     train = (sprung, mc_v_t, kinv_t, kinv_w_t, u_vs_w, static_load, m_iota_v, h, wheel_dofs).
     law = (model, separation, g_coeff, k_lin, tolerance_n, max_iterations).
     geometry = (shape, dofs, slots, pos, on, r, local, columns), per chunk step (k_steps, n_w, ...).
-    state = (u_b, v_b, a_b, u_v, v_v, a_v, force), updated in place.
+    state = (u_b, v_b, a_b, u_v, v_v, a_v, force), updated in place; u_b, v_b, a_b are
+    (n, batch_width(B)), their columns past B zero.
     record = (mid_dofs, body_dofs, force, body, mid_u, mid_a), outputs (k_steps, B, .).
     stats = [status, failing step, Newton iterations total, max] (int64), updated in place.
     """
@@ -386,13 +397,12 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     shape, dofs, slots, pos, on, r, local, columns = geometry
     u_b, v_b, a_b, u_v, v_v, a_v, force = state
     mid_dofs, body_dofs, out_force, out_body, out_mid_u, out_mid_a = record
-    n, nb = u_b.shape
+    n, width = u_b.shape  # track–bridge: batch_width(nb) columns, those past nb zero (and kept so)
     n_v = u_v.shape[0]
-    n_w = force.shape[0]
-    pq = np.empty((2 * n, nb))
-    # the track–bridge solves run on padded vectors: u rows each side, columns to whole lane groups
+    n_w, nb = force.shape
+    pq = np.empty((2 * n, width))
+    # the track–bridge solves run on padded vectors: u rows each side
     u = factor[1].shape[1] - 1
-    width = 1 if nb == 1 else LANES * ((nb + LANES - 1) // LANES)
     u0 = np.zeros((n + 2 * u, width))
     load = np.zeros((n + 2 * u, width))
     work = np.zeros((u, width))
@@ -414,7 +424,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     # p = a0 u + a2 v + a3 a and q = a1 u + a4 v + a5 a of the state: formed here for the first
     # step, then by the Newmark update of each step for the next
     for i in range(n):
-        for b in range(nb):
+        for b in range(width):
             pq[i, b] = a0 * u_b[i, b] + a2 * v_b[i, b] + a3 * a_b[i, b]
             pq[n + i, b] = a1 * u_b[i, b] + a4 * v_b[i, b] + a5 * a_b[i, b]
     for s in range(k_steps):
