@@ -27,6 +27,26 @@ from ttbsim.integrate.stepper import (
 )
 
 
+def _ell(union: sp.csr_array) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """M + iC (CSR, sorted) row by row, padded to its longest row: columns, M values, C values.
+
+    Padding entries point at the row itself with zero values (see kernel.mass_damping_times); the
+    entries of a row keep their CSR order, so the sums are the CSR sums to the bit.
+    """
+    n = union.shape[0]
+    counts = np.diff(union.indptr)
+    length = int(counts.max()) if n else 0
+    cols = np.repeat(np.arange(n, dtype=np.int64)[:, None], length, axis=1)
+    m = np.zeros((n, length))
+    c = np.zeros((n, length))
+    slot = np.arange(union.nnz) - np.repeat(union.indptr[:-1], counts)
+    row = np.repeat(np.arange(n), counts)
+    cols[row, slot] = union.indices
+    m[row, slot] = union.data.real
+    c[row, slot] = union.data.imag
+    return cols, m, c
+
+
 @contextmanager
 def vectorising() -> Iterator[None]:
     """LLVM's SLP vectoriser on while the kernel compiles (numba leaves it off by default).
@@ -73,9 +93,7 @@ class CompiledLoop:
         f = solver.two_ended()
         factor = (f.m, f.rows, f.cols, f.inv_diag, f.border_t, f.border_b, f.sep)
         self.coef = np.array([c.dt, c.gamma, c.a0, c.a2, c.a3, c.a1, c.a4, c.a5])
-        self.tb_args = (union.indptr.astype(np.int64), union.indices.astype(np.int64),
-                        np.ascontiguousarray(union.data.real), np.ascontiguousarray(union.data.imag),
-                        np.ascontiguousarray(st.m_iota_b[perm]), factor)
+        self.tb_args = (*_ell(union), np.ascontiguousarray(st.m_iota_b[perm]), factor)
         n_w = train.n_wheelsets
         if st.sprung:
             w = train.wheelset_dofs

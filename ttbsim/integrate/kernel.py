@@ -8,7 +8,7 @@ one call advances a chunk of steps, the geometry of the whole chunk (shape funct
 rail-compliance slots) is computed beforehand in numpy, and the rest runs compiled:
 
 - the track–bridge state lives in the banded solver's (RCM) ordering, so the product M p + C q
-  (one pass over the union of the two patterns), the banded substitutions and the Newmark update
+  (one pass over the union of the two patterns, rows padded to one length), the banded substitutions and the Newmark update
   run over contiguous memory;
 - the matrix is factored from both ends (banded.TwoEndedFactor), so each substitution is two
   independent chains of n/2 rows advanced side by side (a row's update waits for the row before;
@@ -40,27 +40,33 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def mass_damping_times(indptr, indices, m_data, c_data, pq, out, off):
-    """out[off + i] = (M p + C q)[i] for M and C in CSR on the union of their patterns (one index,
-    two values per entry), p = pq[:n] and q = pq[n:], pq (2n, width): one column, or whole lane
-    groups (see the block comment above two_ended_solve), the lanes summed in locals."""
-    n, width = pq.shape[0] // 2, pq.shape[1]
+def mass_damping_times(ell_j, ell_m, ell_c, pq, out, off):
+    """out[off + i] = (M p + C q)[i], p = pq[:n] and q = pq[n:], pq (2n, width): one column, or whole
+    lane groups (see the block comment above two_ended_solve), the lanes summed in locals.
+
+    M and C are stored row by row on the union of their patterns, padded to the longest row (ELL:
+    ell_j[i, k] the column, ell_m and ell_c the values; padding entries point at row i with zero
+    values, which add exactly nothing): every row has the same trip count, so no branch at a
+    row's end is mispredicted (≈ 30 % faster than CSR here, where rows hold 4 to 7 entries).
+    """
+    n, length = ell_j.shape
+    width = pq.shape[1]
     if width == 1:
         p, q = pq[:n].reshape(n), pq[n:].reshape(n)
         for i in range(n):
             acc = 0.0
-            for jj in range(indptr[i], indptr[i + 1]):
-                j = indices[jj]
-                acc += m_data[jj] * p[j] + c_data[jj] * q[j]
+            for k in range(length):
+                j = ell_j[i, k]
+                acc += ell_m[i, k] * p[j] + ell_c[i, k] * q[j]
             out[off + i, 0] = acc
         return
     for i in range(n):
         for group in range(width // LANES):
             g = group * LANES
             s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = 0.0
-            for jj in range(indptr[i], indptr[i + 1]):
-                j = indices[jj]
-                m, c = m_data[jj], c_data[jj]
+            for k in range(length):
+                j = ell_j[i, k]
+                m, c = ell_m[i, k], ell_c[i, k]
                 s0 += m * pq[j, g] + c * pq[n + j, g]
                 s1 += m * pq[j, g + 1] + c * pq[n + j, g + 1]
                 s2 += m * pq[j, g + 2] + c * pq[n + j, g + 2]
@@ -380,8 +386,8 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     """Advance every column from step n0 by k_steps; returns the number of steps done.
 
     coef = (dt, gamma, a0, a2, a3, a1, a4, a5) as an array.
-    tb = (indptr, indices, m_data, c_data, m_iota, factor): M and C (permuted, CSR on the union of
-    their patterns) and the two-ended factor (see two_ended_solve).
+    tb = (ell_j, ell_m, ell_c, m_iota, factor): M and C (permuted, ELL on the union of their
+    patterns, see mass_damping_times) and the two-ended factor (see two_ended_solve).
     train = (sprung, mc_v_t, kinv_t, kinv_w_t, u_vs_w, static_load, m_iota_v, h, wheel_dofs).
     law = (model, separation, g_coeff, k_lin, tolerance_n, max_iterations).
     geometry = (shape, dofs, slots, pos, on, r, local, columns), per chunk step (k_steps, n_w, ...).
@@ -391,7 +397,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     stats = [status, failing step, Newton iterations total, max] (int64), updated in place.
     """
     dt, gamma, a0, a2, a3, a1, a4, a5 = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7]
-    indptr, indices, m_data, c_data, m_iota, factor = tb
+    ell_j, ell_m, ell_c, m_iota, factor = tb
     sprung, mc_v_t, kinv_t, kinv_w_t, u_vs_w, static_load, m_iota_v, h, wheel_dofs = train
     model, separation, g_coeff, k_lin, tolerance, max_it = law
     shape, dofs, slots, pos, on, r, local, columns = geometry
@@ -430,7 +436,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     for s in range(k_steps):
         step = n0 + s
         # -- track–bridge predictor: Kb u0 = M p + C q - M iota a_g
-        mass_damping_times(indptr, indices, m_data, c_data, pq, u0, u)
+        mass_damping_times(ell_j, ell_m, ell_c, pq, u0, u)
         for i in range(n):
             for b in range(nb):
                 u0[u + i, b] -= m_iota[i] * ground[s, b]
