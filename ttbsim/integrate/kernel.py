@@ -86,18 +86,20 @@ def mass_damping_times(ell_j, ell_m, ell_c, pq, out, off):
 
 
 @_jit
-def dense_times(a_t, x, out):
-    """out = A @ x with A given transposed (a_t = A.T, C-contiguous), in axpy form."""
+def dense_times(a_t, x, out, column):
+    """out = A @ x with A given transposed (a_t = A.T, C-contiguous), in axpy form, a column at a
+    time through the contiguous scratch ``column`` (n,): the same sums for any number of columns."""
     n, nb = out.shape
-    for i in range(n):
-        for b in range(nb):
-            out[i, b] = 0.0
-    for j in range(a_t.shape[0]):
-        for b in range(nb):
+    for b in range(nb):
+        for i in range(n):
+            column[i] = 0.0
+        for j in range(a_t.shape[0]):
             xj = x[j, b]
             if xj != 0.0:
                 for i in range(n):
-                    out[i, b] += a_t[j, i] * xj
+                    column[i] += a_t[j, i] * xj
+        for i in range(n):
+            out[i, b] = column[i]
 
 
 # -- the banded substitutions on the two-ended factor (ttbsim.integrate.banded.TwoEndedFactor) ----
@@ -427,6 +429,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     res = np.empty(n_w)
     fw = np.empty(n_w)
     tmp = np.empty((n_v, nb))
+    column = np.empty(n_v)
     # p = a0 u + a2 v + a3 a and q = a1 u + a4 v + a5 a of the state: formed here for the first
     # step, then by the Newmark update of each step for the next
     for i in range(n):
@@ -450,11 +453,11 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
                 for b in range(nb):
                     pqv[i, b] = a0 * u_v[i, b] + a2 * v_v[i, b] + a3 * a_v[i, b]
                     pqv[n_v + i, b] = a1 * u_v[i, b] + a4 * v_v[i, b] + a5 * a_v[i, b]
-            dense_times(mc_v_t, pqv, rv)
+            dense_times(mc_v_t, pqv, rv, column)
             for i in range(n_v):
                 for b in range(nb):
                     rv[i, b] = rv[i, b] + static_load[i] - m_iota_v[i] * ground[s, b]
-            dense_times(kinv_t, rv, u_v0)
+            dense_times(kinv_t, rv, u_v0, column)
             for w in range(n_w):
                 for b in range(nb):
                     rail = 0.0
@@ -522,7 +525,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
                 for w in range(n_w):
                     force[w, b] = fw[w]
             # -- train corrector u_v = u_v0 - Kv^-1 B^T F, Newmark update
-            dense_times(kinv_w_t, force, tmp)
+            dense_times(kinv_w_t, force, tmp, column)
             for i in range(n_v):
                 for b in range(nb):
                     u_new = u_v0[i, b] - tmp[i, b]
