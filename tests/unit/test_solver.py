@@ -102,3 +102,11 @@ def test_two_ended_batch_lanes_are_bitwise_one_column() -> None:
     batch = _two_ended_solve(solver, b, 0, k.shape[0] - 1)
     for j in (0, 7, 8, 10):
         assert np.array_equal(batch[:, j], _two_ended_solve(solver, b[:, j:j + 1], 0, k.shape[0] - 1)[:, 0])
+
+
+def test_the_sweep_batches_fill_whole_lane_groups() -> None:
+    from ttbsim.integrate import kernel
+    from ttbsim.sweep.runner import DEFAULT_BATCH_SIZE
+
+    assert DEFAULT_BATCH_SIZE % kernel.LANES == 0
+    assert kernel.batch_width(1) == 1 and kernel.batch_width(kernel.LANES + 1) == 2 * kernel.LANES

@@ -15,7 +15,7 @@ from rich.text import Text
 from ttbsim.cli.common import console, handle_errors
 from ttbsim.errors import TtbsimError
 from ttbsim.sweep.runner import Progress as SweepProgress
-from ttbsim.sweep.runner import estimated_bytes, plan_sweep, run_sweep
+from ttbsim.sweep.runner import DEFAULT_BATCH_SIZE, estimated_bytes, plan_sweep, run_sweep
 from ttbsim.sweep.store import SweepStore
 
 
@@ -29,7 +29,8 @@ def sweep_command(
     backend: str = typer.Option("loky", "--backend", help="loky (this machine) or dask (a cluster)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="dask scheduler, e.g. tcp://HOST:8786."),
     histories: Optional[str] = typer.Option(None, "--histories", help="full | decimated | none"),
-    batch_size: int = typer.Option(10, "--batch-size", min=1, help="Jobs integrated together at most."),
+    batch_size: int = typer.Option(DEFAULT_BATCH_SIZE, "--batch-size", min=1,
+                                   help="Jobs integrated together at most (8: one vector lane group)."),
     skip_missing: bool = typer.Option(False, "--skip-missing", help="Run the records that are on disk."),
     set_: list[str] = typer.Option([], "--set", help="Override a field of the base scenario: PATH=VALUE."),
 ) -> None:

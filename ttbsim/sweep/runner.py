@@ -109,6 +109,14 @@ def estimated_bytes(plan: SweepPlan) -> int:
     return len(plan.jobs) * n_rows * columns * 8
 
 
+# Jobs integrated together by default: one lane group of the compiled loop (kernel.LANES). A batch
+# of B costs about a lane group per 8 columns in the banded substitutions and M p + C q plus its
+# columns' own Newton, so a batch wants whole groups; measured per step on the 9-span loop
+# (scripts/bench.py's cases, one core): B = 1: ~95 us, 8: ~250 us, 10: ~410 us, 16: ~520 us. Batches
+# of 8 are the cheapest per job and cut a sweep into the most pieces for the workers to share.
+DEFAULT_BATCH_SIZE = 8
+
+
 def make_batches(jobs: list[Job], batch_size: int) -> list[list[Job]]:
     """Group jobs by batch signature, keep the job order, cut groups into batches of ``batch_size``."""
     groups: dict[str, list[Job]] = {}
@@ -173,7 +181,7 @@ def _check_records(jobs: list[Job]) -> dict[str, str]:
 
 
 def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str = "loky",
-              scheduler: str | None = None, batch_size: int = 10,
+              scheduler: str | None = None, batch_size: int = DEFAULT_BATCH_SIZE,
               on_progress: Callable[[Progress], None] | None = None) -> list[JobRow]:
     """Run the jobs not yet done, write each as it finishes, assemble the output; returns the summary.
 
