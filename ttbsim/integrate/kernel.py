@@ -113,7 +113,7 @@ def dense_times(a_t, x, out, column):
 #
 # One column runs on the flat view (the band update vectorises along k). A batch runs in groups of
 # LANES columns (width is padded to a multiple of LANES with zero columns, which stay zero): a row
-# updates all lanes of its group with one vector operation per k, the lanes held in locals so that
+# takes all lanes of its group with one vector operation per k, the lanes held in locals so that
 # LLVM's SLP vectoriser can pack them (see compiled.vectorising). Each lane gets exactly the
 # operations of the one-column path, in the same order: a batch column is bitwise the run alone.
 
@@ -172,67 +172,98 @@ def _chains_1(rows, cols, inv_diag, z, u, m, first, last, forward):
 
 
 @numba.njit(inline="always")
-def _lanes(coef, inv_diag, z, u, j, g, down):
-    """Row j of a band pass for the LANES columns g.. of z: z[j ± k] -= coef[j, k] z[j], k = 1..u."""
+def _lanes_row(coef, z, u, j, g, kmax, below):
+    """Row j of a band pass for the LANES columns g.. of z, in dot form: z[j] -= coef[i, k] z[i] over
+    the kmax rows i = j -/+ k it depends on (below: i = j - k, coef[j - k, k]; else i = j + k,
+    coef[j + k, k]), nearest last — the order in which the axpy form's updates reach row j. z holds
+    the rows unscaled until the pass ends (_scale_rows)."""
     o = u + j
-    y0 = z[o, g]
-    y1 = z[o, g + 1]
-    y2 = z[o, g + 2]
-    y3 = z[o, g + 3]
-    y4 = z[o, g + 4]
-    y5 = z[o, g + 5]
-    y6 = z[o, g + 6]
-    y7 = z[o, g + 7]
-    for k in range(u):
-        kk = np.uint64(k) + np.uint64(1)
-        w = coef[j, kk]
-        r = o + kk if down else o - kk
-        z[r, g] -= w * y0
-        z[r, g + 1] -= w * y1
-        z[r, g + 2] -= w * y2
-        z[r, g + 3] -= w * y3
-        z[r, g + 4] -= w * y4
-        z[r, g + 5] -= w * y5
-        z[r, g + 6] -= w * y6
-        z[r, g + 7] -= w * y7
-    d = inv_diag[j]
-    z[o, g] = y0 * d
-    z[o, g + 1] = y1 * d
-    z[o, g + 2] = y2 * d
-    z[o, g + 3] = y3 * d
-    z[o, g + 4] = y4 * d
-    z[o, g + 5] = y5 * d
-    z[o, g + 6] = y6 * d
-    z[o, g + 7] = y7 * d
+    s0 = z[o, g]
+    s1 = z[o, g + 1]
+    s2 = z[o, g + 2]
+    s3 = z[o, g + 3]
+    s4 = z[o, g + 4]
+    s5 = z[o, g + 5]
+    s6 = z[o, g + 6]
+    s7 = z[o, g + 7]
+    for step in range(kmax):
+        k = kmax - np.uint64(step)
+        if below:
+            r = o - k
+            w = coef[j - k, k]
+        else:
+            r = o + k
+            w = coef[j + k, k]
+        s0 -= w * z[r, g]
+        s1 -= w * z[r, g + 1]
+        s2 -= w * z[r, g + 2]
+        s3 -= w * z[r, g + 3]
+        s4 -= w * z[r, g + 4]
+        s5 -= w * z[r, g + 5]
+        s6 -= w * z[r, g + 6]
+        s7 -= w * z[r, g + 7]
+    z[o, g] = s0
+    z[o, g + 1] = s1
+    z[o, g + 2] = s2
+    z[o, g + 3] = s3
+    z[o, g + 4] = s4
+    z[o, g + 5] = s5
+    z[o, g + 6] = s6
+    z[o, g + 7] = s7
+
+
+@_jit
+def _scale_rows(inv_diag, z, u, lo, hi):
+    """z[j] *= inv_diag[j] for the rows lo <= j < hi, every column."""
+    for t in range(lo, hi):
+        j = np.uint64(t)
+        d = inv_diag[j]
+        for b in range(z.shape[1]):
+            z[u + j, b] *= d
 
 
 @_jit
 def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward):
-    """The band passes of a batch, a group of LANES columns after the other: as _chains_1."""
+    """The band passes of a batch, a group of LANES columns after the other, T's chain then B's.
+
+    The operations of _chains_1, each lane's in the same order, but gathered by the row that
+    receives them (dot form) rather than scattered by the row that gives them (axpy form): a row's
+    lanes are summed in locals and stored once, instead of u rows loaded and stored per row (a
+    whole solve of 8 and 16 lanes: ≈ 10 % fewer cycles, measured on the 9-span matrix). Rows that
+    are zero on entry (before first, after last) give nothing, so they are left out as the axpy
+    form skips them. A lane group's row keeps the vector units busy on its own, so T and B need not
+    be interleaved here (measured: no difference).
+    """
     n = np.uint64(z.shape[0]) - u - u
     b0 = m + u
     one = np.uint64(1)
-    for group in range(z.shape[1] // LANES):
-        g = np.uint64(group) * np.uint64(LANES)
-        if forward:
-            t_first = min(first, m)
-            b_last = max(last, b0 - one)
-            len_t = m - t_first
-            len_b = b_last + one - b0
-            for t in range(max(len_t, len_b)):
+    if forward:
+        t_first = min(first, m)
+        b_last = max(last, b0 - one)
+        len_t = m - t_first
+        len_b = b_last + one - b0
+        for group in range(z.shape[1] // LANES):
+            g = np.uint64(group) * np.uint64(LANES)
+            for t in range(len_t):  # T row t_first + t gathers from the rows above it in T
                 tt = np.uint64(t)
-                if tt < len_t:
-                    _lanes(rows, inv_diag, z, u, t_first + tt, g, True)
-                if tt < len_b:
-                    _lanes(rows, inv_diag, z, u, b_last - tt, g, False)
-        else:
-            len_b = n - b0
-            for t in range(max(m, len_b)):
+                _lanes_row(rows, z, u, t_first + tt, g, min(u, tt), True)
+            for t in range(len_b):  # B row b_last - t gathers from the rows below it in B
                 tt = np.uint64(t)
-                if tt < m:
-                    _lanes(cols, inv_diag, z, u, m - one - tt, g, False)
-                if tt < len_b:
-                    _lanes(cols, inv_diag, z, u, b0 + tt, g, True)
+                _lanes_row(rows, z, u, b_last - tt, g, min(u, tt), False)
+        _scale_rows(inv_diag, z, u, t_first, m)
+        _scale_rows(inv_diag, z, u, b0, b_last + one)
+    else:
+        len_b = n - b0
+        for group in range(z.shape[1] // LANES):
+            g = np.uint64(group) * np.uint64(LANES)
+            for t in range(m):
+                tt = np.uint64(t)
+                _lanes_row(cols, z, u, m - one - tt, g, min(u, tt), False)
+            for t in range(len_b):
+                tt = np.uint64(t)
+                _lanes_row(cols, z, u, b0 + tt, g, min(u, tt), True)
+        _scale_rows(inv_diag, z, u, np.uint64(0), m)
+        _scale_rows(inv_diag, z, u, b0, n)
 
 
 @_jit
