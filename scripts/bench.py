@@ -2,7 +2,7 @@
 
     python scripts/bench.py                    # per-step cost: 9-span loop (both engines), 115-span bridge
     python scripts/bench.py --elcentro         # issue 6 figure 1: one 45-s El Centro 0.4 g run, one core
-    python scripts/bench.py --batch            # figure 2: ten amplitudes integrated together vs one run
+    python scripts/bench.py --batch            # figure 2: ten (and eight) amplitudes together vs one run
     python scripts/bench.py --sweep            # figure 3: the paper sweep, 2 workers (tens of minutes)
     python scripts/bench.py --conventional-45  # figure 4: 45-s run of the 115-span bridge, peak memory
     python scripts/bench.py --all              # all of them
@@ -86,17 +86,22 @@ def elcentro_case(record: Path) -> dict[str, object]:
             "target_s": 60, "paper_s": 950}
 
 
-def batch_case(record: Path, duration_s: float) -> dict[str, object]:
-    """Ten amplitudes of one record integrated together vs one alone (same duration)."""
+def batch_case(record: Path, duration_s: float) -> list[dict[str, object]]:
+    """Ten amplitudes of one record integrated together vs one alone (same duration); then eight,
+    one lane group of the compiled loop (the sweep's default batch)."""
     extra = [f"simulation.duration_s={duration_s}"]
     run(elcentro(record, ["simulation.duration_s=6"]))  # warm-up
     one = run(elcentro(record, extra)).solver["batch_wall_time_s"]
-    amplitudes = [round(0.1 * k, 1) for k in range(1, 11)]
-    ten = run_batch([elcentro(record, [*extra, f"earthquake.amplitude_g={a}"]) for a in amplitudes])
-    wall = ten[0].solver["batch_wall_time_s"]
-    return {"case": f"figure 2: ten amplitudes of El Centro together vs one run ({duration_s:g} s each)",
-            "one_run_wall_s": round(one, 1), "ten_together_wall_s": round(wall, 1),
-            "ratio": round(wall / one, 2), "target_ratio": 3.0, "per_job_gain": round(10 * one / wall, 2)}
+    rows = []
+    for count in (10, 8):
+        amplitudes = [round(0.1 * k, 1) for k in range(1, count + 1)]
+        together = run_batch([elcentro(record, [*extra, f"earthquake.amplitude_g={a}"]) for a in amplitudes])
+        wall = together[0].solver["batch_wall_time_s"]
+        rows.append({"case": f"figure 2: {count} amplitudes of El Centro together vs one run ({duration_s:g} s each)",
+                     "one_run_wall_s": round(one, 1), "together_wall_s": round(wall, 1),
+                     "ratio": round(wall / one, 2), "target_ratio_for_10": 3.0,
+                     "per_job_gain": round(count * one / wall, 2)})
+    return rows
 
 
 def sweep_case(jobs: int) -> dict[str, object]:
@@ -170,7 +175,8 @@ def main() -> None:
     if args.elcentro or args.all:
         print(json.dumps(elcentro_case(record)), flush=True)
     if args.batch or args.all:
-        print(json.dumps(batch_case(record, args.batch_duration)), flush=True)
+        for row in batch_case(record, args.batch_duration):
+            print(json.dumps(row), flush=True)
     if args.conventional_45 or args.all:
         print(json.dumps(conventional_45_case(record)), flush=True)
     if args.sweep or args.all:
