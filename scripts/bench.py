@@ -3,7 +3,7 @@
     python scripts/bench.py                    # per-step cost: 9-span loop (both engines), 115-span bridge
     python scripts/bench.py --elcentro         # issue 6 figure 1: one 45-s El Centro 0.4 g run, one core
     python scripts/bench.py --batch            # figure 2: ten (and eight) amplitudes together vs one run
-    python scripts/bench.py --sweep            # figure 3: the paper sweep, 2 workers (tens of minutes)
+    python scripts/bench.py --sweep            # figure 3: the paper sweep, and 63 stand-in jobs, 2 workers (~20 min)
     python scripts/bench.py --conventional-45  # figure 4: 45-s run of the 115-span bridge, peak memory
     python scripts/bench.py --all              # all of them
 
@@ -104,21 +104,42 @@ def batch_case(record: Path, duration_s: float) -> list[dict[str, object]]:
     return rows
 
 
-def sweep_case(jobs: int) -> dict[str, object]:
-    """configs/paper-sweep.toml with the records on disk; the 63-job figure scales the wall by the job count."""
+def _sweep(sweep: Path, jobs: int, out: Path) -> tuple[float, int, int]:
+    cmd = [sys.executable, "-m", "ttbsim", "sweep", str(sweep), "-j", str(jobs), "--skip-missing",
+           "--histories", "none", "-o", str(out)]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    with h5py.File(out, "r") as f:
+        status = [s.decode() if isinstance(s, bytes) else str(s) for s in f["summary"]["status"]]
+    return wall, sum(s == "done" for s in status), len(status)
+
+
+# The paper's sweep is 63 jobs (El Centro at 3 amplitudes, 6 records x 10); ../shared/records holds
+# 4 of the 6 records. A job's cost does not depend on which record drives it (the same model,
+# duration and contact work; the Newton iterations vary by a few per cent), so 7 of the records on
+# disk x 9 amplitudes stand in for the 63 jobs: the same number of 45-s jobs, on the same workers.
+STAND_INS = ["ELCENTRO1940_ELC-UP.AT2", "IMPVALL1979_E11-UP.AT2", "KOBE1995_KJM-UP.AT2", "KOBE1995_NIS-UP.AT2",
+             "LOMAP1989_CAP-UP.AT2", "LOMAP1989_G03-UP.AT2", "NORTHR1994_LOS-UP.AT2"]
+
+
+def sweep_case(jobs: int, records: Path) -> list[dict[str, object]]:
+    """configs/paper-sweep.toml with the records on disk, then 63 jobs of stand-in records."""
+    rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "paper-sweep.h5"
-        cmd = [sys.executable, "-m", "ttbsim", "sweep", str(ROOT / "configs" / "paper-sweep.toml"), "-j", str(jobs),
-               "--skip-missing", "--histories", "none", "-o", str(out)]
-        t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        wall = time.perf_counter() - t0
-        with h5py.File(out, "r") as f:
-            status = [s.decode() if isinstance(s, bytes) else str(s) for s in f["summary"]["status"]]
-    done = sum(s == "done" for s in status)
-    return {"case": f"figure 3: paper sweep, {jobs} workers", "jobs_run": done, "jobs_in_status": len(status),
-            "wall_s": round(wall, 1), "wall_min": round(wall / 60, 2),
-            "for_63_jobs_min_scaled": round(wall / 60 * 63 / max(done, 1), 1), "target_min": 15}
+        wall, done, listed = _sweep(ROOT / "configs" / "paper-sweep.toml", jobs, Path(tmp) / "paper-sweep.h5")
+        rows.append({"case": f"figure 3: configs/paper-sweep.toml, the records on disk, {jobs} workers",
+                     "jobs_run": done, "jobs_in_status": listed, "wall_s": round(wall, 1),
+                     "wall_min": round(wall / 60, 2)})
+        spec = Path(tmp) / "stand-ins.toml"
+        spec.write_text(f"scenario = {json.dumps(str(ROOT / 'configs' / 'elcentro-9.toml'))}\n"
+                        f"records = {json.dumps([str(records / name) for name in STAND_INS])}\n"
+                        'amplitudes = "0.1:0.9:0.1"\n')
+        wall, done, listed = _sweep(spec, jobs, Path(tmp) / "stand-ins.h5")
+        rows.append({"case": f"figure 3: 63 jobs of 45 s (7 records on disk x 9 amplitudes), {jobs} workers",
+                     "jobs_run": done, "wall_s": round(wall, 1), "wall_min": round(wall / 60, 2), "target_min": 15,
+                     "paper_h": 17})
+    return rows
 
 
 # runs ttbsim's CLI in the child and prints the child's own peak RSS (VmHWM, reset at exec) at exit;
@@ -180,7 +201,8 @@ def main() -> None:
     if args.conventional_45 or args.all:
         print(json.dumps(conventional_45_case(record)), flush=True)
     if args.sweep or args.all:
-        print(json.dumps(sweep_case(2)), flush=True)
+        for row in sweep_case(2, args.records):
+            print(json.dumps(row), flush=True)
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps({"case": "peak memory of this process", "value_mib": round(peak_mib, 1)}), flush=True)
 

@@ -24,6 +24,13 @@ another order: the CSR rows in the permuted order, M and C entry by entry, the f
 triangle mirrored; a multiplication by 1/U[j, j] where LAPACK divides). tests/integration/
 test_kernel.py says how far that goes and why (forces to 1e-9 of their peak, displacements 1e-8,
 accelerations 1e-7; one step from the same state to 1e-12).
+
+Measured (scripts/bench.py, 9-span ring, whole train on the bridge, one core): ≈ 95–105 µs a step
+for one column against ≈ 560 µs for the reference. Of a step, by micro-benchmarks of the parts
+(best of 7): the two substitutions ≈ 2 × 24 µs (one chain of n rows in axpy form: ≈ 40), the
+Newton ≈ 3 × 3.5 µs (Cholesky 1.8 µs where np.linalg.solve took 5.8), M p + C q ≈ 18 µs (CSR:
+≈ 26), the flexibility ≈ 10 µs. A batch of 8 costs ≈ 250–300 µs a step, of 10 (two lane groups)
+≈ 410–450 µs.
 """
 
 from __future__ import annotations
