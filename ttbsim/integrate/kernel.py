@@ -114,9 +114,10 @@ def dense_times(a_t, x, out, column):
 # A system vector lives in z (n + 2u, width): row i at z[u + i], u rows of padding at each end, so
 # that the band updates of the rows next to either end need no bound on k (they write zeros into the
 # padding: their factor entries are zero there, as they are into the separator S from T's last and
-# B's first rows). A substitution is T's chain and B's chain advanced a row each in turn: the two are
-# independent, so one fills the other's wait. Indices are unsigned: numba then emits no
-# negative-index wraparound, which would keep LLVM from vectorising the band updates.
+# B's first rows). For one column a substitution is T's chain and B's chain advanced a row each in
+# turn: the two are independent, so one fills the other's wait (a lane group is work enough on its
+# own and runs T's chain, then B's). Indices are unsigned: numba then emits no negative-index
+# wraparound, which would keep LLVM from vectorising the band updates.
 #
 # One column runs on the flat view (the band update vectorises along k). A batch runs in groups of
 # LANES columns (width is padded to a multiple of LANES with zero columns, which stay zero): a row
@@ -129,7 +130,11 @@ LANES = 8
 
 @_jit
 def _chains_1(rows, cols, inv_diag, z, u, m, first, last, forward):
-    """The band passes of one column (z flat, padded): T and B side by side."""
+    """The band passes of one column (z flat, padded): T and B side by side.
+
+    The four row updates are written out: through one inline helper (with the batch branch it then
+    carried) the interleaved loop measured ≈ 10× slower — LLVM no longer vectorised the updates.
+    """
     n = np.uint64(z.shape[0]) - u - u
     b0 = m + u
     one = np.uint64(1)
