@@ -3,16 +3,17 @@
 Both engines integrate the same equations from the same static state; they differ by rounding. The
 kernel factors the effective track–bridge matrix from both ends (banded.TwoEndedFactor) where the
 reference uses LAPACK's dpbtrf from the top: two equally accurate factors, i.e. two matrices that
-differ by about one rounding unit in each entry. How far that alone moves the results was measured
-by refactoring the reference with every entry of its matrix perturbed by 2.2e-16 (relative, random):
-over the 2500 steps of the ring cases below its midspan displacements move by 3.8e-9 of their peak,
-its wheel–rail forces by < 1e-10. The average-acceleration rule has no numerical damping, so the
+differ by about one rounding unit in each entry. How far that alone moves the results is measured
+by scripts/rounding_sensitivity.py, which refactors the reference with every entry of its matrix
+perturbed by 2.2e-16 (relative, random): over the 2500 steps of the ring case below its midspan
+displacements move by 3.8e-9 of their peak, its wheel–rail forces by 4.5e-11. The average-acceleration rule has no numerical damping, so the
 bridge's slow modes integrate such a difference step after step instead of forgetting it.
 
 Hence the tolerances, each relative to the channel's peak:
 - wheel–rail forces and load reduction ratios: 1e-9 (measured 4e-11);
 - displacements: 1e-8 — the 3.8e-9 above is what a different but equally exact factorisation of
-  the same matrix does; the compiled loop measures 3.9e-9;
+  the same matrix does (seeds 1 to 4 of the perturbation: 2.1e-9 to 4.3e-9); the compiled loop
+  measures 3.9e-9;
 - accelerations: 1e-7 — rounding differences excite the stiff rail–fastener modes (omega dt >> 1),
   whose accelerations scale with omega^2 (measured 4e-9 to 7e-9 of the peak).
 One step from the same state is held much tighter (displacements and forces to 1e-12 of their
@@ -142,6 +143,28 @@ def test_batch_columns_are_bitwise_the_single_runs() -> None:
         (alone,), _, _ = integrate(sc, "compiled", (s,))
         for name, values in alone[0].items():
             assert np.array_equal(batch[j][0][name], values), (name, s)
+
+
+@pytest.mark.parametrize("train", ["sprung", "moving-force"])
+def test_a_non_finite_state_fails_the_same_step_with_the_same_message(train) -> None:
+    # a NaN in the bridge's state spreads through the solve; with the sprung train it reaches the
+    # contact forces (Newton gives up: forces not finite), with moving forces the new state
+    sc = scenario(simulation={"duration_s": 0.01}, train={"model": train})
+    p = prepare(sc)
+    st = CoupledStepper(p.track_bridge, p.train, p.contact, p.profile, p.ground_m_s2[:, None], sc.speed_m_s,
+                        NewmarkCoefficients(sc.simulation.time_step_s, 0.5, 0.25))
+    state = st.static_state()
+    state.u_b[len(state.u_b) // 2, 0] = np.nan
+    messages = []
+    with pytest.raises(SimulationError) as err:
+        st.step(state, 0)
+    messages.append(str(err.value))
+    with pytest.raises(SimulationError) as err:
+        CompiledLoop(st, state).advance(0, 5)
+    messages.append(str(err.value))
+    assert messages[0] == messages[1]
+    expected = "contact forces are not finite" if train == "sprung" else "the state is not finite"
+    assert expected in messages[0] and "at step 1 " in messages[0]
 
 
 def test_compiled_loop_names_the_failing_step_as_the_reference_does() -> None:

@@ -71,13 +71,19 @@ def _two_ended_solve(solver: BandedCholesky, b: np.ndarray, first: int, last: in
     with vectorising():
         kernel.two_ended_solve((f.m, f.rows, f.cols, f.inv_diag, f.border_t, f.border_b, f.sep), z, first, last,
                                np.zeros((f.u, width)))
-    assert not np.any(z[:f.u]) and not np.any(z[f.u + n:]) and not np.any(z[:, nb:])  # padding stays zero
+    # the padding stays zero: rows (written with zero factor entries by the one-column path) and
+    # the columns past nb of a lane group
+    assert not np.any(z[:f.u]) and not np.any(z[f.u + n:]) and not np.any(z[:, nb:])
     return z[f.u:f.u + n, :nb]
 
 
 def test_two_ended_factor_solves_the_same_system() -> None:
-    # ring and chain, a full right-hand side and loads confined to rows of the top block T, of the
-    # separator S and of the bottom block B (the forward passes skip the zero rows before and after)
+    # ring and chain, one column and a batch (the two code paths), a full right-hand side and loads
+    # confined to rows of the top block T, of the separator S and of the bottom block B (the forward
+    # passes skip the zero rows before and after). Tolerances: a backward-stable banded solve leaves
+    # a residual of a few (2u + 1) eps |A| |x| per row, so 1e-13 |A| |x| (u = 16: ~7e-15 expected);
+    # against LAPACK's solve the forward error is bounded by cond(A) eps ~ 6e6 * 2.2e-16 ~ 1.3e-9 of
+    # max |x| (cond measured for these 3-span matrices: 3.1e6 ring, 5.7e6 chain), so 1e-8.
     for model in ("closed-loop", "conventional"):
         _, k = _keff(model, 3)
         solver = BandedCholesky(k)
@@ -85,13 +91,14 @@ def test_two_ended_factor_solves_the_same_system() -> None:
         n, f = a.shape[0], solver.two_ended()
         assert f.u == solver.bandwidth and f.m == (n - f.u) // 2
         rng = np.random.default_rng(7)
-        for first, last in ((0, n - 1), (5, 40), (f.m - 3, f.m + f.u + 2), (f.m + 2, f.m + 9), (n - 30, n - 1)):
-            b = np.zeros((n, 3))
-            b[first:last + 1] = rng.standard_normal((last + 1 - first, 3))
-            x = _two_ended_solve(solver, b, first, last)
-            np.testing.assert_allclose(a @ x, b, rtol=0, atol=1e-12 * np.abs(b).max())
-            np.testing.assert_allclose(x, solver.solve(b[solver.inverse_perm])[solver.perm], rtol=1e-10,
-                                       atol=1e-12 * np.abs(x).max())
+        for nb in (1, 3):
+            for first, last in ((0, n - 1), (5, 40), (f.m - 3, f.m + f.u + 2), (f.m + 2, f.m + 9), (n - 30, n - 1)):
+                b = np.zeros((n, nb))
+                b[first:last + 1] = rng.standard_normal((last + 1 - first, nb))
+                x = _two_ended_solve(solver, b, first, last)
+                assert np.all(np.abs(a @ x - b) <= 1e-13 * (np.abs(a) @ np.abs(x)) + 1e-300), (model, nb, first)
+                expected = solver.solve(b[solver.inverse_perm])[solver.perm]
+                assert np.max(np.abs(x - expected)) <= 1e-8 * np.abs(expected).max(), (model, nb, first)
 
 
 def test_two_ended_batch_lanes_are_bitwise_one_column() -> None:

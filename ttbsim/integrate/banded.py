@@ -136,7 +136,8 @@ class TwoEndedFactor:
         u, n = ab.shape[0] - 1, ab.shape[1]
         m = (n - u) // 2
         if m < u or n - m - u < u:
-            raise ValueError(f"a two-ended factor needs at least 3 u rows (n = {n}, u = {u})")
+            raise SimulationError(f"the track–bridge matrix has {n} unknowns for a half-bandwidth of {u}: too few "
+                                  f"to factor from both ends (at least {3 * u + 1}); model more spans")
         s0, b0 = m, m + u
         # T: the leading block, factored from the top
         rows_t, cols_t, diag_t = _band_factor(np.ascontiguousarray(ab[:, :m]))

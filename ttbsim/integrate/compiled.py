@@ -52,12 +52,16 @@ def vectorising() -> Iterator[None]:
     """LLVM's SLP vectoriser on while the kernel compiles (numba leaves it off by default).
 
     The kernel's batch substitutions hold a group of columns in locals (kernel.LANES); only the SLP
-    vectoriser packs those into vector operations (≈ 3× fewer cycles a column, scripts/bench.py
-    --batch). numba reads the setting each time it builds an optimisation pipeline, so switching it
-    on around the call scopes it to what compiles inside — the kernel, on its first call — and
-    leaves the rest of the process's numba code as it was. It changes no result: SLP packs
-    independent lanes, it does not reorder a lane's arithmetic, and tests/integration/test_kernel.py
-    holds the kernel to the numpy reference and a batch column bitwise to its run alone.
+    vectoriser packs those into vector operations (a micro-benchmark of one band pass over 8
+    columns: 53 µs without, 15 µs with). numba reads the setting each time it builds an
+    optimisation pipeline, so switching it on around the call scopes it to what compiles inside —
+    the kernel, on its first call — and leaves the rest of the process's numba code as it was. It
+    changes no result: SLP packs independent lanes, it does not reorder a lane's arithmetic, and
+    tests/integration/test_kernel.py holds the kernel to the numpy reference and a batch column
+    bitwise to its run alone. What it cannot guard, and what would cost speed only: a kernel
+    compiled outside this context (numba's cache does not key on the setting), numba reloading its
+    configuration from changed NUMBA_* environment variables mid-compile, or threads compiling
+    other numba code at the same moment (the setting is process-wide).
     """
     before = numba.config.SLP_VECTORIZE
     numba.config.SLP_VECTORIZE = 1

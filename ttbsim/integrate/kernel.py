@@ -20,7 +20,7 @@ rail-compliance slots) is computed beforehand in numpy, and the rest runs compil
   the same arithmetic whatever B: a batch column is bitwise the run alone.
 
 Results agree with the reference to rounding, not bitwise (another factorisation order, sums in
-another order: the CSR rows in the permuted order, M and C entry by entry, the flexibility's upper
+another order: M p + C q row by row in the permuted order, M and C entry by entry, the flexibility's upper
 triangle mirrored; a multiplication by 1/U[j, j] where LAPACK divides). tests/integration/
 test_kernel.py says how far that goes and why (forces to 1e-9 of their peak, displacements 1e-8,
 accelerations 1e-7; one step from the same state to 1e-12).
@@ -320,6 +320,8 @@ def two_ended_solve(factor, z, first, last, work):
     forward passes skip them). factor = (m, rows, cols, inv_diag, border_t, border_b, sep) of
     TwoEndedFactor; work is (u, width) scratch."""
     m_, rows, cols, inv_diag, border_t, border_b, sep = factor
+    if z.shape[1] != 1 and z.shape[1] % LANES != 0:
+        raise ValueError("two_ended_solve: the width must be 1 or whole lane groups (batch_width)")
     u = np.uint64(rows.shape[1] - 1)
     m = np.uint64(m_)
     lo, hi = np.uint64(first), np.uint64(last)
@@ -392,7 +394,8 @@ def _newton_step(flex, k, res, root, t, a, delta):
     By the Woodbury identity, with S = K^(1/2): (I + K D)^-1 = I - S (I + S D S)^-1 S D, and
     I + S D S is symmetric positive definite (D, the condensed flexibility, is; S D S >= 0), so a
     Cholesky factor does where (I + K D) would need LU with pivoting — half the arithmetic, and
-    the same Newton iterate. False if k, res or D is not finite (the caller reports the step).
+    the same Newton iterate. False if k, res or D is not finite, or the factor fails (the caller
+    reports the step as one whose contact forces are not finite, as the reference does).
     """
     n = res.shape[0]
     for i in range(n):
@@ -410,7 +413,10 @@ def _newton_step(flex, k, res, root, t, a, delta):
         for j in range(n):
             a[i, j] = root[i] * flex[i, j] * root[j]
         a[i, i] += 1.0
-    low = np.linalg.cholesky(a)
+    try:  # positive definite in exact arithmetic; if rounding ever says otherwise, the caller reports it
+        low = np.linalg.cholesky(a)
+    except Exception:  # noqa: BLE001 - numba catches without the exception object
+        return False
     for i in range(n):  # t <- (L L^T)^-1 t
         acc = t[i]
         for j in range(i):
@@ -451,6 +457,8 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     n, width = u_b.shape  # track–bridge: batch_width(nb) columns, those past nb zero (and kept so)
     n_v = u_v.shape[0]
     n_w, nb = force.shape
+    if width != batch_width(nb):
+        raise ValueError("advance: the track–bridge state must have batch_width(B) columns")
     pq = np.empty((2 * n, width))
     # the track–bridge solves run on padded vectors: u rows each side
     u = factor[1].shape[1] - 1
@@ -559,7 +567,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
                         stats[3] = max(stats[3], it)
                         break
                 if not converged:
-                    all_finite = True
+                    all_finite = finite
                     for w in range(n_w):
                         all_finite = all_finite and np.isfinite(fw[w])
                     stats[0] = NOT_CONVERGED if all_finite else FORCE_NOT_FINITE

@@ -110,10 +110,12 @@ def estimated_bytes(plan: SweepPlan) -> int:
 
 
 # Jobs integrated together by default: one lane group of the compiled loop (kernel.LANES). A batch
-# of B costs about a lane group per 8 columns in the banded substitutions and M p + C q plus its
-# columns' own Newton, so a batch wants whole groups; measured per step on the 9-span loop
-# (scripts/bench.py's cases, one core): B = 1: ~95 us, 8: ~250 us, 10: ~410 us, 16: ~520 us. Batches
-# of 8 are the cheapest per job and cut a sweep into the most pieces for the workers to share.
+# of B costs a lane group per 8 columns in the banded substitutions and M p + C q, plus its
+# columns' own Newton, so a batch wants whole groups. Measured on this machine (9-span loop, 45-s
+# El Centro runs, scripts/bench.py --batch): eight together 134 s, ten together 186 s, one alone
+# 42 s, i.e. 16.8 s a job in batches of 8 against 18.6 s in batches of 10 (per step, whole train on
+# the bridge: B = 8 ~250-300 us, 16 ~520-600 us, about the same per job as 8). Batches of 8 also cut
+# a sweep into more pieces for the workers to share.
 DEFAULT_BATCH_SIZE = 8
 
 
