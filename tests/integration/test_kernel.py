@@ -6,8 +6,9 @@ reference uses LAPACK's dpbtrf from the top: two equally accurate factors, i.e. 
 differ by about one rounding unit in each entry. How far that alone moves the results is measured
 by scripts/rounding_sensitivity.py, which refactors the reference with every entry of its matrix
 perturbed by 2.2e-16 (relative, random): over the 2500 steps of the ring case below its midspan
-displacements move by 3.8e-9 of their peak, its wheel–rail forces by 4.5e-11. The average-acceleration rule has no numerical damping, so the
-bridge's slow modes integrate such a difference step after step instead of forgetting it.
+displacements move by 3.8e-9 of their peak, its wheel–rail forces by 4.5e-11. The
+average-acceleration rule has no numerical damping, so the bridge's slow modes integrate such a
+difference step after step instead of forgetting it.
 
 Hence the tolerances, each relative to the channel's peak:
 - wheel–rail forces and load reduction ratios: 1e-9 (measured 4e-11);
@@ -101,7 +102,8 @@ def test_compiled_loop_reproduces_the_reference(overrides) -> None:
         assert st_c.compliance.capacity < st_c.compliance.computed
     assert_same_run(compiled, reference)
     # the final state handed back is the reference's, in the original DOF ordering
-    np.testing.assert_allclose(state_c.u_b, state_r.u_b, rtol=0, atol=DISPLACEMENT_TOLERANCE * np.abs(state_r.u_b).max())
+    np.testing.assert_allclose(state_c.u_b, state_r.u_b, rtol=0,
+                               atol=DISPLACEMENT_TOLERANCE * np.abs(state_r.u_b).max())
     np.testing.assert_allclose(state_c.force_n, state_r.force_n, rtol=FORCE_TOLERANCE)
     assert st_c.newton_iterations == st_r.newton_iterations > 0
 

@@ -8,8 +8,8 @@ one call advances a chunk of steps, the geometry of the whole chunk (shape funct
 rail-compliance slots) is computed beforehand in numpy, and the rest runs compiled:
 
 - the track–bridge state lives in the banded solver's (RCM) ordering, so the product M p + C q
-  (one pass over the union of the two patterns, rows padded to one length), the banded substitutions and the Newmark update
-  run over contiguous memory;
+  (one pass over the union of the two patterns, rows padded to one length), the banded
+  substitutions and the Newmark update run over contiguous memory;
 - the matrix is factored from both ends (banded.TwoEndedFactor), so each substitution is two
   independent chains of n/2 rows advanced side by side (a row's update waits for the row before;
   two chains fill each other's waits), in axpy form on the factor scaled by 1/U[j, j];
@@ -20,17 +20,18 @@ rail-compliance slots) is computed beforehand in numpy, and the rest runs compil
   the same arithmetic whatever B: a batch column is bitwise the run alone.
 
 Results agree with the reference to rounding, not bitwise (another factorisation order, sums in
-another order: M p + C q row by row in the permuted order, M and C entry by entry, the flexibility's upper
-triangle mirrored; a multiplication by 1/U[j, j] where LAPACK divides). tests/integration/
-test_kernel.py says how far that goes and why (forces to 1e-9 of their peak, displacements 1e-8,
-accelerations 1e-7; one step from the same state to 1e-12).
+another order: M p + C q row by row in the permuted order, M and C entry by entry, the
+flexibility's upper triangle mirrored; a multiplication by 1/U[j, j] where LAPACK divides; the
+Newton update through a Cholesky factor). tests/integration/test_kernel.py says how far that goes
+and why (forces to 1e-9 of their peak, displacements 1e-8, accelerations 1e-7; one step from the
+same state to 1e-12).
 
 Measured (scripts/bench.py, 9-span ring, whole train on the bridge, one core): ≈ 95–105 µs a step
 for one column against ≈ 560 µs for the reference. Of a step, by micro-benchmarks of the parts
 (best of 7): the two substitutions ≈ 2 × 24 µs (one chain of n rows in axpy form: ≈ 40), the
 Newton ≈ 3 × 3.5 µs (Cholesky 1.8 µs where np.linalg.solve took 5.8), M p + C q ≈ 18 µs (CSR:
-≈ 26), the flexibility ≈ 10 µs. A batch of 8 costs ≈ 250–300 µs a step, of 10 (two lane groups)
-≈ 410–450 µs.
+≈ 26), the flexibility ≈ 10 µs. A batch of 8 costs ≈ 250–330 µs a step, of 10 (two lane groups)
+≈ 390–460 µs (runs minutes apart on this shared host).
 """
 
 from __future__ import annotations
