@@ -114,7 +114,7 @@ def estimated_bytes(plan: SweepPlan) -> int:
 # columns' own Newton, so a batch wants whole groups. Measured on this machine (9-span loop, 45-s
 # El Centro runs, scripts/bench.py --batch): eight together 134 s, ten together 186 s, one alone
 # 42 s, i.e. 16.8 s a job in batches of 8 against 18.6 s in batches of 10 (per step, whole train on
-# the bridge: B = 8 ~250-300 us, 16 ~520-600 us, about the same per job as 8). Batches of 8 also cut
+# the bridge: B = 8 ~250-330 us, 16 ~520-660 us, about the same per job as 8). Batches of 8 also cut
 # a sweep into more pieces for the workers to share.
 DEFAULT_BATCH_SIZE = 8
 
