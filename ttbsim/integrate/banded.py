@@ -52,13 +52,7 @@ class BandedCholesky:
         ab = np.zeros((u + 1, n))
         np.add.at(ab, (u + r - c, c), v)
         self._band = ab
-        factor, info = lapack.dpbtrf(ab, lower=0)
-        if info != 0:
-            raise SimulationError(
-                f"the effective matrix is not positive definite (LAPACK dpbtrf info={info}); "
-                "check that every stiffness, mass and damping value is positive"
-            )
-        self._factor = factor
+        self._factor = _dpbtrf(ab)
         self.n = n
 
     def two_ended(self) -> TwoEndedFactor:
@@ -72,14 +66,20 @@ class BandedCholesky:
         return x[self.inverse_perm]
 
 
-def _band_factor(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """dpbtrf of an upper band (u + 1, n); rows[j, k] = U[j, j + k], cols[j, k] = U[j - k, j], diag."""
+def _dpbtrf(ab: np.ndarray) -> np.ndarray:
+    """LAPACK's Cholesky factor U of an upper band (u + 1, n), or one sentence on why there is none."""
     factor, info = lapack.dpbtrf(ab, lower=0)
     if info != 0:
         raise SimulationError(
             f"the effective matrix is not positive definite (LAPACK dpbtrf info={info}); "
             "check that every stiffness, mass and damping value is positive"
         )
+    return factor
+
+
+def _band_factor(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """dpbtrf of an upper band (u + 1, n); rows[j, k] = U[j, j + k], cols[j, k] = U[j - k, j], diag."""
+    factor = _dpbtrf(ab)
     u, n = ab.shape[0] - 1, ab.shape[1]
     rows = np.zeros((n, u + 1))
     cols = np.zeros((n, u + 1))

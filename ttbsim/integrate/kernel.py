@@ -29,8 +29,9 @@ same state to 1e-12).
 Measured (scripts/bench.py, 9-span ring, whole train on the bridge, one core): ≈ 95–105 µs a step
 for one column against ≈ 560 µs for the reference. Of a step, by micro-benchmarks of the parts
 (best of 7): the two substitutions ≈ 2 × 24 µs (one chain of n rows in axpy form: ≈ 40), the
-Newton ≈ 3 × 3.5 µs (Cholesky 1.8 µs where np.linalg.solve took 5.8), M p + C q ≈ 18 µs (CSR:
-≈ 26), the flexibility ≈ 10 µs. A batch of 8 costs ≈ 250–330 µs a step, of 10 (two lane groups)
+Newton ≈ 3 × 4.7 µs (a column's iteration, from a batch of 10 made to stop after one; its
+Cholesky 1.8 µs where np.linalg.solve took 5.8), M p + C q ≈ 18 µs (CSR: ≈ 26), the flexibility
+≈ 10 µs (by ablation, the previous session). A batch of 8 costs ≈ 250–330 µs a step, of 10 (two lane groups)
 ≈ 390–460 µs (runs minutes apart on this shared host).
 """
 
@@ -129,13 +130,24 @@ def dense_times(a_t, x, out, column):
 LANES = 8
 
 
+@numba.njit(inline="always")
+def _axpy_row(coef, inv_diag, z, u, j, up):
+    """Row j of a band pass of one column (z flat, padded), its value final: z[j -/+ k] -=
+    coef[j, k] z[j] for k = 1..u (up: the rows before j), then z[j] *= inv_diag[j]."""
+    o = u + j
+    yj = z[o]
+    for k in range(u):
+        kk = np.uint64(k) + np.uint64(1)
+        if up:
+            z[o - kk] -= coef[j, kk] * yj
+        else:
+            z[o + kk] -= coef[j, kk] * yj
+    z[o] = yj * inv_diag[j]
+
+
 @_jit
 def _chains_1(rows, cols, inv_diag, z, u, m, first, last, forward):
-    """The band passes of one column (z flat, padded): T and B side by side.
-
-    The four row updates are written out: through one inline helper (with the batch branch it then
-    carried) the interleaved loop measured ≈ 10× slower — LLVM no longer vectorised the updates.
-    """
+    """The band passes of one column (z flat, padded): T and B side by side, a row of each in turn."""
     n = np.uint64(z.shape[0]) - u - u
     b0 = m + u
     one = np.uint64(1)
@@ -147,41 +159,17 @@ def _chains_1(rows, cols, inv_diag, z, u, m, first, last, forward):
         for t in range(max(len_t, len_b)):
             tt = np.uint64(t)
             if tt < len_t:
-                j = t_first + tt
-                o = u + j
-                yj = z[o]
-                for k in range(u):
-                    kk = np.uint64(k) + one
-                    z[o + kk] -= rows[j, kk] * yj
-                z[o] = yj * inv_diag[j]
+                _axpy_row(rows, inv_diag, z, u, t_first + tt, False)
             if tt < len_b:
-                i = b_last - tt
-                p = u + i
-                yi = z[p]
-                for k in range(u):
-                    kk = np.uint64(k) + one
-                    z[p - kk] -= rows[i, kk] * yi
-                z[p] = yi * inv_diag[i]
+                _axpy_row(rows, inv_diag, z, u, b_last - tt, True)
     else:  # U x = y: T up from S, B down from S
         len_b = n - b0
         for t in range(max(m, len_b)):
             tt = np.uint64(t)
             if tt < m:
-                j = m - one - tt
-                o = u + j
-                xj = z[o]
-                for k in range(u):
-                    kk = np.uint64(k) + one
-                    z[o - kk] -= cols[j, kk] * xj
-                z[o] = xj * inv_diag[j]
+                _axpy_row(cols, inv_diag, z, u, m - one - tt, True)
             if tt < len_b:
-                i = b0 + tt
-                p = u + i
-                xi = z[p]
-                for k in range(u):
-                    kk = np.uint64(k) + one
-                    z[p + kk] -= cols[i, kk] * xi
-                z[p] = xi * inv_diag[i]
+                _axpy_row(cols, inv_diag, z, u, b0 + tt, False)
 
 
 @numba.njit(inline="always")
