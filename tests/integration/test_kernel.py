@@ -108,7 +108,7 @@ def test_compiled_loop_reproduces_the_reference(overrides) -> None:
     assert st_c.newton_iterations == st_r.newton_iterations > 0
 
 
-@pytest.mark.parametrize("batch", [1, 9], ids=["one-column", "two-lane-groups"])
+@pytest.mark.parametrize("batch", [1, 10, 11], ids=["one-column", "a-lane-group-and-a-pair", "two-lane-groups"])
 def test_one_step_from_the_same_state_matches_the_reference(batch) -> None:
     sc = scenario()
     p = prepare(sc)
@@ -137,14 +137,17 @@ def test_compiled_moving_forces_reproduce_the_reference() -> None:
     assert_same_run(compiled, reference)
 
 
-def test_batch_columns_are_bitwise_the_single_runs() -> None:
-    """Columns innermost, no reduction across them: a batch column is the run alone, to the bit."""
+@pytest.mark.parametrize("batch", [2, 10], ids=["a-pair", "a-lane-group-and-a-pair"])
+def test_batch_columns_are_bitwise_the_single_runs(batch) -> None:
+    """Columns innermost, no reduction across them: a batch column is the run alone, to the bit,
+    in whichever lane group it falls (kernel.batch_width): the first and last of each."""
     sc = scenario(simulation={"duration_s": 0.12})
-    batch, _, _ = integrate(sc, "compiled", (0.5, 1.0, 1.5))
-    for j, s in enumerate((0.5, 1.0, 1.5)):
-        (alone,), _, _ = integrate(sc, "compiled", (s,))
+    scales = tuple(0.5 + 0.25 * j for j in range(batch))
+    together, _, _ = integrate(sc, "compiled", scales)
+    for j in sorted({0, 1, 7, 8, batch - 1} & set(range(batch))):
+        (alone,), _, _ = integrate(sc, "compiled", (scales[j],))
         for name, values in alone[0].items():
-            assert np.array_equal(batch[j][0][name], values), (name, s)
+            assert np.array_equal(together[j][0][name], values), (name, scales[j])
 
 
 @pytest.mark.parametrize("train", ["sprung", "moving-force"])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
@@ -65,14 +66,14 @@ def _two_ended_solve(solver: BandedCholesky, b: np.ndarray, first: int, last: in
 
     f = solver.two_ended()
     n, nb = b.shape
-    width = 1 if nb == 1 else kernel.LANES * -(-nb // kernel.LANES)
+    width = kernel.batch_width(nb)
     z = np.zeros((n + 2 * f.u, width))
     z[f.u:f.u + n, :nb] = b
     with vectorising():
         kernel.two_ended_solve((f.m, f.rows, f.cols, f.inv_diag, f.border_t, f.border_b, f.sep), z, first, last,
                                np.zeros((f.u, width)))
     # the padding stays zero: rows (written with zero factor entries by the one-column path) and
-    # the columns past nb of a lane group
+    # the columns past nb of the last lane group
     assert not np.any(z[:f.u]) and not np.any(z[f.u + n:]) and not np.any(z[:, nb:])
     return z[f.u:f.u + n, :nb]
 
@@ -91,7 +92,7 @@ def test_two_ended_factor_solves_the_same_system() -> None:
         n, f = a.shape[0], solver.two_ended()
         assert f.u == solver.bandwidth and f.m == (n - f.u) // 2
         rng = np.random.default_rng(7)
-        for nb in (1, 3):
+        for nb in (1, 2, 3, 10):  # one column; a pair; a lane group; a group and a pair
             for first, last in ((0, n - 1), (5, 40), (f.m - 3, f.m + f.u + 2), (f.m + 2, f.m + 9), (n - 30, n - 1)):
                 b = np.zeros((n, nb))
                 b[first:last + 1] = rng.standard_normal((last + 1 - first, nb))
@@ -101,13 +102,14 @@ def test_two_ended_factor_solves_the_same_system() -> None:
                 assert np.max(np.abs(x - expected)) <= 1e-8 * np.abs(expected).max(), (model, nb, first)
 
 
-def test_two_ended_batch_lanes_are_bitwise_one_column() -> None:
-    # 11 columns: two lane groups, the second padded with zero columns
+@pytest.mark.parametrize("nb", [2, 10, 11], ids=["a-pair", "a-group-and-a-pair", "two-groups"])
+def test_two_ended_batch_lanes_are_bitwise_one_column(nb) -> None:
+    # 2: one pair of lanes; 10: a lane group and a pair; 11: two lane groups, the second padded
     _, k = _keff("closed-loop", 3)
     solver = BandedCholesky(k)
-    b = np.random.default_rng(11).standard_normal((k.shape[0], 11))
+    b = np.random.default_rng(11).standard_normal((k.shape[0], nb))
     batch = _two_ended_solve(solver, b, 0, k.shape[0] - 1)
-    for j in (0, 7, 8, 10):
+    for j in sorted({0, 1, 7, 8, nb - 1} & set(range(nb))):
         assert np.array_equal(batch[:, j], _two_ended_solve(solver, b[:, j:j + 1], 0, k.shape[0] - 1)[:, 0])
 
 
@@ -116,4 +118,6 @@ def test_the_sweep_batches_fill_whole_lane_groups() -> None:
     from ttbsim.sweep.runner import DEFAULT_BATCH_SIZE
 
     assert DEFAULT_BATCH_SIZE % kernel.LANES == 0
-    assert kernel.batch_width(1) == 1 and kernel.batch_width(kernel.LANES + 1) == 2 * kernel.LANES
+    lanes = kernel.LANES
+    widths = [kernel.batch_width(nb) for nb in (1, 2, 3, lanes, lanes + 1, lanes + 2, lanes + 3, 2 * lanes)]
+    assert widths == [1, 2, lanes, lanes, lanes + 2, lanes + 2, 2 * lanes, 2 * lanes]

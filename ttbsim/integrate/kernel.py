@@ -50,8 +50,8 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 @_jit
 def mass_damping_times(ell_j, ell_m, ell_c, pq, out, off):
-    """out[off + i] = (M p + C q)[i], p = pq[:n] and q = pq[n:], pq (2n, width): one column, or whole
-    lane groups (see the block comment above two_ended_solve), the lanes summed in locals.
+    """out[off + i] = (M p + C q)[i], p = pq[:n] and q = pq[n:], pq (2n, width): one column, or lane
+    groups (see the block comment above two_ended_solve, and batch_width), the lanes summed in locals.
 
     M and C are stored row by row on the union of their patterns, padded to the longest row (ELL:
     ell_j[i, k] the column, ell_m and ell_c the values; padding entries point at row i with zero
@@ -92,6 +92,16 @@ def mass_damping_times(ell_j, ell_m, ell_c, pq, out, off):
             out[off + i, g + 5] = s5
             out[off + i, g + 6] = s6
             out[off + i, g + 7] = s7
+        if width % LANES == 2:  # the last pair (see batch_width)
+            g = width - 2
+            s0 = s1 = 0.0
+            for k in range(length):
+                j = ell_j[i, k]
+                m, c = ell_m[i, k], ell_c[i, k]
+                s0 += m * pq[j, g] + c * pq[n + j, g]
+                s1 += m * pq[j, g + 1] + c * pq[n + j, g + 1]
+            out[off + i, g] = s0
+            out[off + i, g + 1] = s1
 
 
 @_jit
@@ -128,6 +138,17 @@ def dense_times(a_t, x, out, column):
 # operations of the one-column path, in the same order: a batch column is bitwise the run alone.
 
 LANES = 8
+# Lane groups are named by tuples whose length is their width, constants numba compiles a function
+# for each of: every lane loop then has a known trip count (see the Newton below).
+ONE = (0,)
+PAIR = (0, 0)  # a batch's last group, when two columns are left over (nb = 8 k + 1 or 2)
+GROUP = (0, 0, 0, 0, 0, 0, 0, 0)  # len(GROUP) == LANES
+
+
+@_jit
+def _groups(width):
+    """(whole lane groups, whether a pair follows) of a batch's track–bridge width."""
+    return width // LANES, width % LANES == 2
 
 
 @numba.njit(inline="always")
@@ -213,6 +234,139 @@ def _lanes_row(coef, z, u, j, g, kmax, below):
     z[o, g + 7] = s7
 
 
+@numba.njit(inline="always")
+def _lanes_rows2(coef, z, u, j, g, below):
+    """Rows j and j2 (the next in the chain: j + 1 below, else j - 1) of a band pass for the LANES
+    columns g.., each row exactly as _lanes_row with kmax = u: the rows j2 gathers from, but j, are
+    rows j gathers from too, so each is loaded once for both (half the loads per term); j2's
+    nearest term, z[j], is taken last, once j is done."""
+    o = u + j
+    s0 = z[o, g]
+    s1 = z[o, g + 1]
+    s2 = z[o, g + 2]
+    s3 = z[o, g + 3]
+    s4 = z[o, g + 4]
+    s5 = z[o, g + 5]
+    s6 = z[o, g + 6]
+    s7 = z[o, g + 7]
+    o2 = o + np.uint64(1) if below else o - np.uint64(1)
+    t0 = z[o2, g]
+    t1 = z[o2, g + 1]
+    t2 = z[o2, g + 2]
+    t3 = z[o2, g + 3]
+    t4 = z[o2, g + 4]
+    t5 = z[o2, g + 5]
+    t6 = z[o2, g + 6]
+    t7 = z[o2, g + 7]
+    j2 = j + np.uint64(1) if below else j - np.uint64(1)
+    for step in range(u):
+        k = u - np.uint64(step)
+        if below:
+            r = o - k
+            w = coef[j - k, k]
+        else:
+            r = o + k
+            w = coef[j + k, k]
+        x0 = z[r, g]
+        x1 = z[r, g + 1]
+        x2 = z[r, g + 2]
+        x3 = z[r, g + 3]
+        x4 = z[r, g + 4]
+        x5 = z[r, g + 5]
+        x6 = z[r, g + 6]
+        x7 = z[r, g + 7]
+        s0 -= w * x0
+        s1 -= w * x1
+        s2 -= w * x2
+        s3 -= w * x3
+        s4 -= w * x4
+        s5 -= w * x5
+        s6 -= w * x6
+        s7 -= w * x7
+        if k < u:  # row r is j2's term k + 1
+            k2 = k + np.uint64(1)
+            v = coef[j2 - k2, k2] if below else coef[j2 + k2, k2]
+            t0 -= v * x0
+            t1 -= v * x1
+            t2 -= v * x2
+            t3 -= v * x3
+            t4 -= v * x4
+            t5 -= v * x5
+            t6 -= v * x6
+            t7 -= v * x7
+    z[o, g] = s0
+    z[o, g + 1] = s1
+    z[o, g + 2] = s2
+    z[o, g + 3] = s3
+    z[o, g + 4] = s4
+    z[o, g + 5] = s5
+    z[o, g + 6] = s6
+    z[o, g + 7] = s7
+    v = coef[j, 1]  # j2's term 1, from row j (either way)
+    z[o2, g] = t0 - v * s0
+    z[o2, g + 1] = t1 - v * s1
+    z[o2, g + 2] = t2 - v * s2
+    z[o2, g + 3] = t3 - v * s3
+    z[o2, g + 4] = t4 - v * s4
+    z[o2, g + 5] = t5 - v * s5
+    z[o2, g + 6] = t6 - v * s6
+    z[o2, g + 7] = t7 - v * s7
+
+
+@numba.njit(inline="always")
+def _pair_row(coef, z, u, j, g, kmax, below):
+    """_lanes_row for the two columns g, g + 1 (a batch's last lane group when it holds two)."""
+    o = u + j
+    s0 = z[o, g]
+    s1 = z[o, g + 1]
+    for step in range(kmax):
+        k = kmax - np.uint64(step)
+        if below:
+            r = o - k
+            w = coef[j - k, k]
+        else:
+            r = o + k
+            w = coef[j + k, k]
+        s0 -= w * z[r, g]
+        s1 -= w * z[r, g + 1]
+    z[o, g] = s0
+    z[o, g + 1] = s1
+
+
+@numba.njit(inline="always")
+def _pair_rows2(coef, z, u, j, g, below):
+    """_lanes_rows2 for the two columns g, g + 1."""
+    o = u + j
+    s0 = z[o, g]
+    s1 = z[o, g + 1]
+    o2 = o + np.uint64(1) if below else o - np.uint64(1)
+    t0 = z[o2, g]
+    t1 = z[o2, g + 1]
+    j2 = j + np.uint64(1) if below else j - np.uint64(1)
+    for step in range(u):
+        k = u - np.uint64(step)
+        if below:
+            r = o - k
+            w = coef[j - k, k]
+        else:
+            r = o + k
+            w = coef[j + k, k]
+        x0 = z[r, g]
+        x1 = z[r, g + 1]
+        s0 -= w * x0
+        s1 -= w * x1
+        if k < u:
+            k2 = k + np.uint64(1)
+            v = coef[j2 - k2, k2] if below else coef[j2 + k2, k2]
+            t0 -= v * x0
+            t1 -= v * x1
+    z[o, g] = s0
+    z[o, g + 1] = s1
+    v = coef[j, 1]
+    z[o2, g] = t0 - v * s0
+    z[o2, g + 1] = t1 - v * s1
+
+
 @_jit
 def _scale_rows(inv_diag, z, u, lo, hi):
     """z[j] *= inv_diag[j] for the rows lo <= j < hi, every column."""
@@ -221,6 +375,29 @@ def _scale_rows(inv_diag, z, u, lo, hi):
         d = inv_diag[j]
         for b in range(z.shape[1]):
             z[u + j, b] *= d
+
+
+@numba.njit(inline="always")
+def _lanes_chain(coef, z, u, start, count, g, tag, below):
+    """count rows of a band pass for the lane group g.. (len(tag) columns: LANES or 2), from row
+    start down (below) or up: the t-th gathers from the min(u, t) rows before it in the chain;
+    past the first u, two at a time."""
+    t = np.uint64(0)
+    one = np.uint64(1)
+    while t < count:
+        j = start + t if below else start - t
+        if t >= u and t + one < count:
+            if len(tag) == 2:
+                _pair_rows2(coef, z, u, j, g, below)
+            else:
+                _lanes_rows2(coef, z, u, j, g, below)
+            t += np.uint64(2)
+        else:
+            if len(tag) == 2:
+                _pair_row(coef, z, u, j, g, min(u, t), below)
+            else:
+                _lanes_row(coef, z, u, j, g, min(u, t), below)
+            t += one
 
 
 @_jit
@@ -243,26 +420,28 @@ def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward):
         b_last = max(last, b0 - one)
         len_t = m - t_first
         len_b = b_last + one - b0
-        for group in range(z.shape[1] // LANES):
+        full, pair = _groups(z.shape[1])
+        for group in range(full):
             g = np.uint64(group) * np.uint64(LANES)
-            for t in range(len_t):  # T row t_first + t gathers from the rows above it in T
-                tt = np.uint64(t)
-                _lanes_row(rows, z, u, t_first + tt, g, min(u, tt), True)
-            for t in range(len_b):  # B row b_last - t gathers from the rows below it in B
-                tt = np.uint64(t)
-                _lanes_row(rows, z, u, b_last - tt, g, min(u, tt), False)
+            _lanes_chain(rows, z, u, t_first, len_t, g, GROUP, True)  # T down: a row gathers from those above
+            _lanes_chain(rows, z, u, b_last, len_b, g, GROUP, False)  # B up: from those below
+        if pair:
+            g = np.uint64(full) * np.uint64(LANES)
+            _lanes_chain(rows, z, u, t_first, len_t, g, PAIR, True)
+            _lanes_chain(rows, z, u, b_last, len_b, g, PAIR, False)
         _scale_rows(inv_diag, z, u, t_first, m)
         _scale_rows(inv_diag, z, u, b0, b_last + one)
     else:
         len_b = n - b0
-        for group in range(z.shape[1] // LANES):
+        full, pair = _groups(z.shape[1])
+        for group in range(full):
             g = np.uint64(group) * np.uint64(LANES)
-            for t in range(m):
-                tt = np.uint64(t)
-                _lanes_row(cols, z, u, m - one - tt, g, min(u, tt), False)
-            for t in range(len_b):
-                tt = np.uint64(t)
-                _lanes_row(cols, z, u, b0 + tt, g, min(u, tt), True)
+            _lanes_chain(cols, z, u, m - one, m, g, GROUP, False)
+            _lanes_chain(cols, z, u, b0, len_b, g, GROUP, True)
+        if pair:
+            g = np.uint64(full) * np.uint64(LANES)
+            _lanes_chain(cols, z, u, m - one, m, g, PAIR, False)
+            _lanes_chain(cols, z, u, b0, len_b, g, PAIR, True)
         _scale_rows(inv_diag, z, u, np.uint64(0), m)
         _scale_rows(inv_diag, z, u, b0, n)
 
@@ -309,8 +488,8 @@ def two_ended_solve(factor, z, first, last, work):
     forward passes skip them). factor = (m, rows, cols, inv_diag, border_t, border_b, sep) of
     TwoEndedFactor; work is (u, width) scratch."""
     m_, rows, cols, inv_diag, border_t, border_b, sep = factor
-    if z.shape[1] != 1 and z.shape[1] % LANES != 0:
-        raise ValueError("two_ended_solve: the width must be 1 or whole lane groups (batch_width)")
+    if z.shape[1] != batch_width(z.shape[1]):
+        raise ValueError("two_ended_solve: the width must be one of batch_width's")
     u = np.uint64(rows.shape[1] - 1)
     m = np.uint64(m_)
     lo, hi = np.uint64(first), np.uint64(last)
@@ -353,72 +532,327 @@ def _update_track(coef, u0, load, off, u, v, a, pq):
 
 @_jit
 def batch_width(nb):
-    """Columns of the track–bridge arrays for a batch of nb: 1, or nb rounded up to whole lane groups."""
-    return 1 if nb == 1 else LANES * ((nb + LANES - 1) // LANES)
+    """Columns of the track–bridge arrays for a batch of nb: 1; or whole lane groups of LANES, the
+    last a pair if it would hold one or two columns (a pair costs about half a group)."""
+    if nb == 1:
+        return 1
+    full, rest = nb // LANES, nb % LANES
+    return LANES * full + (0 if rest == 0 else 2 if rest <= 2 else LANES)
+
+
+# -- the contact Newton, a lane group of columns at a time ------------------------------------------
+#
+# The Newton's arrays are (n_w, W) or (n_w, n_w, W): the W columns of a lane group innermost. W is
+# the length of the tuple `tag` (ONE or GROUP), a constant numba compiles each function for, so that
+# every lane loop has a known trip count (for W = LANES, whole vector operations without remainder
+# loops; for W = 1, no loop at all and the entries' own loops vectorise instead). Each entry gets the
+# same operations in the same order whatever W: a batch column is bitwise the column alone.
+
+# The lane helpers: x, y, dst are a lane group's values (1-d views of len(tag)); each loads all its
+# lanes into locals before it stores any, so that LLVM need not prove dst apart from x and y (it
+# cannot, for views of one array) before it packs the lanes into vector operations (measured on the
+# factor's update, 8 lanes: 20 µs as a loop over b, 4.3 µs so).
+
+
+@numba.njit(inline="always")
+def _sub_product(dst, x, y, tag):
+    """dst -= x y, lane by lane."""
+    if len(tag) == 1:
+        dst[0] -= x[0] * y[0]
+    elif len(tag) == 2:
+        x0, x1, y0, y1, d0, d1 = x[0], x[1], y[0], y[1], dst[0], dst[1]
+        dst[0] = d0 - x0 * y0
+        dst[1] = d1 - x1 * y1
+    else:
+        x0, x1, x2, x3, x4, x5, x6, x7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+        y0, y1, y2, y3, y4, y5, y6, y7 = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]
+        d0, d1, d2, d3, d4, d5, d6, d7 = dst[0], dst[1], dst[2], dst[3], dst[4], dst[5], dst[6], dst[7]
+        dst[0] = d0 - x0 * y0
+        dst[1] = d1 - x1 * y1
+        dst[2] = d2 - x2 * y2
+        dst[3] = d3 - x3 * y3
+        dst[4] = d4 - x4 * y4
+        dst[5] = d5 - x5 * y5
+        dst[6] = d6 - x6 * y6
+        dst[7] = d7 - x7 * y7
+
+
+@numba.njit(inline="always")
+def _add_scaled(dst, s, y, tag):
+    """dst += s y, s one number for every lane."""
+    if len(tag) == 1:
+        dst[0] += s * y[0]
+    elif len(tag) == 2:
+        y0, y1, d0, d1 = y[0], y[1], dst[0], dst[1]
+        dst[0] = d0 + s * y0
+        dst[1] = d1 + s * y1
+    else:
+        y0, y1, y2, y3, y4, y5, y6, y7 = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]
+        d0, d1, d2, d3, d4, d5, d6, d7 = dst[0], dst[1], dst[2], dst[3], dst[4], dst[5], dst[6], dst[7]
+        dst[0] = d0 + s * y0
+        dst[1] = d1 + s * y1
+        dst[2] = d2 + s * y2
+        dst[3] = d3 + s * y3
+        dst[4] = d4 + s * y4
+        dst[5] = d5 + s * y5
+        dst[6] = d6 + s * y6
+        dst[7] = d7 + s * y7
+
+
+@numba.njit(inline="always")
+def _scale(dst, x, tag):
+    """dst *= x, lane by lane."""
+    if len(tag) == 1:
+        dst[0] *= x[0]
+    elif len(tag) == 2:
+        x0, x1, d0, d1 = x[0], x[1], dst[0], dst[1]
+        dst[0] = d0 * x0
+        dst[1] = d1 * x1
+    else:
+        x0, x1, x2, x3, x4, x5, x6, x7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+        d0, d1, d2, d3, d4, d5, d6, d7 = dst[0], dst[1], dst[2], dst[3], dst[4], dst[5], dst[6], dst[7]
+        dst[0] = d0 * x0
+        dst[1] = d1 * x1
+        dst[2] = d2 * x2
+        dst[3] = d3 * x3
+        dst[4] = d4 * x4
+        dst[5] = d5 * x5
+        dst[6] = d6 * x6
+        dst[7] = d7 * x7
+
+
+@numba.njit(inline="always")
+def _scaled_product(dst, x, s, y, tag):
+    """dst = x s y (in that order), s one number for every lane."""
+    if len(tag) == 1:
+        dst[0] = x[0] * s * y[0]
+    elif len(tag) == 2:
+        x0, x1, y0, y1 = x[0], x[1], y[0], y[1]
+        dst[0] = x0 * s * y0
+        dst[1] = x1 * s * y1
+    else:
+        x0, x1, x2, x3, x4, x5, x6, x7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+        y0, y1, y2, y3, y4, y5, y6, y7 = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]
+        dst[0] = x0 * s * y0
+        dst[1] = x1 * s * y1
+        dst[2] = x2 * s * y2
+        dst[3] = x3 * s * y3
+        dst[4] = x4 * s * y4
+        dst[5] = x5 * s * y5
+        dst[6] = x6 * s * y6
+        dst[7] = x7 * s * y7
 
 
 @_jit
-def _law(model, separation, g_coeff, k_lin, comp, f, k):
-    """Axle force and slope of every wheelset (see ttbsim.contact.hertz.AxleContact.force_and_slope)."""
+def _law(model, separation, g_coeff, k_lin, comp, f, k, tag):
+    """Axle force and slope of every wheelset and lane (see ttbsim.contact.hertz.AxleContact.force_and_slope)."""
     for w in range(comp.shape[0]):
-        d = comp[w]
-        if model == HERTZ:
-            root = np.sqrt(max(d, 0.0) / g_coeff[w])
-            f[w] = WHEELS_PER_AXLE * root**3
-            k[w] = WHEELS_PER_AXLE * 1.5 * root / g_coeff[w]
-        else:
-            kk = WHEELS_PER_AXLE * k_lin[w]
-            if separation and d <= 0.0:
-                f[w] = 0.0
-                k[w] = 0.0
+        g = g_coeff[w]
+        kl = WHEELS_PER_AXLE * k_lin[w]
+        for b in range(len(tag)):
+            d = comp[w, b]
+            if model == HERTZ:
+                root = np.sqrt(max(d, 0.0) / g)
+                f[w, b] = WHEELS_PER_AXLE * root**3
+                k[w, b] = WHEELS_PER_AXLE * 1.5 * root / g
+            elif separation and d <= 0.0:
+                f[w, b] = 0.0
+                k[w, b] = 0.0
             else:
-                f[w] = kk * d
-                k[w] = kk
+                f[w, b] = kl * d
+                k[w, b] = kl
 
 
 @_jit
-def _newton_step(flex, k, res, root, t, a, delta):
-    """delta = (I + K D)^-1 res, the Newton update of F = f(delta0 - D F), K = diag(k) >= 0.
+def _times(a, x, out, tag):
+    """out = A x for every lane, A (n, n): each out[i, b] summed over j in order, j outermost (the
+    sums advance side by side, none waits on its own last term)."""
+    n = a.shape[0]
+    for i in range(n):
+        for b in range(len(tag)):
+            out[i, b] = 0.0
+    for j in range(n):
+        for i in range(n):
+            _add_scaled(out[i], a[i, j], x[j], tag)
+
+
+@_jit
+def _factor(a, ok, tag):
+    """a = U^T U in place on the upper triangle, a[i, i] = 1 / U[i, i]; ok[b] &= every pivot > 0.
+
+    Every entry gets a[r, j] - sum over i < r of U[i, r] U[i, j], i ascending, then the scaling by
+    1 / U[r, r]; the loops differ by width, the arithmetic not. For a lane group right-looking (the
+    trailing update of row i, a lane vector per entry); for one column left-looking, four entries
+    at a time, each summed in a register (its chain of i is short; two times faster here than
+    right-looking, whose row updates are too short to vectorise: 1.8 against 4.3 µs, n = 32).
+    """
+    n = a.shape[0]
+    if len(tag) == 1:
+        a1 = a.reshape(n, n)
+        for r in range(n):
+            j = r
+            while j + 3 < n:
+                s0, s1, s2, s3 = a1[r, j], a1[r, j + 1], a1[r, j + 2], a1[r, j + 3]
+                for i in range(r):
+                    w = a1[i, r]
+                    s0 -= w * a1[i, j]
+                    s1 -= w * a1[i, j + 1]
+                    s2 -= w * a1[i, j + 2]
+                    s3 -= w * a1[i, j + 3]
+                a1[r, j], a1[r, j + 1], a1[r, j + 2], a1[r, j + 3] = s0, s1, s2, s3
+                j += 4
+            while j < n:
+                s = a1[r, j]
+                for i in range(r):
+                    s -= a1[i, r] * a1[i, j]
+                a1[r, j] = s
+                j += 1
+            d = a1[r, r]
+            ok[0] &= d > 0.0
+            inv = 1.0 / np.sqrt(d)
+            a1[r, r] = inv
+            for j in range(r + 1, n):
+                a1[r, j] *= inv
+        return
+    for i in range(n):
+        for b in range(len(tag)):
+            d = a[i, i, b]
+            ok[b] &= d > 0.0
+            a[i, i, b] = 1.0 / np.sqrt(d)
+        for j in range(i + 1, n):
+            _scale(a[i, j], a[i, i], tag)
+        for r in range(i + 1, n):
+            for j in range(r, n):
+                _sub_product(a[r, j], a[i, r], a[i, j], tag)
+
+
+@_jit
+def _newton_step(flex, k, res, root, t, a, delta, ok, tag):
+    """delta = (I + K D)^-1 res for every lane, the Newton update of F = f(delta0 - D F), K = diag(k) >= 0.
 
     By the Woodbury identity, with S = K^(1/2): (I + K D)^-1 = I - S (I + S D S)^-1 S D, and
     I + S D S is symmetric positive definite (D, the condensed flexibility, is; S D S >= 0), so a
     Cholesky factor does where (I + K D) would need LU with pivoting — half the arithmetic, and
-    the same Newton iterate. False if k, res or D is not finite, or the factor fails (the caller
-    reports the step as one whose contact forces are not finite, as the reference does).
+    the same Newton iterate (the factor: _factor).
+
+    ok[b] is False where k, res or D is not finite, or a pivot is not positive (the caller reports
+    the step as one whose contact forces are not finite, as the reference does).
     """
-    n = res.shape[0]
+    n = flex.shape[0]
+    _times(flex, res, t, tag)  # t = S D res (not finite if any entry of D is not)
+    for b in range(len(tag)):
+        ok[b] = True
     for i in range(n):
-        if not (np.isfinite(k[i]) and np.isfinite(res[i])):
-            return False
-        root[i] = np.sqrt(k[i])
-    for i in range(n):  # t = S D res (not finite if any entry of D is not)
-        acc = 0.0
-        for j in range(n):
-            acc += flex[i, j] * res[j]
-        if not np.isfinite(acc):
-            return False
-        t[i] = root[i] * acc
-    for i in range(n):  # a = I + S D S
-        for j in range(n):
-            a[i, j] = root[i] * flex[i, j] * root[j]
-        a[i, i] += 1.0
-    try:  # positive definite in exact arithmetic; if rounding ever says otherwise, the caller reports it
-        low = np.linalg.cholesky(a)
-    except Exception:  # noqa: BLE001 - numba catches without the exception object
-        return False
-    for i in range(n):  # t <- (L L^T)^-1 t
-        acc = t[i]
-        for j in range(i):
-            acc -= low[i, j] * t[j]
-        t[i] = acc / low[i, i]
-    for i in range(n - 1, -1, -1):
-        acc = t[i]
+        for b in range(len(tag)):
+            ok[b] &= (k[i, b] - k[i, b] == 0.0) & (res[i, b] - res[i, b] == 0.0) & (t[i, b] - t[i, b] == 0.0)
+            root[i, b] = np.sqrt(k[i, b])
+            t[i, b] = root[i, b] * t[i, b]
+    for i in range(n):  # the upper triangle of I + S D S
+        for j in range(i, n):
+            _scaled_product(a[i, j], root[i], flex[i, j], root[j], tag)
+        for b in range(len(tag)):
+            a[i, i, b] += 1.0
+    _factor(a, ok, tag)
+    for i in range(n):  # U^T y = t
+        _scale(t[i], a[i, i], tag)
         for j in range(i + 1, n):
-            acc -= low[j, i] * t[j]
-        t[i] = acc / low[i, i]
+            _sub_product(t[j], a[i, j], t[i], tag)
+    for r in range(n):  # U x = y
+        i = n - 1 - r
+        _scale(t[i], a[i, i], tag)
+        for j in range(i):
+            _sub_product(t[j], a[j, i], t[i], tag)
     for i in range(n):
-        delta[i] = res[i] - root[i] * t[i]
-    return True
+        for b in range(len(tag)):
+            delta[i, b] = res[i, b] - root[i, b] * t[i, b]
+
+
+@_jit
+def _contact_forces(law, flex, delta0, force, scratch, stats):
+    """Newton on F = f(delta0 - D F) for every column: force (n_w, B) holds the guess on entry and
+    the axle forces on return, delta0 (n_w, B) the compressions of the predictor.
+
+    The columns iterate a lane group at a time (one column; LANES; a last pair), side by side; a
+    column stops as soon as its own update is below the tolerance and is then left as it is while
+    the others go on, so it takes exactly the iterations, and the values, it would take alone.
+    Adds each column's iterations to stats[2] and their maximum to stats[3]; returns OK, or the
+    failure of the first column that failed (FORCE_NOT_FINITE, or NOT_CONVERGED after
+    max_iterations).
+    """
+    nb = force.shape[1]
+    if nb == 1:
+        return _newton_group(law, flex, delta0, force, scratch, stats, 0, ONE)
+    for g in range(0, nb, LANES):
+        if nb - g <= 2:  # see batch_width
+            status = _newton_group(law, flex, delta0, force, scratch, stats, g, PAIR)
+        else:
+            status = _newton_group(law, flex, delta0, force, scratch, stats, g, GROUP)
+        if status != OK:
+            return status
+    return OK
+
+
+@_jit
+def _newton_group(law, flex, delta0, force, scratch, stats, g, tag):
+    """_contact_forces for the columns g .. g + len(tag) - 1 (lanes past the last column start
+    converged, at zero)."""
+    model, separation, g_coeff, k_lin, tolerance, max_it = law
+    fw, d0, comp, f, kk, res, root, t, delta, jac, ok, active, outcome = scratch
+    n_w, nb = force.shape
+    width = len(tag)
+    for w in range(n_w):
+        for b in range(width):
+            c = g + b
+            fw[w, b] = force[w, c] if c < nb else 0.0
+            d0[w, b] = delta0[w, c] if c < nb else 0.0
+    remaining = 0
+    for b in range(width):
+        active[b] = g + b < nb
+        outcome[b] = NOT_CONVERGED if active[b] else OK
+        remaining += active[b]
+    for it in range(1, max_it + 1):
+        _times(flex, fw, comp, tag)
+        for w in range(n_w):
+            for b in range(width):
+                comp[w, b] = d0[w, b] - comp[w, b]
+        _law(model, separation, g_coeff, k_lin, comp, f, kk, tag)
+        for w in range(n_w):
+            for b in range(width):
+                res[w, b] = fw[w, b] - f[w, b]
+        _newton_step(flex, kk, res, root, t, jac, delta, ok, tag)
+        for b in range(width):
+            if not active[b]:
+                continue
+            finite = ok[b]
+            biggest = 0.0
+            if finite:
+                for w in range(n_w):
+                    fw[w, b] -= delta[w, b]
+                    finite &= delta[w, b] - delta[w, b] == 0.0
+                    biggest = max(biggest, abs(delta[w, b]))
+            if not finite:
+                outcome[b] = FORCE_NOT_FINITE
+            elif biggest < tolerance:
+                outcome[b] = OK
+                stats[2] += it
+                stats[3] = max(stats[3], it)
+            else:
+                continue
+            active[b] = False
+            remaining -= 1
+        if remaining == 0:
+            break
+    for b in range(width):
+        if outcome[b] == NOT_CONVERGED:
+            for w in range(n_w):
+                if not np.isfinite(fw[w, b]):
+                    outcome[b] = FORCE_NOT_FINITE
+        if outcome[b] != OK:
+            return outcome[b]
+    for w in range(n_w):
+        for b in range(min(width, nb - g)):
+            force[w, g + b] = fw[w, b]
+    return OK
 
 
 @_jit
@@ -439,7 +873,6 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     dt, gamma, a0, a2, a3, a1, a4, a5 = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7]
     ell_j, ell_m, ell_c, m_iota, factor = tb
     sprung, mc_v_t, kinv_t, kinv_w_t, u_vs_w, static_load, m_iota_v, h, wheel_dofs = train
-    model, separation, g_coeff, k_lin, tolerance, max_it = law
     shape, dofs, slots, pos, on, r, local, columns = geometry
     u_b, v_b, a_b, u_v, v_v, a_v, force = state
     mid_dofs, body_dofs, out_force, out_body, out_mid_u, out_mid_a = record
@@ -459,15 +892,11 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     u_v0 = np.empty((n_v, nb))
     delta0 = np.empty((n_w, nb))
     flex = np.empty((n_w, n_w))
-    jac = np.empty((n_w, n_w))
-    root = np.empty(n_w)
-    tmp_w = np.empty(n_w)
-    delta = np.empty(n_w)
-    comp = np.empty(n_w)
-    f = np.empty(n_w)
-    kk = np.empty(n_w)
-    res = np.empty(n_w)
-    fw = np.empty(n_w)
+    group = 1 if nb == 1 else LANES
+    lanes = np.empty((9, n_w, group))  # the Newton's vectors, a lane group's (see _contact_forces)
+    newton = (lanes[0], lanes[1], lanes[2], lanes[3], lanes[4], lanes[5], lanes[6], lanes[7], lanes[8],
+              np.empty((n_w, n_w, group)), np.empty(group, dtype=np.bool_), np.empty(group, dtype=np.bool_),
+              np.empty(group, dtype=np.int64))
     tmp = np.empty((n_v, nb))
     column = np.empty(n_v)
     # p = a0 u + a2 v + a3 a and q = a1 u + a4 v + a5 a of the state: formed here for the first
@@ -524,46 +953,12 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
                     flex[j, k] += acc
                     if k != j:
                         flex[k, j] += acc
-            # -- Newton on F = f(delta0 - D F), each column on its own
-            for b in range(nb):
-                for w in range(n_w):
-                    fw[w] = force[w, b]
-                converged = False
-                finite = True
-                for it in range(1, max_it + 1):
-                    for w in range(n_w):
-                        acc = 0.0
-                        for k in range(n_w):
-                            acc += flex[w, k] * fw[k]
-                        comp[w] = delta0[w, b] - acc
-                    _law(model, separation, g_coeff, k_lin, comp, f, kk)
-                    for i in range(n_w):
-                        res[i] = fw[i] - f[i]
-                    if not _newton_step(flex, kk, res, root, tmp_w, jac, delta):
-                        finite = False
-                        break
-                    biggest = 0.0
-                    for w in range(n_w):
-                        fw[w] -= delta[w]
-                        if not np.isfinite(delta[w]):
-                            finite = False
-                        biggest = max(biggest, abs(delta[w]))
-                    if not finite:
-                        break
-                    if biggest < tolerance:
-                        converged = True
-                        stats[2] += it
-                        stats[3] = max(stats[3], it)
-                        break
-                if not converged:
-                    all_finite = finite
-                    for w in range(n_w):
-                        all_finite = all_finite and np.isfinite(fw[w])
-                    stats[0] = NOT_CONVERGED if all_finite else FORCE_NOT_FINITE
-                    stats[1] = step + 1
-                    return s
-                for w in range(n_w):
-                    force[w, b] = fw[w]
+            # -- Newton on F = f(delta0 - D F), the columns side by side
+            status = _contact_forces(law, flex, delta0, force, newton, stats)
+            if status != OK:
+                stats[0] = status
+                stats[1] = step + 1
+                return s
             # -- train corrector u_v = u_v0 - Kv^-1 B^T F, Newmark update
             dense_times(kinv_w_t, force, tmp, column)
             for i in range(n_v):
