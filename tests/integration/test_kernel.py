@@ -108,7 +108,7 @@ def test_compiled_loop_reproduces_the_reference(overrides) -> None:
     assert st_c.newton_iterations == st_r.newton_iterations > 0
 
 
-@pytest.mark.parametrize("batch", [1, 10, 11], ids=["one-column", "a-lane-group-and-a-pair", "two-lane-groups"])
+@pytest.mark.parametrize("batch", [1, 10], ids=["one-column", "two-lane-groups"])
 def test_one_step_from_the_same_state_matches_the_reference(batch) -> None:
     sc = scenario()
     p = prepare(sc)
@@ -137,7 +137,7 @@ def test_compiled_moving_forces_reproduce_the_reference() -> None:
     assert_same_run(compiled, reference)
 
 
-@pytest.mark.parametrize("batch", [2, 10], ids=["a-pair", "a-lane-group-and-a-pair"])
+@pytest.mark.parametrize("batch", [3, 10], ids=["one-lane-group", "two-lane-groups"])
 def test_batch_columns_are_bitwise_the_single_runs(batch) -> None:
     """Columns innermost, no reduction across them: a batch column is the run alone, to the bit,
     in whichever lane group it falls (kernel.batch_width): the first and last of each."""

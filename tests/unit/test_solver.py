@@ -92,7 +92,7 @@ def test_two_ended_factor_solves_the_same_system() -> None:
         n, f = a.shape[0], solver.two_ended()
         assert f.u == solver.bandwidth and f.m == (n - f.u) // 2
         rng = np.random.default_rng(7)
-        for nb in (1, 2, 3, 10):  # one column; a pair; a lane group; a group and a pair
+        for nb in (1, 3, 10):  # one column; a lane group, padded; two groups
             for first, last in ((0, n - 1), (5, 40), (f.m - 3, f.m + f.u + 2), (f.m + 2, f.m + 9), (n - 30, n - 1)):
                 b = np.zeros((n, nb))
                 b[first:last + 1] = rng.standard_normal((last + 1 - first, nb))
@@ -102,14 +102,14 @@ def test_two_ended_factor_solves_the_same_system() -> None:
                 assert np.max(np.abs(x - expected)) <= 1e-8 * np.abs(expected).max(), (model, nb, first)
 
 
-@pytest.mark.parametrize("nb", [2, 10, 11], ids=["a-pair", "a-group-and-a-pair", "two-groups"])
+@pytest.mark.parametrize("nb", [3, 11], ids=["one-group", "two-groups"])
 def test_two_ended_batch_lanes_are_bitwise_one_column(nb) -> None:
-    # 2: one pair of lanes; 10: a lane group and a pair; 11: two lane groups, the second padded
+    # 3: one lane group, padded with zero columns; 11: two lane groups, the second padded
     _, k = _keff("closed-loop", 3)
     solver = BandedCholesky(k)
     b = np.random.default_rng(11).standard_normal((k.shape[0], nb))
     batch = _two_ended_solve(solver, b, 0, k.shape[0] - 1)
-    for j in sorted({0, 1, 7, 8, nb - 1} & set(range(nb))):
+    for j in sorted({0, 2, 7, 8, nb - 1} & set(range(nb))):
         assert np.array_equal(batch[:, j], _two_ended_solve(solver, b[:, j:j + 1], 0, k.shape[0] - 1)[:, 0])
 
 
@@ -119,5 +119,5 @@ def test_the_sweep_batches_fill_whole_lane_groups() -> None:
 
     assert DEFAULT_BATCH_SIZE % kernel.LANES == 0
     lanes = kernel.LANES
-    widths = [kernel.batch_width(nb) for nb in (1, 2, 3, lanes, lanes + 1, lanes + 2, lanes + 3, 2 * lanes)]
-    assert widths == [1, 2, lanes, lanes, lanes + 2, lanes + 2, 2 * lanes, 2 * lanes]
+    widths = [kernel.batch_width(nb) for nb in (1, 2, lanes, lanes + 1, 2 * lanes)]
+    assert widths == [1, lanes, lanes, 2 * lanes, 2 * lanes]

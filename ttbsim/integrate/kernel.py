@@ -92,17 +92,6 @@ def mass_damping_times(ell_j, ell_m, ell_c, pq, out, off):
             out[off + i, g + 5] = s5
             out[off + i, g + 6] = s6
             out[off + i, g + 7] = s7
-        if width % LANES == 2:  # the last pair (see batch_width)
-            g = width - 2
-            s0 = s1 = 0.0
-            for k in range(length):
-                j = ell_j[i, k]
-                m, c = ell_m[i, k], ell_c[i, k]
-                s0 += m * pq[j, g] + c * pq[n + j, g]
-                s1 += m * pq[j, g + 1] + c * pq[n + j, g + 1]
-            out[off + i, g] = s0
-            out[off + i, g + 1] = s1
-
 
 @_jit
 def dense_times(a_t, x, out, column):
@@ -141,14 +130,7 @@ LANES = 8
 # Lane groups are named by tuples whose length is their width, constants numba compiles a function
 # for each of: every lane loop then has a known trip count (see the Newton below).
 ONE = (0,)
-PAIR = (0, 0)  # a batch's last group, when two columns are left over (nb = 8 k + 1 or 2)
 GROUP = (0, 0, 0, 0, 0, 0, 0, 0)  # len(GROUP) == LANES
-
-
-@_jit
-def _groups(width):
-    """(whole lane groups, whether a pair follows) of a batch's track–bridge width."""
-    return width // LANES, width % LANES == 2
 
 
 @numba.njit(inline="always")
@@ -234,137 +216,972 @@ def _lanes_row(coef, z, u, j, g, kmax, below):
     z[o, g + 7] = s7
 
 
-@numba.njit(inline="always")
-def _lanes_rows2(coef, z, u, j, g, below):
-    """Rows j and j2 (the next in the chain: j + 1 below, else j - 1) of a band pass for the LANES
-    columns g.., each row exactly as _lanes_row with kmax = u: the rows j2 gathers from, but j, are
-    rows j gathers from too, so each is loaded once for both (half the loads per term); j2's
-    nearest term, z[j], is taken last, once j is done."""
+@_jit
+def _lanes_rows8_down(coef, z, u, j, g):
     o = u + j
-    s0 = z[o, g]
-    s1 = z[o, g + 1]
-    s2 = z[o, g + 2]
-    s3 = z[o, g + 3]
-    s4 = z[o, g + 4]
-    s5 = z[o, g + 5]
-    s6 = z[o, g + 6]
-    s7 = z[o, g + 7]
-    o2 = o + np.uint64(1) if below else o - np.uint64(1)
-    t0 = z[o2, g]
-    t1 = z[o2, g + 1]
-    t2 = z[o2, g + 2]
-    t3 = z[o2, g + 3]
-    t4 = z[o2, g + 4]
-    t5 = z[o2, g + 5]
-    t6 = z[o2, g + 6]
-    t7 = z[o2, g + 7]
-    j2 = j + np.uint64(1) if below else j - np.uint64(1)
+    o0 = o
+    s0_0 = z[o0, g + np.uint64(0)]
+    s0_1 = z[o0, g + np.uint64(1)]
+    s0_2 = z[o0, g + np.uint64(2)]
+    s0_3 = z[o0, g + np.uint64(3)]
+    s0_4 = z[o0, g + np.uint64(4)]
+    s0_5 = z[o0, g + np.uint64(5)]
+    s0_6 = z[o0, g + np.uint64(6)]
+    s0_7 = z[o0, g + np.uint64(7)]
+    o1 = o + np.uint64(1)
+    s1_0 = z[o1, g + np.uint64(0)]
+    s1_1 = z[o1, g + np.uint64(1)]
+    s1_2 = z[o1, g + np.uint64(2)]
+    s1_3 = z[o1, g + np.uint64(3)]
+    s1_4 = z[o1, g + np.uint64(4)]
+    s1_5 = z[o1, g + np.uint64(5)]
+    s1_6 = z[o1, g + np.uint64(6)]
+    s1_7 = z[o1, g + np.uint64(7)]
+    o2 = o + np.uint64(2)
+    s2_0 = z[o2, g + np.uint64(0)]
+    s2_1 = z[o2, g + np.uint64(1)]
+    s2_2 = z[o2, g + np.uint64(2)]
+    s2_3 = z[o2, g + np.uint64(3)]
+    s2_4 = z[o2, g + np.uint64(4)]
+    s2_5 = z[o2, g + np.uint64(5)]
+    s2_6 = z[o2, g + np.uint64(6)]
+    s2_7 = z[o2, g + np.uint64(7)]
+    o3 = o + np.uint64(3)
+    s3_0 = z[o3, g + np.uint64(0)]
+    s3_1 = z[o3, g + np.uint64(1)]
+    s3_2 = z[o3, g + np.uint64(2)]
+    s3_3 = z[o3, g + np.uint64(3)]
+    s3_4 = z[o3, g + np.uint64(4)]
+    s3_5 = z[o3, g + np.uint64(5)]
+    s3_6 = z[o3, g + np.uint64(6)]
+    s3_7 = z[o3, g + np.uint64(7)]
+    o4 = o + np.uint64(4)
+    s4_0 = z[o4, g + np.uint64(0)]
+    s4_1 = z[o4, g + np.uint64(1)]
+    s4_2 = z[o4, g + np.uint64(2)]
+    s4_3 = z[o4, g + np.uint64(3)]
+    s4_4 = z[o4, g + np.uint64(4)]
+    s4_5 = z[o4, g + np.uint64(5)]
+    s4_6 = z[o4, g + np.uint64(6)]
+    s4_7 = z[o4, g + np.uint64(7)]
+    o5 = o + np.uint64(5)
+    s5_0 = z[o5, g + np.uint64(0)]
+    s5_1 = z[o5, g + np.uint64(1)]
+    s5_2 = z[o5, g + np.uint64(2)]
+    s5_3 = z[o5, g + np.uint64(3)]
+    s5_4 = z[o5, g + np.uint64(4)]
+    s5_5 = z[o5, g + np.uint64(5)]
+    s5_6 = z[o5, g + np.uint64(6)]
+    s5_7 = z[o5, g + np.uint64(7)]
+    o6 = o + np.uint64(6)
+    s6_0 = z[o6, g + np.uint64(0)]
+    s6_1 = z[o6, g + np.uint64(1)]
+    s6_2 = z[o6, g + np.uint64(2)]
+    s6_3 = z[o6, g + np.uint64(3)]
+    s6_4 = z[o6, g + np.uint64(4)]
+    s6_5 = z[o6, g + np.uint64(5)]
+    s6_6 = z[o6, g + np.uint64(6)]
+    s6_7 = z[o6, g + np.uint64(7)]
+    o7 = o + np.uint64(7)
+    s7_0 = z[o7, g + np.uint64(0)]
+    s7_1 = z[o7, g + np.uint64(1)]
+    s7_2 = z[o7, g + np.uint64(2)]
+    s7_3 = z[o7, g + np.uint64(3)]
+    s7_4 = z[o7, g + np.uint64(4)]
+    s7_5 = z[o7, g + np.uint64(5)]
+    s7_6 = z[o7, g + np.uint64(6)]
+    s7_7 = z[o7, g + np.uint64(7)]
     for step in range(u):
-        k = u - np.uint64(step)
-        if below:
-            r = o - k
-            w = coef[j - k, k]
-        else:
-            r = o + k
-            w = coef[j + k, k]
-        x0 = z[r, g]
-        x1 = z[r, g + 1]
-        x2 = z[r, g + 2]
-        x3 = z[r, g + 3]
-        x4 = z[r, g + 4]
-        x5 = z[r, g + 5]
-        x6 = z[r, g + 6]
-        x7 = z[r, g + 7]
-        s0 -= w * x0
-        s1 -= w * x1
-        s2 -= w * x2
-        s3 -= w * x3
-        s4 -= w * x4
-        s5 -= w * x5
-        s6 -= w * x6
-        s7 -= w * x7
-        if k < u:  # row r is j2's term k + 1
-            k2 = k + np.uint64(1)
-            v = coef[j2 - k2, k2] if below else coef[j2 + k2, k2]
-            t0 -= v * x0
-            t1 -= v * x1
-            t2 -= v * x2
-            t3 -= v * x3
-            t4 -= v * x4
-            t5 -= v * x5
-            t6 -= v * x6
-            t7 -= v * x7
-    z[o, g] = s0
-    z[o, g + 1] = s1
-    z[o, g + 2] = s2
-    z[o, g + 3] = s3
-    z[o, g + 4] = s4
-    z[o, g + 5] = s5
-    z[o, g + 6] = s6
-    z[o, g + 7] = s7
-    v = coef[j, 1]  # j2's term 1, from row j (either way)
-    z[o2, g] = t0 - v * s0
-    z[o2, g + 1] = t1 - v * s1
-    z[o2, g + 2] = t2 - v * s2
-    z[o2, g + 3] = t3 - v * s3
-    z[o2, g + 4] = t4 - v * s4
-    z[o2, g + 5] = t5 - v * s5
-    z[o2, g + 6] = t6 - v * s6
-    z[o2, g + 7] = t7 - v * s7
+        mm = u - np.uint64(step)
+        r = j - mm
+        ro = u + r
+        x0 = z[ro, g + np.uint64(0)]
+        x1 = z[ro, g + np.uint64(1)]
+        x2 = z[ro, g + np.uint64(2)]
+        x3 = z[ro, g + np.uint64(3)]
+        x4 = z[ro, g + np.uint64(4)]
+        x5 = z[ro, g + np.uint64(5)]
+        x6 = z[ro, g + np.uint64(6)]
+        x7 = z[ro, g + np.uint64(7)]
+        w = coef[r, mm]
+        s0_0 -= w * x0
+        s0_1 -= w * x1
+        s0_2 -= w * x2
+        s0_3 -= w * x3
+        s0_4 -= w * x4
+        s0_5 -= w * x5
+        s0_6 -= w * x6
+        s0_7 -= w * x7
+        if mm + np.uint64(1) <= u:
+            w = coef[r, mm + np.uint64(1)]
+            s1_0 -= w * x0
+            s1_1 -= w * x1
+            s1_2 -= w * x2
+            s1_3 -= w * x3
+            s1_4 -= w * x4
+            s1_5 -= w * x5
+            s1_6 -= w * x6
+            s1_7 -= w * x7
+        if mm + np.uint64(2) <= u:
+            w = coef[r, mm + np.uint64(2)]
+            s2_0 -= w * x0
+            s2_1 -= w * x1
+            s2_2 -= w * x2
+            s2_3 -= w * x3
+            s2_4 -= w * x4
+            s2_5 -= w * x5
+            s2_6 -= w * x6
+            s2_7 -= w * x7
+        if mm + np.uint64(3) <= u:
+            w = coef[r, mm + np.uint64(3)]
+            s3_0 -= w * x0
+            s3_1 -= w * x1
+            s3_2 -= w * x2
+            s3_3 -= w * x3
+            s3_4 -= w * x4
+            s3_5 -= w * x5
+            s3_6 -= w * x6
+            s3_7 -= w * x7
+        if mm + np.uint64(4) <= u:
+            w = coef[r, mm + np.uint64(4)]
+            s4_0 -= w * x0
+            s4_1 -= w * x1
+            s4_2 -= w * x2
+            s4_3 -= w * x3
+            s4_4 -= w * x4
+            s4_5 -= w * x5
+            s4_6 -= w * x6
+            s4_7 -= w * x7
+        if mm + np.uint64(5) <= u:
+            w = coef[r, mm + np.uint64(5)]
+            s5_0 -= w * x0
+            s5_1 -= w * x1
+            s5_2 -= w * x2
+            s5_3 -= w * x3
+            s5_4 -= w * x4
+            s5_5 -= w * x5
+            s5_6 -= w * x6
+            s5_7 -= w * x7
+        if mm + np.uint64(6) <= u:
+            w = coef[r, mm + np.uint64(6)]
+            s6_0 -= w * x0
+            s6_1 -= w * x1
+            s6_2 -= w * x2
+            s6_3 -= w * x3
+            s6_4 -= w * x4
+            s6_5 -= w * x5
+            s6_6 -= w * x6
+            s6_7 -= w * x7
+        if mm + np.uint64(7) <= u:
+            w = coef[r, mm + np.uint64(7)]
+            s7_0 -= w * x0
+            s7_1 -= w * x1
+            s7_2 -= w * x2
+            s7_3 -= w * x3
+            s7_4 -= w * x4
+            s7_5 -= w * x5
+            s7_6 -= w * x6
+            s7_7 -= w * x7
+    z[o0, g + np.uint64(0)] = s0_0
+    z[o0, g + np.uint64(1)] = s0_1
+    z[o0, g + np.uint64(2)] = s0_2
+    z[o0, g + np.uint64(3)] = s0_3
+    z[o0, g + np.uint64(4)] = s0_4
+    z[o0, g + np.uint64(5)] = s0_5
+    z[o0, g + np.uint64(6)] = s0_6
+    z[o0, g + np.uint64(7)] = s0_7
+    w = coef[j, np.uint64(1)]
+    s1_0 -= w * s0_0
+    s1_1 -= w * s0_1
+    s1_2 -= w * s0_2
+    s1_3 -= w * s0_3
+    s1_4 -= w * s0_4
+    s1_5 -= w * s0_5
+    s1_6 -= w * s0_6
+    s1_7 -= w * s0_7
+    z[o1, g + np.uint64(0)] = s1_0
+    z[o1, g + np.uint64(1)] = s1_1
+    z[o1, g + np.uint64(2)] = s1_2
+    z[o1, g + np.uint64(3)] = s1_3
+    z[o1, g + np.uint64(4)] = s1_4
+    z[o1, g + np.uint64(5)] = s1_5
+    z[o1, g + np.uint64(6)] = s1_6
+    z[o1, g + np.uint64(7)] = s1_7
+    w = coef[j, np.uint64(2)]
+    s2_0 -= w * s0_0
+    s2_1 -= w * s0_1
+    s2_2 -= w * s0_2
+    s2_3 -= w * s0_3
+    s2_4 -= w * s0_4
+    s2_5 -= w * s0_5
+    s2_6 -= w * s0_6
+    s2_7 -= w * s0_7
+    w = coef[j + np.uint64(1), np.uint64(1)]
+    s2_0 -= w * s1_0
+    s2_1 -= w * s1_1
+    s2_2 -= w * s1_2
+    s2_3 -= w * s1_3
+    s2_4 -= w * s1_4
+    s2_5 -= w * s1_5
+    s2_6 -= w * s1_6
+    s2_7 -= w * s1_7
+    z[o2, g + np.uint64(0)] = s2_0
+    z[o2, g + np.uint64(1)] = s2_1
+    z[o2, g + np.uint64(2)] = s2_2
+    z[o2, g + np.uint64(3)] = s2_3
+    z[o2, g + np.uint64(4)] = s2_4
+    z[o2, g + np.uint64(5)] = s2_5
+    z[o2, g + np.uint64(6)] = s2_6
+    z[o2, g + np.uint64(7)] = s2_7
+    w = coef[j, np.uint64(3)]
+    s3_0 -= w * s0_0
+    s3_1 -= w * s0_1
+    s3_2 -= w * s0_2
+    s3_3 -= w * s0_3
+    s3_4 -= w * s0_4
+    s3_5 -= w * s0_5
+    s3_6 -= w * s0_6
+    s3_7 -= w * s0_7
+    w = coef[j + np.uint64(1), np.uint64(2)]
+    s3_0 -= w * s1_0
+    s3_1 -= w * s1_1
+    s3_2 -= w * s1_2
+    s3_3 -= w * s1_3
+    s3_4 -= w * s1_4
+    s3_5 -= w * s1_5
+    s3_6 -= w * s1_6
+    s3_7 -= w * s1_7
+    w = coef[j + np.uint64(2), np.uint64(1)]
+    s3_0 -= w * s2_0
+    s3_1 -= w * s2_1
+    s3_2 -= w * s2_2
+    s3_3 -= w * s2_3
+    s3_4 -= w * s2_4
+    s3_5 -= w * s2_5
+    s3_6 -= w * s2_6
+    s3_7 -= w * s2_7
+    z[o3, g + np.uint64(0)] = s3_0
+    z[o3, g + np.uint64(1)] = s3_1
+    z[o3, g + np.uint64(2)] = s3_2
+    z[o3, g + np.uint64(3)] = s3_3
+    z[o3, g + np.uint64(4)] = s3_4
+    z[o3, g + np.uint64(5)] = s3_5
+    z[o3, g + np.uint64(6)] = s3_6
+    z[o3, g + np.uint64(7)] = s3_7
+    w = coef[j, np.uint64(4)]
+    s4_0 -= w * s0_0
+    s4_1 -= w * s0_1
+    s4_2 -= w * s0_2
+    s4_3 -= w * s0_3
+    s4_4 -= w * s0_4
+    s4_5 -= w * s0_5
+    s4_6 -= w * s0_6
+    s4_7 -= w * s0_7
+    w = coef[j + np.uint64(1), np.uint64(3)]
+    s4_0 -= w * s1_0
+    s4_1 -= w * s1_1
+    s4_2 -= w * s1_2
+    s4_3 -= w * s1_3
+    s4_4 -= w * s1_4
+    s4_5 -= w * s1_5
+    s4_6 -= w * s1_6
+    s4_7 -= w * s1_7
+    w = coef[j + np.uint64(2), np.uint64(2)]
+    s4_0 -= w * s2_0
+    s4_1 -= w * s2_1
+    s4_2 -= w * s2_2
+    s4_3 -= w * s2_3
+    s4_4 -= w * s2_4
+    s4_5 -= w * s2_5
+    s4_6 -= w * s2_6
+    s4_7 -= w * s2_7
+    w = coef[j + np.uint64(3), np.uint64(1)]
+    s4_0 -= w * s3_0
+    s4_1 -= w * s3_1
+    s4_2 -= w * s3_2
+    s4_3 -= w * s3_3
+    s4_4 -= w * s3_4
+    s4_5 -= w * s3_5
+    s4_6 -= w * s3_6
+    s4_7 -= w * s3_7
+    z[o4, g + np.uint64(0)] = s4_0
+    z[o4, g + np.uint64(1)] = s4_1
+    z[o4, g + np.uint64(2)] = s4_2
+    z[o4, g + np.uint64(3)] = s4_3
+    z[o4, g + np.uint64(4)] = s4_4
+    z[o4, g + np.uint64(5)] = s4_5
+    z[o4, g + np.uint64(6)] = s4_6
+    z[o4, g + np.uint64(7)] = s4_7
+    w = coef[j, np.uint64(5)]
+    s5_0 -= w * s0_0
+    s5_1 -= w * s0_1
+    s5_2 -= w * s0_2
+    s5_3 -= w * s0_3
+    s5_4 -= w * s0_4
+    s5_5 -= w * s0_5
+    s5_6 -= w * s0_6
+    s5_7 -= w * s0_7
+    w = coef[j + np.uint64(1), np.uint64(4)]
+    s5_0 -= w * s1_0
+    s5_1 -= w * s1_1
+    s5_2 -= w * s1_2
+    s5_3 -= w * s1_3
+    s5_4 -= w * s1_4
+    s5_5 -= w * s1_5
+    s5_6 -= w * s1_6
+    s5_7 -= w * s1_7
+    w = coef[j + np.uint64(2), np.uint64(3)]
+    s5_0 -= w * s2_0
+    s5_1 -= w * s2_1
+    s5_2 -= w * s2_2
+    s5_3 -= w * s2_3
+    s5_4 -= w * s2_4
+    s5_5 -= w * s2_5
+    s5_6 -= w * s2_6
+    s5_7 -= w * s2_7
+    w = coef[j + np.uint64(3), np.uint64(2)]
+    s5_0 -= w * s3_0
+    s5_1 -= w * s3_1
+    s5_2 -= w * s3_2
+    s5_3 -= w * s3_3
+    s5_4 -= w * s3_4
+    s5_5 -= w * s3_5
+    s5_6 -= w * s3_6
+    s5_7 -= w * s3_7
+    w = coef[j + np.uint64(4), np.uint64(1)]
+    s5_0 -= w * s4_0
+    s5_1 -= w * s4_1
+    s5_2 -= w * s4_2
+    s5_3 -= w * s4_3
+    s5_4 -= w * s4_4
+    s5_5 -= w * s4_5
+    s5_6 -= w * s4_6
+    s5_7 -= w * s4_7
+    z[o5, g + np.uint64(0)] = s5_0
+    z[o5, g + np.uint64(1)] = s5_1
+    z[o5, g + np.uint64(2)] = s5_2
+    z[o5, g + np.uint64(3)] = s5_3
+    z[o5, g + np.uint64(4)] = s5_4
+    z[o5, g + np.uint64(5)] = s5_5
+    z[o5, g + np.uint64(6)] = s5_6
+    z[o5, g + np.uint64(7)] = s5_7
+    w = coef[j, np.uint64(6)]
+    s6_0 -= w * s0_0
+    s6_1 -= w * s0_1
+    s6_2 -= w * s0_2
+    s6_3 -= w * s0_3
+    s6_4 -= w * s0_4
+    s6_5 -= w * s0_5
+    s6_6 -= w * s0_6
+    s6_7 -= w * s0_7
+    w = coef[j + np.uint64(1), np.uint64(5)]
+    s6_0 -= w * s1_0
+    s6_1 -= w * s1_1
+    s6_2 -= w * s1_2
+    s6_3 -= w * s1_3
+    s6_4 -= w * s1_4
+    s6_5 -= w * s1_5
+    s6_6 -= w * s1_6
+    s6_7 -= w * s1_7
+    w = coef[j + np.uint64(2), np.uint64(4)]
+    s6_0 -= w * s2_0
+    s6_1 -= w * s2_1
+    s6_2 -= w * s2_2
+    s6_3 -= w * s2_3
+    s6_4 -= w * s2_4
+    s6_5 -= w * s2_5
+    s6_6 -= w * s2_6
+    s6_7 -= w * s2_7
+    w = coef[j + np.uint64(3), np.uint64(3)]
+    s6_0 -= w * s3_0
+    s6_1 -= w * s3_1
+    s6_2 -= w * s3_2
+    s6_3 -= w * s3_3
+    s6_4 -= w * s3_4
+    s6_5 -= w * s3_5
+    s6_6 -= w * s3_6
+    s6_7 -= w * s3_7
+    w = coef[j + np.uint64(4), np.uint64(2)]
+    s6_0 -= w * s4_0
+    s6_1 -= w * s4_1
+    s6_2 -= w * s4_2
+    s6_3 -= w * s4_3
+    s6_4 -= w * s4_4
+    s6_5 -= w * s4_5
+    s6_6 -= w * s4_6
+    s6_7 -= w * s4_7
+    w = coef[j + np.uint64(5), np.uint64(1)]
+    s6_0 -= w * s5_0
+    s6_1 -= w * s5_1
+    s6_2 -= w * s5_2
+    s6_3 -= w * s5_3
+    s6_4 -= w * s5_4
+    s6_5 -= w * s5_5
+    s6_6 -= w * s5_6
+    s6_7 -= w * s5_7
+    z[o6, g + np.uint64(0)] = s6_0
+    z[o6, g + np.uint64(1)] = s6_1
+    z[o6, g + np.uint64(2)] = s6_2
+    z[o6, g + np.uint64(3)] = s6_3
+    z[o6, g + np.uint64(4)] = s6_4
+    z[o6, g + np.uint64(5)] = s6_5
+    z[o6, g + np.uint64(6)] = s6_6
+    z[o6, g + np.uint64(7)] = s6_7
+    w = coef[j, np.uint64(7)]
+    s7_0 -= w * s0_0
+    s7_1 -= w * s0_1
+    s7_2 -= w * s0_2
+    s7_3 -= w * s0_3
+    s7_4 -= w * s0_4
+    s7_5 -= w * s0_5
+    s7_6 -= w * s0_6
+    s7_7 -= w * s0_7
+    w = coef[j + np.uint64(1), np.uint64(6)]
+    s7_0 -= w * s1_0
+    s7_1 -= w * s1_1
+    s7_2 -= w * s1_2
+    s7_3 -= w * s1_3
+    s7_4 -= w * s1_4
+    s7_5 -= w * s1_5
+    s7_6 -= w * s1_6
+    s7_7 -= w * s1_7
+    w = coef[j + np.uint64(2), np.uint64(5)]
+    s7_0 -= w * s2_0
+    s7_1 -= w * s2_1
+    s7_2 -= w * s2_2
+    s7_3 -= w * s2_3
+    s7_4 -= w * s2_4
+    s7_5 -= w * s2_5
+    s7_6 -= w * s2_6
+    s7_7 -= w * s2_7
+    w = coef[j + np.uint64(3), np.uint64(4)]
+    s7_0 -= w * s3_0
+    s7_1 -= w * s3_1
+    s7_2 -= w * s3_2
+    s7_3 -= w * s3_3
+    s7_4 -= w * s3_4
+    s7_5 -= w * s3_5
+    s7_6 -= w * s3_6
+    s7_7 -= w * s3_7
+    w = coef[j + np.uint64(4), np.uint64(3)]
+    s7_0 -= w * s4_0
+    s7_1 -= w * s4_1
+    s7_2 -= w * s4_2
+    s7_3 -= w * s4_3
+    s7_4 -= w * s4_4
+    s7_5 -= w * s4_5
+    s7_6 -= w * s4_6
+    s7_7 -= w * s4_7
+    w = coef[j + np.uint64(5), np.uint64(2)]
+    s7_0 -= w * s5_0
+    s7_1 -= w * s5_1
+    s7_2 -= w * s5_2
+    s7_3 -= w * s5_3
+    s7_4 -= w * s5_4
+    s7_5 -= w * s5_5
+    s7_6 -= w * s5_6
+    s7_7 -= w * s5_7
+    w = coef[j + np.uint64(6), np.uint64(1)]
+    s7_0 -= w * s6_0
+    s7_1 -= w * s6_1
+    s7_2 -= w * s6_2
+    s7_3 -= w * s6_3
+    s7_4 -= w * s6_4
+    s7_5 -= w * s6_5
+    s7_6 -= w * s6_6
+    s7_7 -= w * s6_7
+    z[o7, g + np.uint64(0)] = s7_0
+    z[o7, g + np.uint64(1)] = s7_1
+    z[o7, g + np.uint64(2)] = s7_2
+    z[o7, g + np.uint64(3)] = s7_3
+    z[o7, g + np.uint64(4)] = s7_4
+    z[o7, g + np.uint64(5)] = s7_5
+    z[o7, g + np.uint64(6)] = s7_6
+    z[o7, g + np.uint64(7)] = s7_7
 
 
-@numba.njit(inline="always")
-def _pair_row(coef, z, u, j, g, kmax, below):
-    """_lanes_row for the two columns g, g + 1 (a batch's last lane group when it holds two)."""
+@_jit
+def _lanes_rows8_up(coef, z, u, j, g):
     o = u + j
-    s0 = z[o, g]
-    s1 = z[o, g + 1]
-    for step in range(kmax):
-        k = kmax - np.uint64(step)
-        if below:
-            r = o - k
-            w = coef[j - k, k]
-        else:
-            r = o + k
-            w = coef[j + k, k]
-        s0 -= w * z[r, g]
-        s1 -= w * z[r, g + 1]
-    z[o, g] = s0
-    z[o, g + 1] = s1
-
-
-@numba.njit(inline="always")
-def _pair_rows2(coef, z, u, j, g, below):
-    """_lanes_rows2 for the two columns g, g + 1."""
-    o = u + j
-    s0 = z[o, g]
-    s1 = z[o, g + 1]
-    o2 = o + np.uint64(1) if below else o - np.uint64(1)
-    t0 = z[o2, g]
-    t1 = z[o2, g + 1]
-    j2 = j + np.uint64(1) if below else j - np.uint64(1)
+    o0 = o
+    s0_0 = z[o0, g + np.uint64(0)]
+    s0_1 = z[o0, g + np.uint64(1)]
+    s0_2 = z[o0, g + np.uint64(2)]
+    s0_3 = z[o0, g + np.uint64(3)]
+    s0_4 = z[o0, g + np.uint64(4)]
+    s0_5 = z[o0, g + np.uint64(5)]
+    s0_6 = z[o0, g + np.uint64(6)]
+    s0_7 = z[o0, g + np.uint64(7)]
+    o1 = o - np.uint64(1)
+    s1_0 = z[o1, g + np.uint64(0)]
+    s1_1 = z[o1, g + np.uint64(1)]
+    s1_2 = z[o1, g + np.uint64(2)]
+    s1_3 = z[o1, g + np.uint64(3)]
+    s1_4 = z[o1, g + np.uint64(4)]
+    s1_5 = z[o1, g + np.uint64(5)]
+    s1_6 = z[o1, g + np.uint64(6)]
+    s1_7 = z[o1, g + np.uint64(7)]
+    o2 = o - np.uint64(2)
+    s2_0 = z[o2, g + np.uint64(0)]
+    s2_1 = z[o2, g + np.uint64(1)]
+    s2_2 = z[o2, g + np.uint64(2)]
+    s2_3 = z[o2, g + np.uint64(3)]
+    s2_4 = z[o2, g + np.uint64(4)]
+    s2_5 = z[o2, g + np.uint64(5)]
+    s2_6 = z[o2, g + np.uint64(6)]
+    s2_7 = z[o2, g + np.uint64(7)]
+    o3 = o - np.uint64(3)
+    s3_0 = z[o3, g + np.uint64(0)]
+    s3_1 = z[o3, g + np.uint64(1)]
+    s3_2 = z[o3, g + np.uint64(2)]
+    s3_3 = z[o3, g + np.uint64(3)]
+    s3_4 = z[o3, g + np.uint64(4)]
+    s3_5 = z[o3, g + np.uint64(5)]
+    s3_6 = z[o3, g + np.uint64(6)]
+    s3_7 = z[o3, g + np.uint64(7)]
+    o4 = o - np.uint64(4)
+    s4_0 = z[o4, g + np.uint64(0)]
+    s4_1 = z[o4, g + np.uint64(1)]
+    s4_2 = z[o4, g + np.uint64(2)]
+    s4_3 = z[o4, g + np.uint64(3)]
+    s4_4 = z[o4, g + np.uint64(4)]
+    s4_5 = z[o4, g + np.uint64(5)]
+    s4_6 = z[o4, g + np.uint64(6)]
+    s4_7 = z[o4, g + np.uint64(7)]
+    o5 = o - np.uint64(5)
+    s5_0 = z[o5, g + np.uint64(0)]
+    s5_1 = z[o5, g + np.uint64(1)]
+    s5_2 = z[o5, g + np.uint64(2)]
+    s5_3 = z[o5, g + np.uint64(3)]
+    s5_4 = z[o5, g + np.uint64(4)]
+    s5_5 = z[o5, g + np.uint64(5)]
+    s5_6 = z[o5, g + np.uint64(6)]
+    s5_7 = z[o5, g + np.uint64(7)]
+    o6 = o - np.uint64(6)
+    s6_0 = z[o6, g + np.uint64(0)]
+    s6_1 = z[o6, g + np.uint64(1)]
+    s6_2 = z[o6, g + np.uint64(2)]
+    s6_3 = z[o6, g + np.uint64(3)]
+    s6_4 = z[o6, g + np.uint64(4)]
+    s6_5 = z[o6, g + np.uint64(5)]
+    s6_6 = z[o6, g + np.uint64(6)]
+    s6_7 = z[o6, g + np.uint64(7)]
+    o7 = o - np.uint64(7)
+    s7_0 = z[o7, g + np.uint64(0)]
+    s7_1 = z[o7, g + np.uint64(1)]
+    s7_2 = z[o7, g + np.uint64(2)]
+    s7_3 = z[o7, g + np.uint64(3)]
+    s7_4 = z[o7, g + np.uint64(4)]
+    s7_5 = z[o7, g + np.uint64(5)]
+    s7_6 = z[o7, g + np.uint64(6)]
+    s7_7 = z[o7, g + np.uint64(7)]
     for step in range(u):
-        k = u - np.uint64(step)
-        if below:
-            r = o - k
-            w = coef[j - k, k]
-        else:
-            r = o + k
-            w = coef[j + k, k]
-        x0 = z[r, g]
-        x1 = z[r, g + 1]
-        s0 -= w * x0
-        s1 -= w * x1
-        if k < u:
-            k2 = k + np.uint64(1)
-            v = coef[j2 - k2, k2] if below else coef[j2 + k2, k2]
-            t0 -= v * x0
-            t1 -= v * x1
-    z[o, g] = s0
-    z[o, g + 1] = s1
-    v = coef[j, 1]
-    z[o2, g] = t0 - v * s0
-    z[o2, g + 1] = t1 - v * s1
+        mm = u - np.uint64(step)
+        r = j + mm
+        ro = u + r
+        x0 = z[ro, g + np.uint64(0)]
+        x1 = z[ro, g + np.uint64(1)]
+        x2 = z[ro, g + np.uint64(2)]
+        x3 = z[ro, g + np.uint64(3)]
+        x4 = z[ro, g + np.uint64(4)]
+        x5 = z[ro, g + np.uint64(5)]
+        x6 = z[ro, g + np.uint64(6)]
+        x7 = z[ro, g + np.uint64(7)]
+        w = coef[r, mm]
+        s0_0 -= w * x0
+        s0_1 -= w * x1
+        s0_2 -= w * x2
+        s0_3 -= w * x3
+        s0_4 -= w * x4
+        s0_5 -= w * x5
+        s0_6 -= w * x6
+        s0_7 -= w * x7
+        if mm + np.uint64(1) <= u:
+            w = coef[r, mm + np.uint64(1)]
+            s1_0 -= w * x0
+            s1_1 -= w * x1
+            s1_2 -= w * x2
+            s1_3 -= w * x3
+            s1_4 -= w * x4
+            s1_5 -= w * x5
+            s1_6 -= w * x6
+            s1_7 -= w * x7
+        if mm + np.uint64(2) <= u:
+            w = coef[r, mm + np.uint64(2)]
+            s2_0 -= w * x0
+            s2_1 -= w * x1
+            s2_2 -= w * x2
+            s2_3 -= w * x3
+            s2_4 -= w * x4
+            s2_5 -= w * x5
+            s2_6 -= w * x6
+            s2_7 -= w * x7
+        if mm + np.uint64(3) <= u:
+            w = coef[r, mm + np.uint64(3)]
+            s3_0 -= w * x0
+            s3_1 -= w * x1
+            s3_2 -= w * x2
+            s3_3 -= w * x3
+            s3_4 -= w * x4
+            s3_5 -= w * x5
+            s3_6 -= w * x6
+            s3_7 -= w * x7
+        if mm + np.uint64(4) <= u:
+            w = coef[r, mm + np.uint64(4)]
+            s4_0 -= w * x0
+            s4_1 -= w * x1
+            s4_2 -= w * x2
+            s4_3 -= w * x3
+            s4_4 -= w * x4
+            s4_5 -= w * x5
+            s4_6 -= w * x6
+            s4_7 -= w * x7
+        if mm + np.uint64(5) <= u:
+            w = coef[r, mm + np.uint64(5)]
+            s5_0 -= w * x0
+            s5_1 -= w * x1
+            s5_2 -= w * x2
+            s5_3 -= w * x3
+            s5_4 -= w * x4
+            s5_5 -= w * x5
+            s5_6 -= w * x6
+            s5_7 -= w * x7
+        if mm + np.uint64(6) <= u:
+            w = coef[r, mm + np.uint64(6)]
+            s6_0 -= w * x0
+            s6_1 -= w * x1
+            s6_2 -= w * x2
+            s6_3 -= w * x3
+            s6_4 -= w * x4
+            s6_5 -= w * x5
+            s6_6 -= w * x6
+            s6_7 -= w * x7
+        if mm + np.uint64(7) <= u:
+            w = coef[r, mm + np.uint64(7)]
+            s7_0 -= w * x0
+            s7_1 -= w * x1
+            s7_2 -= w * x2
+            s7_3 -= w * x3
+            s7_4 -= w * x4
+            s7_5 -= w * x5
+            s7_6 -= w * x6
+            s7_7 -= w * x7
+    z[o0, g + np.uint64(0)] = s0_0
+    z[o0, g + np.uint64(1)] = s0_1
+    z[o0, g + np.uint64(2)] = s0_2
+    z[o0, g + np.uint64(3)] = s0_3
+    z[o0, g + np.uint64(4)] = s0_4
+    z[o0, g + np.uint64(5)] = s0_5
+    z[o0, g + np.uint64(6)] = s0_6
+    z[o0, g + np.uint64(7)] = s0_7
+    w = coef[j, np.uint64(1)]
+    s1_0 -= w * s0_0
+    s1_1 -= w * s0_1
+    s1_2 -= w * s0_2
+    s1_3 -= w * s0_3
+    s1_4 -= w * s0_4
+    s1_5 -= w * s0_5
+    s1_6 -= w * s0_6
+    s1_7 -= w * s0_7
+    z[o1, g + np.uint64(0)] = s1_0
+    z[o1, g + np.uint64(1)] = s1_1
+    z[o1, g + np.uint64(2)] = s1_2
+    z[o1, g + np.uint64(3)] = s1_3
+    z[o1, g + np.uint64(4)] = s1_4
+    z[o1, g + np.uint64(5)] = s1_5
+    z[o1, g + np.uint64(6)] = s1_6
+    z[o1, g + np.uint64(7)] = s1_7
+    w = coef[j, np.uint64(2)]
+    s2_0 -= w * s0_0
+    s2_1 -= w * s0_1
+    s2_2 -= w * s0_2
+    s2_3 -= w * s0_3
+    s2_4 -= w * s0_4
+    s2_5 -= w * s0_5
+    s2_6 -= w * s0_6
+    s2_7 -= w * s0_7
+    w = coef[j - np.uint64(1), np.uint64(1)]
+    s2_0 -= w * s1_0
+    s2_1 -= w * s1_1
+    s2_2 -= w * s1_2
+    s2_3 -= w * s1_3
+    s2_4 -= w * s1_4
+    s2_5 -= w * s1_5
+    s2_6 -= w * s1_6
+    s2_7 -= w * s1_7
+    z[o2, g + np.uint64(0)] = s2_0
+    z[o2, g + np.uint64(1)] = s2_1
+    z[o2, g + np.uint64(2)] = s2_2
+    z[o2, g + np.uint64(3)] = s2_3
+    z[o2, g + np.uint64(4)] = s2_4
+    z[o2, g + np.uint64(5)] = s2_5
+    z[o2, g + np.uint64(6)] = s2_6
+    z[o2, g + np.uint64(7)] = s2_7
+    w = coef[j, np.uint64(3)]
+    s3_0 -= w * s0_0
+    s3_1 -= w * s0_1
+    s3_2 -= w * s0_2
+    s3_3 -= w * s0_3
+    s3_4 -= w * s0_4
+    s3_5 -= w * s0_5
+    s3_6 -= w * s0_6
+    s3_7 -= w * s0_7
+    w = coef[j - np.uint64(1), np.uint64(2)]
+    s3_0 -= w * s1_0
+    s3_1 -= w * s1_1
+    s3_2 -= w * s1_2
+    s3_3 -= w * s1_3
+    s3_4 -= w * s1_4
+    s3_5 -= w * s1_5
+    s3_6 -= w * s1_6
+    s3_7 -= w * s1_7
+    w = coef[j - np.uint64(2), np.uint64(1)]
+    s3_0 -= w * s2_0
+    s3_1 -= w * s2_1
+    s3_2 -= w * s2_2
+    s3_3 -= w * s2_3
+    s3_4 -= w * s2_4
+    s3_5 -= w * s2_5
+    s3_6 -= w * s2_6
+    s3_7 -= w * s2_7
+    z[o3, g + np.uint64(0)] = s3_0
+    z[o3, g + np.uint64(1)] = s3_1
+    z[o3, g + np.uint64(2)] = s3_2
+    z[o3, g + np.uint64(3)] = s3_3
+    z[o3, g + np.uint64(4)] = s3_4
+    z[o3, g + np.uint64(5)] = s3_5
+    z[o3, g + np.uint64(6)] = s3_6
+    z[o3, g + np.uint64(7)] = s3_7
+    w = coef[j, np.uint64(4)]
+    s4_0 -= w * s0_0
+    s4_1 -= w * s0_1
+    s4_2 -= w * s0_2
+    s4_3 -= w * s0_3
+    s4_4 -= w * s0_4
+    s4_5 -= w * s0_5
+    s4_6 -= w * s0_6
+    s4_7 -= w * s0_7
+    w = coef[j - np.uint64(1), np.uint64(3)]
+    s4_0 -= w * s1_0
+    s4_1 -= w * s1_1
+    s4_2 -= w * s1_2
+    s4_3 -= w * s1_3
+    s4_4 -= w * s1_4
+    s4_5 -= w * s1_5
+    s4_6 -= w * s1_6
+    s4_7 -= w * s1_7
+    w = coef[j - np.uint64(2), np.uint64(2)]
+    s4_0 -= w * s2_0
+    s4_1 -= w * s2_1
+    s4_2 -= w * s2_2
+    s4_3 -= w * s2_3
+    s4_4 -= w * s2_4
+    s4_5 -= w * s2_5
+    s4_6 -= w * s2_6
+    s4_7 -= w * s2_7
+    w = coef[j - np.uint64(3), np.uint64(1)]
+    s4_0 -= w * s3_0
+    s4_1 -= w * s3_1
+    s4_2 -= w * s3_2
+    s4_3 -= w * s3_3
+    s4_4 -= w * s3_4
+    s4_5 -= w * s3_5
+    s4_6 -= w * s3_6
+    s4_7 -= w * s3_7
+    z[o4, g + np.uint64(0)] = s4_0
+    z[o4, g + np.uint64(1)] = s4_1
+    z[o4, g + np.uint64(2)] = s4_2
+    z[o4, g + np.uint64(3)] = s4_3
+    z[o4, g + np.uint64(4)] = s4_4
+    z[o4, g + np.uint64(5)] = s4_5
+    z[o4, g + np.uint64(6)] = s4_6
+    z[o4, g + np.uint64(7)] = s4_7
+    w = coef[j, np.uint64(5)]
+    s5_0 -= w * s0_0
+    s5_1 -= w * s0_1
+    s5_2 -= w * s0_2
+    s5_3 -= w * s0_3
+    s5_4 -= w * s0_4
+    s5_5 -= w * s0_5
+    s5_6 -= w * s0_6
+    s5_7 -= w * s0_7
+    w = coef[j - np.uint64(1), np.uint64(4)]
+    s5_0 -= w * s1_0
+    s5_1 -= w * s1_1
+    s5_2 -= w * s1_2
+    s5_3 -= w * s1_3
+    s5_4 -= w * s1_4
+    s5_5 -= w * s1_5
+    s5_6 -= w * s1_6
+    s5_7 -= w * s1_7
+    w = coef[j - np.uint64(2), np.uint64(3)]
+    s5_0 -= w * s2_0
+    s5_1 -= w * s2_1
+    s5_2 -= w * s2_2
+    s5_3 -= w * s2_3
+    s5_4 -= w * s2_4
+    s5_5 -= w * s2_5
+    s5_6 -= w * s2_6
+    s5_7 -= w * s2_7
+    w = coef[j - np.uint64(3), np.uint64(2)]
+    s5_0 -= w * s3_0
+    s5_1 -= w * s3_1
+    s5_2 -= w * s3_2
+    s5_3 -= w * s3_3
+    s5_4 -= w * s3_4
+    s5_5 -= w * s3_5
+    s5_6 -= w * s3_6
+    s5_7 -= w * s3_7
+    w = coef[j - np.uint64(4), np.uint64(1)]
+    s5_0 -= w * s4_0
+    s5_1 -= w * s4_1
+    s5_2 -= w * s4_2
+    s5_3 -= w * s4_3
+    s5_4 -= w * s4_4
+    s5_5 -= w * s4_5
+    s5_6 -= w * s4_6
+    s5_7 -= w * s4_7
+    z[o5, g + np.uint64(0)] = s5_0
+    z[o5, g + np.uint64(1)] = s5_1
+    z[o5, g + np.uint64(2)] = s5_2
+    z[o5, g + np.uint64(3)] = s5_3
+    z[o5, g + np.uint64(4)] = s5_4
+    z[o5, g + np.uint64(5)] = s5_5
+    z[o5, g + np.uint64(6)] = s5_6
+    z[o5, g + np.uint64(7)] = s5_7
+    w = coef[j, np.uint64(6)]
+    s6_0 -= w * s0_0
+    s6_1 -= w * s0_1
+    s6_2 -= w * s0_2
+    s6_3 -= w * s0_3
+    s6_4 -= w * s0_4
+    s6_5 -= w * s0_5
+    s6_6 -= w * s0_6
+    s6_7 -= w * s0_7
+    w = coef[j - np.uint64(1), np.uint64(5)]
+    s6_0 -= w * s1_0
+    s6_1 -= w * s1_1
+    s6_2 -= w * s1_2
+    s6_3 -= w * s1_3
+    s6_4 -= w * s1_4
+    s6_5 -= w * s1_5
+    s6_6 -= w * s1_6
+    s6_7 -= w * s1_7
+    w = coef[j - np.uint64(2), np.uint64(4)]
+    s6_0 -= w * s2_0
+    s6_1 -= w * s2_1
+    s6_2 -= w * s2_2
+    s6_3 -= w * s2_3
+    s6_4 -= w * s2_4
+    s6_5 -= w * s2_5
+    s6_6 -= w * s2_6
+    s6_7 -= w * s2_7
+    w = coef[j - np.uint64(3), np.uint64(3)]
+    s6_0 -= w * s3_0
+    s6_1 -= w * s3_1
+    s6_2 -= w * s3_2
+    s6_3 -= w * s3_3
+    s6_4 -= w * s3_4
+    s6_5 -= w * s3_5
+    s6_6 -= w * s3_6
+    s6_7 -= w * s3_7
+    w = coef[j - np.uint64(4), np.uint64(2)]
+    s6_0 -= w * s4_0
+    s6_1 -= w * s4_1
+    s6_2 -= w * s4_2
+    s6_3 -= w * s4_3
+    s6_4 -= w * s4_4
+    s6_5 -= w * s4_5
+    s6_6 -= w * s4_6
+    s6_7 -= w * s4_7
+    w = coef[j - np.uint64(5), np.uint64(1)]
+    s6_0 -= w * s5_0
+    s6_1 -= w * s5_1
+    s6_2 -= w * s5_2
+    s6_3 -= w * s5_3
+    s6_4 -= w * s5_4
+    s6_5 -= w * s5_5
+    s6_6 -= w * s5_6
+    s6_7 -= w * s5_7
+    z[o6, g + np.uint64(0)] = s6_0
+    z[o6, g + np.uint64(1)] = s6_1
+    z[o6, g + np.uint64(2)] = s6_2
+    z[o6, g + np.uint64(3)] = s6_3
+    z[o6, g + np.uint64(4)] = s6_4
+    z[o6, g + np.uint64(5)] = s6_5
+    z[o6, g + np.uint64(6)] = s6_6
+    z[o6, g + np.uint64(7)] = s6_7
+    w = coef[j, np.uint64(7)]
+    s7_0 -= w * s0_0
+    s7_1 -= w * s0_1
+    s7_2 -= w * s0_2
+    s7_3 -= w * s0_3
+    s7_4 -= w * s0_4
+    s7_5 -= w * s0_5
+    s7_6 -= w * s0_6
+    s7_7 -= w * s0_7
+    w = coef[j - np.uint64(1), np.uint64(6)]
+    s7_0 -= w * s1_0
+    s7_1 -= w * s1_1
+    s7_2 -= w * s1_2
+    s7_3 -= w * s1_3
+    s7_4 -= w * s1_4
+    s7_5 -= w * s1_5
+    s7_6 -= w * s1_6
+    s7_7 -= w * s1_7
+    w = coef[j - np.uint64(2), np.uint64(5)]
+    s7_0 -= w * s2_0
+    s7_1 -= w * s2_1
+    s7_2 -= w * s2_2
+    s7_3 -= w * s2_3
+    s7_4 -= w * s2_4
+    s7_5 -= w * s2_5
+    s7_6 -= w * s2_6
+    s7_7 -= w * s2_7
+    w = coef[j - np.uint64(3), np.uint64(4)]
+    s7_0 -= w * s3_0
+    s7_1 -= w * s3_1
+    s7_2 -= w * s3_2
+    s7_3 -= w * s3_3
+    s7_4 -= w * s3_4
+    s7_5 -= w * s3_5
+    s7_6 -= w * s3_6
+    s7_7 -= w * s3_7
+    w = coef[j - np.uint64(4), np.uint64(3)]
+    s7_0 -= w * s4_0
+    s7_1 -= w * s4_1
+    s7_2 -= w * s4_2
+    s7_3 -= w * s4_3
+    s7_4 -= w * s4_4
+    s7_5 -= w * s4_5
+    s7_6 -= w * s4_6
+    s7_7 -= w * s4_7
+    w = coef[j - np.uint64(5), np.uint64(2)]
+    s7_0 -= w * s5_0
+    s7_1 -= w * s5_1
+    s7_2 -= w * s5_2
+    s7_3 -= w * s5_3
+    s7_4 -= w * s5_4
+    s7_5 -= w * s5_5
+    s7_6 -= w * s5_6
+    s7_7 -= w * s5_7
+    w = coef[j - np.uint64(6), np.uint64(1)]
+    s7_0 -= w * s6_0
+    s7_1 -= w * s6_1
+    s7_2 -= w * s6_2
+    s7_3 -= w * s6_3
+    s7_4 -= w * s6_4
+    s7_5 -= w * s6_5
+    s7_6 -= w * s6_6
+    s7_7 -= w * s6_7
+    z[o7, g + np.uint64(0)] = s7_0
+    z[o7, g + np.uint64(1)] = s7_1
+    z[o7, g + np.uint64(2)] = s7_2
+    z[o7, g + np.uint64(3)] = s7_3
+    z[o7, g + np.uint64(4)] = s7_4
+    z[o7, g + np.uint64(5)] = s7_5
+    z[o7, g + np.uint64(6)] = s7_6
+    z[o7, g + np.uint64(7)] = s7_7
 
 
 @_jit
@@ -378,25 +1195,21 @@ def _scale_rows(inv_diag, z, u, lo, hi):
 
 
 @numba.njit(inline="always")
-def _lanes_chain(coef, z, u, start, count, g, tag, below):
-    """count rows of a band pass for the lane group g.. (len(tag) columns: LANES or 2), from row
-    start down (below) or up: the t-th gathers from the min(u, t) rows before it in the chain;
-    past the first u, two at a time."""
+def _lanes_chain(coef, z, u, start, count, g, below):
+    """count rows of a band pass for the lane group g.., from row start down (below) or up: the
+    t-th gathers from the min(u, t) rows before it in the chain; past the first u, four at a time."""
     t = np.uint64(0)
     one = np.uint64(1)
     while t < count:
         j = start + t if below else start - t
-        if t >= u and t + one < count:
-            if len(tag) == 2:
-                _pair_rows2(coef, z, u, j, g, below)
+        if t >= u and t + np.uint64(7) < count:
+            if below:
+                _lanes_rows8_down(coef, z, u, j, g)
             else:
-                _lanes_rows2(coef, z, u, j, g, below)
-            t += np.uint64(2)
+                _lanes_rows8_up(coef, z, u, j, g)
+            t += np.uint64(8)
         else:
-            if len(tag) == 2:
-                _pair_row(coef, z, u, j, g, min(u, t), below)
-            else:
-                _lanes_row(coef, z, u, j, g, min(u, t), below)
+            _lanes_row(coef, z, u, j, g, min(u, t), below)
             t += one
 
 
@@ -420,28 +1233,18 @@ def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward):
         b_last = max(last, b0 - one)
         len_t = m - t_first
         len_b = b_last + one - b0
-        full, pair = _groups(z.shape[1])
-        for group in range(full):
+        for group in range(z.shape[1] // LANES):
             g = np.uint64(group) * np.uint64(LANES)
-            _lanes_chain(rows, z, u, t_first, len_t, g, GROUP, True)  # T down: a row gathers from those above
-            _lanes_chain(rows, z, u, b_last, len_b, g, GROUP, False)  # B up: from those below
-        if pair:
-            g = np.uint64(full) * np.uint64(LANES)
-            _lanes_chain(rows, z, u, t_first, len_t, g, PAIR, True)
-            _lanes_chain(rows, z, u, b_last, len_b, g, PAIR, False)
+            _lanes_chain(rows, z, u, t_first, len_t, g, True)  # T down: a row gathers from those above
+            _lanes_chain(rows, z, u, b_last, len_b, g, False)  # B up: from those below
         _scale_rows(inv_diag, z, u, t_first, m)
         _scale_rows(inv_diag, z, u, b0, b_last + one)
     else:
         len_b = n - b0
-        full, pair = _groups(z.shape[1])
-        for group in range(full):
+        for group in range(z.shape[1] // LANES):
             g = np.uint64(group) * np.uint64(LANES)
-            _lanes_chain(cols, z, u, m - one, m, g, GROUP, False)
-            _lanes_chain(cols, z, u, b0, len_b, g, GROUP, True)
-        if pair:
-            g = np.uint64(full) * np.uint64(LANES)
-            _lanes_chain(cols, z, u, m - one, m, g, PAIR, False)
-            _lanes_chain(cols, z, u, b0, len_b, g, PAIR, True)
+            _lanes_chain(cols, z, u, m - one, m, g, False)
+            _lanes_chain(cols, z, u, b0, len_b, g, True)
         _scale_rows(inv_diag, z, u, np.uint64(0), m)
         _scale_rows(inv_diag, z, u, b0, n)
 
@@ -488,8 +1291,8 @@ def two_ended_solve(factor, z, first, last, work):
     forward passes skip them). factor = (m, rows, cols, inv_diag, border_t, border_b, sep) of
     TwoEndedFactor; work is (u, width) scratch."""
     m_, rows, cols, inv_diag, border_t, border_b, sep = factor
-    if z.shape[1] != batch_width(z.shape[1]):
-        raise ValueError("two_ended_solve: the width must be one of batch_width's")
+    if z.shape[1] != 1 and z.shape[1] % LANES != 0:
+        raise ValueError("two_ended_solve: the width must be 1 or whole lane groups (batch_width)")
     u = np.uint64(rows.shape[1] - 1)
     m = np.uint64(m_)
     lo, hi = np.uint64(first), np.uint64(last)
@@ -532,12 +1335,8 @@ def _update_track(coef, u0, load, off, u, v, a, pq):
 
 @_jit
 def batch_width(nb):
-    """Columns of the track–bridge arrays for a batch of nb: 1; or whole lane groups of LANES, the
-    last a pair if it would hold one or two columns (a pair costs about half a group)."""
-    if nb == 1:
-        return 1
-    full, rest = nb // LANES, nb % LANES
-    return LANES * full + (0 if rest == 0 else 2 if rest <= 2 else LANES)
+    """Columns of the track–bridge arrays for a batch of nb: 1, or nb rounded up to whole lane groups."""
+    return 1 if nb == 1 else LANES * ((nb + LANES - 1) // LANES)
 
 
 # -- the contact Newton, a lane group of columns at a time ------------------------------------------
@@ -559,10 +1358,6 @@ def _sub_product(dst, x, y, tag):
     """dst -= x y, lane by lane."""
     if len(tag) == 1:
         dst[0] -= x[0] * y[0]
-    elif len(tag) == 2:
-        x0, x1, y0, y1, d0, d1 = x[0], x[1], y[0], y[1], dst[0], dst[1]
-        dst[0] = d0 - x0 * y0
-        dst[1] = d1 - x1 * y1
     else:
         x0, x1, x2, x3, x4, x5, x6, x7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
         y0, y1, y2, y3, y4, y5, y6, y7 = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]
@@ -582,10 +1377,6 @@ def _add_scaled(dst, s, y, tag):
     """dst += s y, s one number for every lane."""
     if len(tag) == 1:
         dst[0] += s * y[0]
-    elif len(tag) == 2:
-        y0, y1, d0, d1 = y[0], y[1], dst[0], dst[1]
-        dst[0] = d0 + s * y0
-        dst[1] = d1 + s * y1
     else:
         y0, y1, y2, y3, y4, y5, y6, y7 = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]
         d0, d1, d2, d3, d4, d5, d6, d7 = dst[0], dst[1], dst[2], dst[3], dst[4], dst[5], dst[6], dst[7]
@@ -604,10 +1395,6 @@ def _scale(dst, x, tag):
     """dst *= x, lane by lane."""
     if len(tag) == 1:
         dst[0] *= x[0]
-    elif len(tag) == 2:
-        x0, x1, d0, d1 = x[0], x[1], dst[0], dst[1]
-        dst[0] = d0 * x0
-        dst[1] = d1 * x1
     else:
         x0, x1, x2, x3, x4, x5, x6, x7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
         d0, d1, d2, d3, d4, d5, d6, d7 = dst[0], dst[1], dst[2], dst[3], dst[4], dst[5], dst[6], dst[7]
@@ -626,10 +1413,6 @@ def _scaled_product(dst, x, s, y, tag):
     """dst = x s y (in that order), s one number for every lane."""
     if len(tag) == 1:
         dst[0] = x[0] * s * y[0]
-    elif len(tag) == 2:
-        x0, x1, y0, y1 = x[0], x[1], y[0], y[1]
-        dst[0] = x0 * s * y0
-        dst[1] = x1 * s * y1
     else:
         x0, x1, x2, x3, x4, x5, x6, x7 = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
         y0, y1, y2, y3, y4, y5, y6, y7 = y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]
@@ -772,7 +1555,7 @@ def _contact_forces(law, flex, delta0, force, scratch, stats):
     """Newton on F = f(delta0 - D F) for every column: force (n_w, B) holds the guess on entry and
     the axle forces on return, delta0 (n_w, B) the compressions of the predictor.
 
-    The columns iterate a lane group at a time (one column; LANES; a last pair), side by side; a
+    The columns iterate a lane group at a time (one column, or LANES), side by side; a
     column stops as soon as its own update is below the tolerance and is then left as it is while
     the others go on, so it takes exactly the iterations, and the values, it would take alone.
     Adds each column's iterations to stats[2] and their maximum to stats[3]; returns OK, or the
@@ -783,10 +1566,7 @@ def _contact_forces(law, flex, delta0, force, scratch, stats):
     if nb == 1:
         return _newton_group(law, flex, delta0, force, scratch, stats, 0, ONE)
     for g in range(0, nb, LANES):
-        if nb - g <= 2:  # see batch_width
-            status = _newton_group(law, flex, delta0, force, scratch, stats, g, PAIR)
-        else:
-            status = _newton_group(law, flex, delta0, force, scratch, stats, g, GROUP)
+        status = _newton_group(law, flex, delta0, force, scratch, stats, g, GROUP)
         if status != OK:
             return status
     return OK
