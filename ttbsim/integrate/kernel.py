@@ -49,9 +49,10 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def mass_damping_times(ell_j, ell_m, ell_c, pq, out, off):
-    """out[off + i] = (M p + C q)[i], p = pq[:n] and q = pq[n:], pq (2n, width): one column, or lane
-    groups (see the block comment above two_ended_solve, and batch_width), the lanes summed in locals.
+def mass_damping_times(ell_j, ell_m, ell_c, pq, m_iota, ground, out, off):
+    """out[off + i] = (M p + C q)[i] - m_iota[i] ground, p = pq[:n] and q = pq[n:], pq (2n, width),
+    ground (width,): one column, or whole lane groups (see the block comment above two_ended_solve),
+    the lanes summed in locals.
 
     M and C are stored row by row on the union of their patterns, padded to the longest row (ELL:
     ell_j[i, k] the column, ell_m and ell_c the values; padding entries point at row i with zero
@@ -67,9 +68,10 @@ def mass_damping_times(ell_j, ell_m, ell_c, pq, out, off):
             for k in range(length):
                 j = ell_j[i, k]
                 acc += ell_m[i, k] * p[j] + ell_c[i, k] * q[j]
-            out[off + i, 0] = acc
+            out[off + i, 0] = acc - m_iota[i] * ground[0]
         return
     for i in range(n):
+        mi = m_iota[i]
         for group in range(width // LANES):
             g = group * LANES
             s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = 0.0
@@ -84,14 +86,14 @@ def mass_damping_times(ell_j, ell_m, ell_c, pq, out, off):
                 s5 += m * pq[j, g + 5] + c * pq[n + j, g + 5]
                 s6 += m * pq[j, g + 6] + c * pq[n + j, g + 6]
                 s7 += m * pq[j, g + 7] + c * pq[n + j, g + 7]
-            out[off + i, g] = s0
-            out[off + i, g + 1] = s1
-            out[off + i, g + 2] = s2
-            out[off + i, g + 3] = s3
-            out[off + i, g + 4] = s4
-            out[off + i, g + 5] = s5
-            out[off + i, g + 6] = s6
-            out[off + i, g + 7] = s7
+            out[off + i, g] = s0 - mi * ground[g]
+            out[off + i, g + 1] = s1 - mi * ground[g + 1]
+            out[off + i, g + 2] = s2 - mi * ground[g + 2]
+            out[off + i, g + 3] = s3 - mi * ground[g + 3]
+            out[off + i, g + 4] = s4 - mi * ground[g + 4]
+            out[off + i, g + 5] = s5 - mi * ground[g + 5]
+            out[off + i, g + 6] = s6 - mi * ground[g + 6]
+            out[off + i, g + 7] = s7 - mi * ground[g + 7]
 
 @_jit
 def dense_times(a_t, x, out, column):
@@ -1460,6 +1462,154 @@ def _times(a, x, out, tag):
 
 
 @_jit
+def _factor_lanes(a, ok):
+    """_factor for a lane group, left-looking too, four entries of a row at a time (written out)."""
+    n = a.shape[0]
+    for r in range(n):
+        j = r
+        while j + 3 < n:
+            s0_0 = a[r, j + 0, 0]
+            s0_1 = a[r, j + 0, 1]
+            s0_2 = a[r, j + 0, 2]
+            s0_3 = a[r, j + 0, 3]
+            s0_4 = a[r, j + 0, 4]
+            s0_5 = a[r, j + 0, 5]
+            s0_6 = a[r, j + 0, 6]
+            s0_7 = a[r, j + 0, 7]
+            s1_0 = a[r, j + 1, 0]
+            s1_1 = a[r, j + 1, 1]
+            s1_2 = a[r, j + 1, 2]
+            s1_3 = a[r, j + 1, 3]
+            s1_4 = a[r, j + 1, 4]
+            s1_5 = a[r, j + 1, 5]
+            s1_6 = a[r, j + 1, 6]
+            s1_7 = a[r, j + 1, 7]
+            s2_0 = a[r, j + 2, 0]
+            s2_1 = a[r, j + 2, 1]
+            s2_2 = a[r, j + 2, 2]
+            s2_3 = a[r, j + 2, 3]
+            s2_4 = a[r, j + 2, 4]
+            s2_5 = a[r, j + 2, 5]
+            s2_6 = a[r, j + 2, 6]
+            s2_7 = a[r, j + 2, 7]
+            s3_0 = a[r, j + 3, 0]
+            s3_1 = a[r, j + 3, 1]
+            s3_2 = a[r, j + 3, 2]
+            s3_3 = a[r, j + 3, 3]
+            s3_4 = a[r, j + 3, 4]
+            s3_5 = a[r, j + 3, 5]
+            s3_6 = a[r, j + 3, 6]
+            s3_7 = a[r, j + 3, 7]
+            for i in range(r):
+                w0 = a[i, r, 0]
+                w1 = a[i, r, 1]
+                w2 = a[i, r, 2]
+                w3 = a[i, r, 3]
+                w4 = a[i, r, 4]
+                w5 = a[i, r, 5]
+                w6 = a[i, r, 6]
+                w7 = a[i, r, 7]
+                s0_0 -= w0 * a[i, j + 0, 0]
+                s0_1 -= w1 * a[i, j + 0, 1]
+                s0_2 -= w2 * a[i, j + 0, 2]
+                s0_3 -= w3 * a[i, j + 0, 3]
+                s0_4 -= w4 * a[i, j + 0, 4]
+                s0_5 -= w5 * a[i, j + 0, 5]
+                s0_6 -= w6 * a[i, j + 0, 6]
+                s0_7 -= w7 * a[i, j + 0, 7]
+                s1_0 -= w0 * a[i, j + 1, 0]
+                s1_1 -= w1 * a[i, j + 1, 1]
+                s1_2 -= w2 * a[i, j + 1, 2]
+                s1_3 -= w3 * a[i, j + 1, 3]
+                s1_4 -= w4 * a[i, j + 1, 4]
+                s1_5 -= w5 * a[i, j + 1, 5]
+                s1_6 -= w6 * a[i, j + 1, 6]
+                s1_7 -= w7 * a[i, j + 1, 7]
+                s2_0 -= w0 * a[i, j + 2, 0]
+                s2_1 -= w1 * a[i, j + 2, 1]
+                s2_2 -= w2 * a[i, j + 2, 2]
+                s2_3 -= w3 * a[i, j + 2, 3]
+                s2_4 -= w4 * a[i, j + 2, 4]
+                s2_5 -= w5 * a[i, j + 2, 5]
+                s2_6 -= w6 * a[i, j + 2, 6]
+                s2_7 -= w7 * a[i, j + 2, 7]
+                s3_0 -= w0 * a[i, j + 3, 0]
+                s3_1 -= w1 * a[i, j + 3, 1]
+                s3_2 -= w2 * a[i, j + 3, 2]
+                s3_3 -= w3 * a[i, j + 3, 3]
+                s3_4 -= w4 * a[i, j + 3, 4]
+                s3_5 -= w5 * a[i, j + 3, 5]
+                s3_6 -= w6 * a[i, j + 3, 6]
+                s3_7 -= w7 * a[i, j + 3, 7]
+            a[r, j + 0, 0] = s0_0
+            a[r, j + 0, 1] = s0_1
+            a[r, j + 0, 2] = s0_2
+            a[r, j + 0, 3] = s0_3
+            a[r, j + 0, 4] = s0_4
+            a[r, j + 0, 5] = s0_5
+            a[r, j + 0, 6] = s0_6
+            a[r, j + 0, 7] = s0_7
+            a[r, j + 1, 0] = s1_0
+            a[r, j + 1, 1] = s1_1
+            a[r, j + 1, 2] = s1_2
+            a[r, j + 1, 3] = s1_3
+            a[r, j + 1, 4] = s1_4
+            a[r, j + 1, 5] = s1_5
+            a[r, j + 1, 6] = s1_6
+            a[r, j + 1, 7] = s1_7
+            a[r, j + 2, 0] = s2_0
+            a[r, j + 2, 1] = s2_1
+            a[r, j + 2, 2] = s2_2
+            a[r, j + 2, 3] = s2_3
+            a[r, j + 2, 4] = s2_4
+            a[r, j + 2, 5] = s2_5
+            a[r, j + 2, 6] = s2_6
+            a[r, j + 2, 7] = s2_7
+            a[r, j + 3, 0] = s3_0
+            a[r, j + 3, 1] = s3_1
+            a[r, j + 3, 2] = s3_2
+            a[r, j + 3, 3] = s3_3
+            a[r, j + 3, 4] = s3_4
+            a[r, j + 3, 5] = s3_5
+            a[r, j + 3, 6] = s3_6
+            a[r, j + 3, 7] = s3_7
+            j += 4
+        while j < n:
+            s0_0 = a[r, j, 0]
+            s0_1 = a[r, j, 1]
+            s0_2 = a[r, j, 2]
+            s0_3 = a[r, j, 3]
+            s0_4 = a[r, j, 4]
+            s0_5 = a[r, j, 5]
+            s0_6 = a[r, j, 6]
+            s0_7 = a[r, j, 7]
+            for i in range(r):
+                s0_0 -= a[i, r, 0] * a[i, j, 0]
+                s0_1 -= a[i, r, 1] * a[i, j, 1]
+                s0_2 -= a[i, r, 2] * a[i, j, 2]
+                s0_3 -= a[i, r, 3] * a[i, j, 3]
+                s0_4 -= a[i, r, 4] * a[i, j, 4]
+                s0_5 -= a[i, r, 5] * a[i, j, 5]
+                s0_6 -= a[i, r, 6] * a[i, j, 6]
+                s0_7 -= a[i, r, 7] * a[i, j, 7]
+            a[r, j, 0] = s0_0
+            a[r, j, 1] = s0_1
+            a[r, j, 2] = s0_2
+            a[r, j, 3] = s0_3
+            a[r, j, 4] = s0_4
+            a[r, j, 5] = s0_5
+            a[r, j, 6] = s0_6
+            a[r, j, 7] = s0_7
+            j += 1
+        for b in range(8):
+            d = a[r, r, b]
+            ok[b] &= d > 0.0
+            a[r, r, b] = 1.0 / np.sqrt(d)
+        for j in range(r + 1, n):
+            _scale(a[r, j], a[r, r], GROUP)
+
+
+@_jit
 def _factor(a, ok, tag):
     """a = U^T U in place on the upper triangle, a[i, i] = 1 / U[i, i]; ok[b] &= every pivot > 0.
 
@@ -1497,16 +1647,7 @@ def _factor(a, ok, tag):
             for j in range(r + 1, n):
                 a1[r, j] *= inv
         return
-    for i in range(n):
-        for b in range(len(tag)):
-            d = a[i, i, b]
-            ok[b] &= d > 0.0
-            a[i, i, b] = 1.0 / np.sqrt(d)
-        for j in range(i + 1, n):
-            _scale(a[i, j], a[i, i], tag)
-        for r in range(i + 1, n):
-            for j in range(r, n):
-                _sub_product(a[r, j], a[i, r], a[i, j], tag)
+    _factor_lanes(a, ok)
 
 
 @_jit
@@ -1667,6 +1808,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     u0 = np.zeros((n + 2 * u, width))
     load = np.zeros((n + 2 * u, width))
     work = np.zeros((u, width))
+    ground_row = np.zeros(width)  # the step's ground accelerations, zero past nb
     pqv = np.empty((2 * n_v, nb))
     rv = np.empty((n_v, nb))
     u_v0 = np.empty((n_v, nb))
@@ -1688,10 +1830,9 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     for s in range(k_steps):
         step = n0 + s
         # -- track–bridge predictor: Kb u0 = M p + C q - M iota a_g
-        mass_damping_times(ell_j, ell_m, ell_c, pq, u0, u)
-        for i in range(n):
-            for b in range(nb):
-                u0[u + i, b] -= m_iota[i] * ground[s, b]
+        for b in range(nb):
+            ground_row[b] = ground[s, b]
+        mass_damping_times(ell_j, ell_m, ell_c, pq, m_iota, ground_row, u0, u)
         two_ended_solve(factor, u0, 0, n - 1, work)
         any_on = False
         for w in range(n_w):
