@@ -1692,24 +1692,38 @@ def _newton_step(flex, k, res, root, t, a, delta, ok, tag):
 
 
 @_jit
-def _contact_forces(law, flex, delta0, force, scratch, stats):
+def _newton_scratch(n_w, width):
+    """The Newton's work arrays for a lane group of width columns (see _newton_group)."""
+    lanes = np.empty((9, n_w, width))
+    return (lanes[0], lanes[1], lanes[2], lanes[3], lanes[4], lanes[5], lanes[6], lanes[7], lanes[8],
+            np.empty((n_w, n_w, width)), np.empty(width, dtype=np.bool_), np.empty(width, dtype=np.bool_),
+            np.empty(width, dtype=np.int64))
+
+
+@_jit
+def _contact_forces(law, flex, delta0, force, scratch, scratch_1, stats):
     """Newton on F = f(delta0 - D F) for every column: force (n_w, B) holds the guess on entry and
     the axle forces on return, delta0 (n_w, B) the compressions of the predictor.
 
-    The columns iterate a lane group at a time (one column, or LANES), side by side; a
-    column stops as soon as its own update is below the tolerance and is then left as it is while
-    the others go on, so it takes exactly the iterations, and the values, it would take alone.
-    Adds each column's iterations to stats[2] and their maximum to stats[3]; returns OK, or the
-    failure of the first column that failed (FORCE_NOT_FINITE, or NOT_CONVERGED after
-    max_iterations).
+    The columns iterate a lane group of LANES at a time, side by side (scratch); one or two left
+    over iterate a column at a time (scratch_1: a lane group costs the same for two columns as for
+    eight, 31 µs a step, one column 10). A column stops as soon as its own update is below the
+    tolerance and is then left as it is while the others go on, so it takes exactly the
+    iterations, and the values, it would take alone. Adds each column's iterations to stats[2]
+    and their maximum to stats[3]; returns OK, or the failure of the first column that failed
+    (FORCE_NOT_FINITE, or NOT_CONVERGED after max_iterations).
     """
     nb = force.shape[1]
-    if nb == 1:
-        return _newton_group(law, flex, delta0, force, scratch, stats, 0, ONE)
     for g in range(0, nb, LANES):
-        status = _newton_group(law, flex, delta0, force, scratch, stats, g, GROUP)
-        if status != OK:
-            return status
+        if nb - g <= 2:
+            for c in range(g, nb):
+                status = _newton_group(law, flex, delta0, force, scratch_1, stats, c, ONE)
+                if status != OK:
+                    return status
+        else:
+            status = _newton_group(law, flex, delta0, force, scratch, stats, g, GROUP)
+            if status != OK:
+                return status
     return OK
 
 
@@ -1814,11 +1828,8 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
     u_v0 = np.empty((n_v, nb))
     delta0 = np.empty((n_w, nb))
     flex = np.empty((n_w, n_w))
-    group = 1 if nb == 1 else LANES
-    lanes = np.empty((9, n_w, group))  # the Newton's vectors, a lane group's (see _contact_forces)
-    newton = (lanes[0], lanes[1], lanes[2], lanes[3], lanes[4], lanes[5], lanes[6], lanes[7], lanes[8],
-              np.empty((n_w, n_w, group)), np.empty(group, dtype=np.bool_), np.empty(group, dtype=np.bool_),
-              np.empty(group, dtype=np.int64))
+    newton = _newton_scratch(n_w, LANES)
+    newton_1 = _newton_scratch(n_w, 1)
     tmp = np.empty((n_v, nb))
     column = np.empty(n_v)
     # p = a0 u + a2 v + a3 a and q = a1 u + a4 v + a5 a of the state: formed here for the first
@@ -1875,7 +1886,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, record, 
                     if k != j:
                         flex[k, j] += acc
             # -- Newton on F = f(delta0 - D F), the columns side by side
-            status = _contact_forces(law, flex, delta0, force, newton, stats)
+            status = _contact_forces(law, flex, delta0, force, newton, newton_1, stats)
             if status != OK:
                 stats[0] = status
                 stats[1] = step + 1
