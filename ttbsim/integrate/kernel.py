@@ -129,7 +129,7 @@ def dense_times(a_t, x, out, column):
 # operations of the one-column path, in the same order: a batch column is bitwise the run alone.
 
 LANES = 8
-U0, U1, U2, U3, U4, U5, U6, U7 = (np.uint64(k) for k in range(8))
+U0, U1, U2, U3, U4, U5, U6, U7, U8 = (np.uint64(k) for k in range(9))
 # Lane groups are named by tuples whose length is their width, constants numba compiles a function
 # for each of: every lane loop then has a known trip count (see the Newton below).
 ONE = (0,)
@@ -210,6 +210,25 @@ def _minus8(s, w, x):
 
 
 @numba.njit(inline="always")
+def _row16(z, o, g):
+    """The lanes g .. g + 15 of row o of z (two lane groups), as a tuple."""
+    return _row8(z, o, g) + _row8(z, o, g + U8)
+
+
+@numba.njit(inline="always")
+def _put16(z, o, g, s):
+    """z[o, g .. g + 15] = s."""
+    _put8(z, o, g, s[:8])
+    _put8(z, o, g + U8, s[8:])
+
+
+@numba.njit(inline="always")
+def _minus16(s, w, x):
+    """s - w x for 16 lanes, w one number."""
+    return _minus8(s[:8], w, x[:8]) + _minus8(s[8:], w, x[8:])
+
+
+@numba.njit(inline="always")
 def _lanes_row(coef, z, u, j, g, kmax, below):
     """Row j of a band pass for the LANES columns g.. of z, in dot form: z[j] -= coef[i, k] z[i] over
     the kmax rows i = j -/+ k it depends on (below: i = j - k; else i = j + k; the weight is
@@ -225,76 +244,89 @@ def _lanes_row(coef, z, u, j, g, kmax, below):
 
 
 @numba.njit(inline="always")
-def _lanes_block(coef, z, u, j, g, e):
+def _lanes_block(coef, z, u, j, g, e, row, put, minus):
     """Rows j, j + e, ..., j + 7e of a band pass (e = 1 down the chain, 2**64 - 1, i.e. -1 as an
     unsigned step, up), each exactly as _lanes_row with kmax = u: a row of the block gathers from
     the rows j - e, ..., j - u e that row j gathers from, but for the block's own rows before it;
     each of those is loaded once for all eight (an eighth of the loads a row), and the eight sums
     are eight independent chains (one row's u subtractions in order are a chain of their latency:
     eight rows a block measured 29 µs a lane group's solve, one 42-57 and four 39-42). The block's
-    own rows, its nearest terms, come last, in order."""
+    own rows, its nearest terms, come last, in order. row, put and minus: the 8- or 16-lane helpers."""
     o = u + j
-    s0 = _row8(z, o, g)
-    s1 = _row8(z, o + e, g)
-    s2 = _row8(z, o + U2 * e, g)
-    s3 = _row8(z, o + U3 * e, g)
-    s4 = _row8(z, o + U4 * e, g)
-    s5 = _row8(z, o + U5 * e, g)
-    s6 = _row8(z, o + U6 * e, g)
-    s7 = _row8(z, o + U7 * e, g)
+    s0 = row(z, o, g)
+    s1 = row(z, o + e, g)
+    s2 = row(z, o + U2 * e, g)
+    s3 = row(z, o + U3 * e, g)
+    s4 = row(z, o + U4 * e, g)
+    s5 = row(z, o + U5 * e, g)
+    s6 = row(z, o + U6 * e, g)
+    s7 = row(z, o + U7 * e, g)
     for step in range(u):  # the source r = j - m e is row q's term k = m + q
         m = u - np.uint64(step)
         r = j - m * e
-        x = _row8(z, u + r, g)
-        s0 = _minus8(s0, coef[r, m], x)
+        x = row(z, u + r, g)
+        s0 = minus(s0, coef[r, m], x)
         if m + U1 <= u:
-            s1 = _minus8(s1, coef[r, m + U1], x)
+            s1 = minus(s1, coef[r, m + U1], x)
         if m + U2 <= u:
-            s2 = _minus8(s2, coef[r, m + U2], x)
+            s2 = minus(s2, coef[r, m + U2], x)
         if m + U3 <= u:
-            s3 = _minus8(s3, coef[r, m + U3], x)
+            s3 = minus(s3, coef[r, m + U3], x)
         if m + U4 <= u:
-            s4 = _minus8(s4, coef[r, m + U4], x)
+            s4 = minus(s4, coef[r, m + U4], x)
         if m + U5 <= u:
-            s5 = _minus8(s5, coef[r, m + U5], x)
+            s5 = minus(s5, coef[r, m + U5], x)
         if m + U6 <= u:
-            s6 = _minus8(s6, coef[r, m + U6], x)
+            s6 = minus(s6, coef[r, m + U6], x)
         if m + U7 <= u:
-            s7 = _minus8(s7, coef[r, m + U7], x)
+            s7 = minus(s7, coef[r, m + U7], x)
     j1, j2, j3, j4, j5, j6 = j + e, j + U2 * e, j + U3 * e, j + U4 * e, j + U5 * e, j + U6 * e
-    s1 = _minus8(s1, coef[j, U1], s0)
-    s2 = _minus8(_minus8(s2, coef[j, U2], s0), coef[j1, U1], s1)
-    s3 = _minus8(_minus8(_minus8(s3, coef[j, U3], s0), coef[j1, U2], s1), coef[j2, U1], s2)
-    s4 = _minus8(_minus8(_minus8(_minus8(s4, coef[j, U4], s0), coef[j1, U3], s1), coef[j2, U2], s2),
+    s1 = minus(s1, coef[j, U1], s0)
+    s2 = minus(minus(s2, coef[j, U2], s0), coef[j1, U1], s1)
+    s3 = minus(minus(minus(s3, coef[j, U3], s0), coef[j1, U2], s1), coef[j2, U1], s2)
+    s4 = minus(minus(minus(minus(s4, coef[j, U4], s0), coef[j1, U3], s1), coef[j2, U2], s2),
                  coef[j3, U1], s3)
-    s5 = _minus8(_minus8(_minus8(_minus8(_minus8(s5, coef[j, U5], s0), coef[j1, U4], s1), coef[j2, U3], s2),
+    s5 = minus(minus(minus(minus(minus(s5, coef[j, U5], s0), coef[j1, U4], s1), coef[j2, U3], s2),
                          coef[j3, U2], s3), coef[j4, U1], s4)
-    s6 = _minus8(_minus8(_minus8(_minus8(_minus8(_minus8(s6, coef[j, U6], s0), coef[j1, U5], s1),
+    s6 = minus(minus(minus(minus(minus(minus(s6, coef[j, U6], s0), coef[j1, U5], s1),
                                          coef[j2, U4], s2), coef[j3, U3], s3), coef[j4, U2], s4),
                  coef[j5, U1], s5)
-    s7 = _minus8(_minus8(_minus8(_minus8(_minus8(_minus8(_minus8(s7, coef[j, U7], s0), coef[j1, U6], s1),
+    s7 = minus(minus(minus(minus(minus(minus(minus(s7, coef[j, U7], s0), coef[j1, U6], s1),
                                                  coef[j2, U5], s2), coef[j3, U4], s3), coef[j4, U3], s4),
                          coef[j5, U2], s5), coef[j6, U1], s6)
-    _put8(z, o, g, s0)
-    _put8(z, o + e, g, s1)
-    _put8(z, o + U2 * e, g, s2)
-    _put8(z, o + U3 * e, g, s3)
-    _put8(z, o + U4 * e, g, s4)
-    _put8(z, o + U5 * e, g, s5)
-    _put8(z, o + U6 * e, g, s6)
-    _put8(z, o + U7 * e, g, s7)
+    put(z, o, g, s0)
+    put(z, o + e, g, s1)
+    put(z, o + U2 * e, g, s2)
+    put(z, o + U3 * e, g, s3)
+    put(z, o + U4 * e, g, s4)
+    put(z, o + U5 * e, g, s5)
+    put(z, o + U6 * e, g, s6)
+    put(z, o + U7 * e, g, s7)
 
 
 @_jit
 def _lanes_rows8_down(coef, z, u, j, g):
-    """_lanes_block down the chain (a function of its own: compiled once, not at each call site)."""
-    _lanes_block(coef, z, u, j, g, U1)
+    """_lanes_block down the chain, one lane group (a function of its own: compiled once, not at
+    each call site)."""
+    _lanes_block(coef, z, u, j, g, U1, _row8, _put8, _minus8)
 
 
 @_jit
 def _lanes_rows8_up(coef, z, u, j, g):
-    """_lanes_block up the chain."""
-    _lanes_block(coef, z, u, j, g, np.uint64(0) - U1)
+    """_lanes_block up the chain, one lane group."""
+    _lanes_block(coef, z, u, j, g, np.uint64(0) - U1, _row8, _put8, _minus8)
+
+
+@_jit
+def _lanes_rows16_down(coef, z, u, j, g):
+    """_lanes_block down the chain, two lane groups together."""
+    _lanes_block(coef, z, u, j, g, U1, _row16, _put16, _minus16)
+
+
+@_jit
+def _lanes_rows16_up(coef, z, u, j, g):
+    """_lanes_block up the chain, two lane groups together."""
+    _lanes_block(coef, z, u, j, g, np.uint64(0) - U1, _row16, _put16, _minus16)
 
 
 @_jit
@@ -308,21 +340,29 @@ def _scale_rows(inv_diag, z, u, lo, hi):
 
 
 @numba.njit(inline="always")
-def _lanes_chain(coef, z, u, start, count, g, below):
-    """count rows of a band pass for the lane group g.., from row start down (below) or up: the
-    t-th gathers from the min(u, t) rows before it in the chain; past the first u, four at a time."""
+def _lanes_chain(coef, z, u, start, count, g, below, wide):
+    """count rows of a band pass for the lane group g.. (and g + LANES.. if wide), from row start
+    down (below) or up: the t-th gathers from the min(u, t) rows before it in the chain; past the
+    first u, eight at a time."""
     t = np.uint64(0)
     one = np.uint64(1)
     while t < count:
         j = start + t if below else start - t
-        if t >= u and t + np.uint64(7) < count:
-            if below:
+        if t >= u and t + U7 < count:
+            if wide:
+                if below:
+                    _lanes_rows16_down(coef, z, u, j, g)
+                else:
+                    _lanes_rows16_up(coef, z, u, j, g)
+            elif below:
                 _lanes_rows8_down(coef, z, u, j, g)
             else:
                 _lanes_rows8_up(coef, z, u, j, g)
-            t += np.uint64(8)
+            t += U8
         else:
             _lanes_row(coef, z, u, j, g, min(u, t), below)
+            if wide:
+                _lanes_row(coef, z, u, j, g + U8, min(u, t), below)
             t += one
 
 
@@ -346,18 +386,20 @@ def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward):
         b_last = max(last, b0 - one)
         len_t = m - t_first
         len_b = b_last + one - b0
-        for group in range(z.shape[1] // LANES):
-            g = np.uint64(group) * np.uint64(LANES)
-            _lanes_chain(rows, z, u, t_first, len_t, g, True)  # T down: a row gathers from those above
-            _lanes_chain(rows, z, u, b_last, len_b, g, False)  # B up: from those below
+        groups = z.shape[1] // LANES
+        for group in range(0, groups, 2):  # two lane groups at a time (one left over: alone)
+            g, wide = np.uint64(group * LANES), group + 1 < groups
+            _lanes_chain(rows, z, u, t_first, len_t, g, True, wide)  # T down: a row gathers from those above
+            _lanes_chain(rows, z, u, b_last, len_b, g, False, wide)  # B up: from those below
         _scale_rows(inv_diag, z, u, t_first, m)
         _scale_rows(inv_diag, z, u, b0, b_last + one)
     else:
         len_b = n - b0
-        for group in range(z.shape[1] // LANES):
-            g = np.uint64(group) * np.uint64(LANES)
-            _lanes_chain(cols, z, u, m - one, m, g, False)
-            _lanes_chain(cols, z, u, b0, len_b, g, True)
+        groups = z.shape[1] // LANES
+        for group in range(0, groups, 2):
+            g, wide = np.uint64(group * LANES), group + 1 < groups
+            _lanes_chain(cols, z, u, m - one, m, g, False, wide)
+            _lanes_chain(cols, z, u, b0, len_b, g, True, wide)
         _scale_rows(inv_diag, z, u, np.uint64(0), m)
         _scale_rows(inv_diag, z, u, b0, n)
 
