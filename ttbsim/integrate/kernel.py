@@ -13,8 +13,9 @@ rail-compliance slots) is computed beforehand in numpy, and the rest runs compil
 - the matrix is factored from both ends (banded.TwoEndedFactor), so each substitution is two
   independent chains of n/2 rows advanced side by side (a row's update waits for the row before;
   two chains fill each other's waits), in axpy form on the factor scaled by 1/U[j, j];
-- a batch runs its substitutions in groups of LANES columns, one vector operation per band entry
-  for the whole group (see the block comment above two_ended_solve);
+- a batch runs in lane groups of LANES columns: its substitutions eight rows (and two lane groups)
+  at a time, one vector operation per band entry for all of them (see the block comment above
+  two_ended_solve), its contact Newton side by side in the lanes too (see _contact_forces);
 - the arrays are (n, B), batch columns innermost. No reduction runs across columns, and no
   floating-point contraction or reassociation is allowed (numba's default), so each column gets
   the same arithmetic whatever B: a batch column is bitwise the run alone.
@@ -22,17 +23,18 @@ rail-compliance slots) is computed beforehand in numpy, and the rest runs compil
 Results agree with the reference to rounding, not bitwise (another factorisation order, sums in
 another order: M p + C q row by row in the permuted order, M and C entry by entry, the
 flexibility's upper triangle mirrored; a multiplication by 1/U[j, j] where LAPACK divides; the
-Newton update through a Cholesky factor). tests/integration/test_kernel.py says how far that goes
-and why (forces to 1e-9 of their peak, displacements 1e-8, accelerations 1e-7; one step from the
-same state to 1e-12).
+Newton update through a Cholesky factor of our own, multiplied by the inverse pivots).
+tests/integration/test_kernel.py says how far that goes and why (forces to 1e-9 of their peak,
+displacements 1e-8, accelerations 1e-7; one step from the same state to 1e-12).
 
-Measured (scripts/bench.py, 9-span ring, whole train on the bridge, one core): ≈ 95–105 µs a step
-for one column against ≈ 560 µs for the reference. Of a step, by micro-benchmarks of the parts
-(best of 7): the two substitutions ≈ 2 × 24 µs (one chain of n rows in axpy form: ≈ 40), the
-Newton ≈ 3 × 4.7 µs (a column's iteration, from a batch of 10 made to stop after one; its
-Cholesky 1.8 µs where np.linalg.solve took 5.8), M p + C q ≈ 18 µs (CSR: ≈ 26), the flexibility
-≈ 10 µs (by ablation, the previous session). A batch of 8 costs ≈ 250–330 µs a step, of 10 (two lane groups)
-≈ 390–460 µs (runs minutes apart on this shared host).
+Measured (9-span ring, whole train on the bridge, one core, best of many short runs on this
+shared host, whose wall times vary by ±20 %): ≈ 80–86 µs a step for one column, ≈ 140 µs for a
+batch of 8 and ≈ 245–260 µs for 10 (two lane groups), against ≈ 450 µs for the numpy reference.
+The parts, by micro-benchmarks on the same matrices: a substitution ≈ 22 µs for one column (T and
+B side by side in axpy form), ≈ 28 µs for a lane group of 8 and ≈ 45–51 µs for two (a row at a
+time, the lane group took ≈ 58); the contact Newton ≈ 10 µs a step for one column (three
+iterations) and ≈ 30 µs for a lane group (≈ 72 a column at a time); M p + C q ≈ 16 µs for one
+column, ≈ 25 for a group, ≈ 45 for two; the Newmark update ≈ 1, 10, 22 µs.
 """
 
 from __future__ import annotations
@@ -124,9 +126,11 @@ def dense_times(a_t, x, out, column):
 #
 # One column runs on the flat view (the band update vectorises along k). A batch runs in groups of
 # LANES columns (width is padded to a multiple of LANES with zero columns, which stay zero): a row
-# takes all lanes of its group with one vector operation per k, the lanes held in locals so that
-# LLVM's SLP vectoriser can pack them (see compiled.vectorising). Each lane gets exactly the
-# operations of the one-column path, in the same order: a batch column is bitwise the run alone.
+# takes all lanes of its group with one vector operation per k, the lanes held in registers (8- or
+# 16-tuples: _row8, _minus8) so that LLVM's SLP vectoriser can pack them (see
+# compiled.vectorising); past a chain's first u rows, eight rows at a time (_lanes_block), and two
+# lane groups together when there are two. Each lane gets exactly the operations of the one-column
+# path, in the same order: a batch column is bitwise the run alone.
 
 LANES = 8
 U0, U1, U2, U3, U4, U5, U6, U7, U8 = (np.uint64(k) for k in range(9))
@@ -249,9 +253,10 @@ def _lanes_block(coef, z, u, j, g, e, row, put, minus):
     unsigned step, up), each exactly as _lanes_row with kmax = u: a row of the block gathers from
     the rows j - e, ..., j - u e that row j gathers from, but for the block's own rows before it;
     each of those is loaded once for all eight (an eighth of the loads a row), and the eight sums
-    are eight independent chains (one row's u subtractions in order are a chain of their latency:
-    eight rows a block measured 29 µs a lane group's solve, one 42-57 and four 39-42). The block's
-    own rows, its nearest terms, come last, in order. row, put and minus: the 8- or 16-lane helpers."""
+    are eight independent chains (one row's u subtractions in order are a chain of their latency;
+    a lane group's solve, measured: ≈ 58 µs a row at a time, ≈ 40 four rows a block, ≈ 28 eight,
+    no better with sixteen). The block's own rows, its nearest terms, come last, in order. row,
+    put and minus: the helpers of one lane group or two (_row8 or _row16, ...)."""
     o = u + j
     s0 = row(z, o, g)
     s1 = row(z, o + e, g)
