@@ -29,7 +29,7 @@ displacements 1e-8, accelerations 1e-7; one step from the same state to 1e-12).
 
 Measured (9-span ring, whole train on the bridge, one core, best of many short runs on this
 shared host, whose wall times vary by ±20 %): ≈ 80–86 µs a step for one column, ≈ 140 µs for a
-batch of 8 and ≈ 245–260 µs for 10 (two lane groups), against ≈ 450 µs for the numpy reference.
+batch of 8 and ≈ 240–245 µs for 10 (two lane groups), against ≈ 450 µs for the numpy reference.
 The parts, by micro-benchmarks on the same matrices: a substitution ≈ 22 µs for one column (T and
 B side by side in axpy form), ≈ 28 µs for a lane group of 8 and ≈ 45–51 µs for two (a row at a
 time, the lane group took ≈ 58); the contact Newton ≈ 10 µs a step for one column (three
@@ -134,6 +134,7 @@ def dense_times(a_t, x, out, column):
 
 LANES = 8
 U0, U1, U2, U3, U4, U5, U6, U7, U8 = (np.uint64(k) for k in range(9))
+UP = np.uint64(2**64 - 1)  # -1 as an unsigned step: j + k UP == j - k, modulo 2**64
 # Lane groups are named by tuples whose length is their width, constants numba compiles a function
 # for each of: every lane loop then has a known trip count (see the Newton below).
 ONE = (0,)
@@ -249,9 +250,9 @@ def _lanes_row(coef, z, u, j, g, kmax, below):
 
 @numba.njit(inline="always")
 def _lanes_block(coef, z, u, j, g, e, row, put, minus):
-    """Rows j, j + e, ..., j + 7e of a band pass (e = 1 down the chain, 2**64 - 1, i.e. -1 as an
-    unsigned step, up), each exactly as _lanes_row with kmax = u: a row of the block gathers from
-    the rows j - e, ..., j - u e that row j gathers from, but for the block's own rows before it;
+    """Rows j, j + e, ..., j + 7e of a band pass (e = U1 down the chain, UP up), each exactly as
+    _lanes_row with kmax = u: a row of the block gathers from the rows j - e, ..., j - u e that row
+    j gathers from, but for the block's own rows before it;
     each of those is loaded once for all eight (an eighth of the loads a row), and the eight sums
     are eight independent chains (one row's u subtractions in order are a chain of their latency;
     a lane group's solve, measured: ≈ 58 µs a row at a time, ≈ 40 four rows a block, ≈ 28 eight,
@@ -319,7 +320,7 @@ def _lanes_rows8_down(coef, z, u, j, g):
 @_jit
 def _lanes_rows8_up(coef, z, u, j, g):
     """_lanes_block up the chain, one lane group."""
-    _lanes_block(coef, z, u, j, g, np.uint64(0) - U1, _row8, _put8, _minus8)
+    _lanes_block(coef, z, u, j, g, UP, _row8, _put8, _minus8)
 
 
 @_jit
@@ -331,7 +332,7 @@ def _lanes_rows16_down(coef, z, u, j, g):
 @_jit
 def _lanes_rows16_up(coef, z, u, j, g):
     """_lanes_block up the chain, two lane groups together."""
-    _lanes_block(coef, z, u, j, g, np.uint64(0) - U1, _row16, _put16, _minus16)
+    _lanes_block(coef, z, u, j, g, UP, _row16, _put16, _minus16)
 
 
 @_jit
@@ -349,8 +350,7 @@ def _lanes_chain(coef, z, u, start, count, g, below, wide):
     """count rows of a band pass for the lane group g.. (and g + LANES.. if wide), from row start
     down (below) or up: the t-th gathers from the min(u, t) rows before it in the chain; past the
     first u, eight at a time."""
-    t = np.uint64(0)
-    one = np.uint64(1)
+    t = U0
     while t < count:
         j = start + t if below else start - t
         if t >= u and t + U7 < count:
@@ -368,7 +368,7 @@ def _lanes_chain(coef, z, u, start, count, g, below, wide):
             _lanes_row(coef, z, u, j, g, min(u, t), below)
             if wide:
                 _lanes_row(coef, z, u, j, g + U8, min(u, t), below)
-            t += one
+            t += U1
 
 
 @_jit
