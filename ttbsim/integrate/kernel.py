@@ -233,7 +233,7 @@ def _minus16(s, w, x):
     return _minus8(s[:8], w, x[:8]) + _minus8(s[8:], w, x[8:])
 
 
-@numba.njit(inline="always")
+@_jit
 def _lanes_row(coef, z, u, j, g, kmax, below):
     """Row j of a band pass for the LANES columns g.. of z, in dot form: z[j] -= coef[i, k] z[i] over
     the kmax rows i = j -/+ k it depends on (below: i = j - k; else i = j + k; the weight is
@@ -311,28 +311,15 @@ def _lanes_block(coef, z, u, j, g, e, row, put, minus):
 
 
 @_jit
-def _lanes_rows8_down(coef, z, u, j, g):
-    """_lanes_block down the chain, one lane group (a function of its own: compiled once, not at
-    each call site)."""
-    _lanes_block(coef, z, u, j, g, U1, _row8, _put8, _minus8)
+def _lanes_rows8(coef, z, u, j, g, e):
+    """_lanes_block for one lane group (a function of its own, compiled once for both directions)."""
+    _lanes_block(coef, z, u, j, g, e, _row8, _put8, _minus8)
 
 
 @_jit
-def _lanes_rows8_up(coef, z, u, j, g):
-    """_lanes_block up the chain, one lane group."""
-    _lanes_block(coef, z, u, j, g, UP, _row8, _put8, _minus8)
-
-
-@_jit
-def _lanes_rows16_down(coef, z, u, j, g):
-    """_lanes_block down the chain, two lane groups together."""
-    _lanes_block(coef, z, u, j, g, U1, _row16, _put16, _minus16)
-
-
-@_jit
-def _lanes_rows16_up(coef, z, u, j, g):
-    """_lanes_block up the chain, two lane groups together."""
-    _lanes_block(coef, z, u, j, g, UP, _row16, _put16, _minus16)
+def _lanes_rows16(coef, z, u, j, g, e):
+    """_lanes_block for two lane groups together."""
+    _lanes_block(coef, z, u, j, g, e, _row16, _put16, _minus16)
 
 
 @_jit
@@ -345,24 +332,22 @@ def _scale_rows(inv_diag, z, u, lo, hi):
             z[u + j, b] *= d
 
 
-@numba.njit(inline="always")
+@_jit
 def _lanes_chain(coef, z, u, start, count, g, below, wide):
     """count rows of a band pass for the lane group g.. (and g + LANES.. if wide), from row start
     down (below) or up: the t-th gathers from the min(u, t) rows before it in the chain; past the
-    first u, eight at a time."""
+    first u, eight at a time. (The row functions are called, not inlined: inlined at every call
+    site they had tripled the kernel's compile time, 12 against 31 s for the substitutions, and
+    cost no less at run time.)"""
     t = U0
     while t < count:
         j = start + t if below else start - t
         if t >= u and t + U7 < count:
+            e = U1 if below else UP
             if wide:
-                if below:
-                    _lanes_rows16_down(coef, z, u, j, g)
-                else:
-                    _lanes_rows16_up(coef, z, u, j, g)
-            elif below:
-                _lanes_rows8_down(coef, z, u, j, g)
+                _lanes_rows16(coef, z, u, j, g, e)
             else:
-                _lanes_rows8_up(coef, z, u, j, g)
+                _lanes_rows8(coef, z, u, j, g, e)
             t += U8
         else:
             _lanes_row(coef, z, u, j, g, min(u, t), below)
