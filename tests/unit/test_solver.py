@@ -102,14 +102,15 @@ def test_two_ended_factor_solves_the_same_system() -> None:
                 assert np.max(np.abs(x - expected)) <= 1e-8 * np.abs(expected).max(), (model, nb, first)
 
 
-@pytest.mark.parametrize("nb", [3, 11], ids=["one-group", "two-groups"])
+@pytest.mark.parametrize("nb", [3, 11, 17], ids=["one-group", "two-groups", "three-groups"])
 def test_two_ended_batch_lanes_are_bitwise_one_column(nb) -> None:
-    # 3: one lane group, padded with zero columns; 11: two lane groups, the second padded
+    # 3: one lane group, padded with zero columns; 11: two lane groups, the second padded, taken
+    # together (16 lanes a row block); 17: two together and a third alone
     _, k = _keff("closed-loop", 3)
     solver = BandedCholesky(k)
     b = np.random.default_rng(11).standard_normal((k.shape[0], nb))
     batch = _two_ended_solve(solver, b, 0, k.shape[0] - 1)
-    for j in sorted({0, 2, 7, 8, nb - 1} & set(range(nb))):
+    for j in sorted({0, 2, 7, 8, 15, 16, nb - 1} & set(range(nb))):
         assert np.array_equal(batch[:, j], _two_ended_solve(solver, b[:, j:j + 1], 0, k.shape[0] - 1)[:, 0])
 
 

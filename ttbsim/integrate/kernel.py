@@ -29,7 +29,7 @@ displacements 1e-8, accelerations 1e-7; one step from the same state to 1e-12).
 
 Measured (9-span ring, whole train on the bridge, one core, best of many short runs on this
 shared host, whose wall times vary by ±20 %): ≈ 80–86 µs a step for one column, ≈ 140 µs for a
-batch of 8 and ≈ 240–245 µs for 10 (two lane groups), against ≈ 450 µs for the numpy reference.
+batch of 8 and ≈ 225–245 µs for 10 (two lane groups), against ≈ 450 µs for the numpy reference.
 The parts, by micro-benchmarks on the same matrices: a substitution ≈ 22 µs for one column (T and
 B side by side in axpy form), ≈ 28 µs for a lane group of 8 and ≈ 45–51 µs for two (a row at a
 time, the lane group took ≈ 58); the contact Newton ≈ 10 µs a step for one column (three
