@@ -110,12 +110,13 @@ def estimated_bytes(plan: SweepPlan) -> int:
 
 
 # Jobs integrated together by default: one lane group of the compiled loop (kernel.LANES). A batch
-# of B costs a lane group per 8 columns in the banded substitutions and M p + C q, plus its
-# columns' own Newton, so a batch wants whole groups. Measured on this machine (9-span loop, 45-s
-# El Centro runs, scripts/bench.py --batch): eight together 134 s, ten together 186 s, one alone
-# 42 s, i.e. 16.8 s a job in batches of 8 against 18.6 s in batches of 10 (per step, whole train on
-# the bridge: B = 8 ~250-330 us, 16 ~520-660 us, about the same per job as 8). Batches of 8 also cut
-# a sweep into more pieces for the workers to share.
+# of B costs a lane group per 8 columns in the banded substitutions, M p + C q and the contact
+# Newton, so a batch wants whole groups. Measured on this machine (9-span loop, 45-s El Centro
+# runs, scripts/bench.py --batch, two runs): eight together 63.9-70.3 s, ten together 104.8-112.8 s,
+# one alone 36.6-37.9 s, i.e. 8.0-8.8 s a job in batches of 8 against 10.5-11.3 s in batches of 10
+# (their second lane group mostly padding). Per step, whole train on the bridge: B = 8 ~140-150 us,
+# B = 16 ~260 us (16.3 us a job against 18.6: a little cheaper); batches of 8 cut a sweep into
+# more pieces for the workers to share.
 DEFAULT_BATCH_SIZE = 8
 
 
