@@ -122,3 +122,44 @@ def test_the_sweep_batches_fill_whole_lane_groups() -> None:
     lanes = kernel.LANES
     widths = [kernel.batch_width(nb) for nb in (1, 2, lanes, lanes + 1, 2 * lanes)]
     assert widths == [1, lanes, lanes, 2 * lanes, 2 * lanes]
+
+
+@pytest.mark.parametrize("n", [12, 32], ids=["three-cars", "eight-cars"])
+def test_newton_step_lanes_are_bitwise_one_column_and_solve_the_jacobian(n) -> None:
+    # The contact Newton's linear step delta = (I + K D)^-1 res, for a lane group and for one
+    # column (the two factor loops of kernel._factor). A wrong factor would hardly show in a run
+    # (Newton corrects its own steps; the converged forces do not depend on the Jacobian to the
+    # bit), so it is checked here: each lane equals the one-column step to the bit, and both
+    # solve the system. Tolerance: I + K D is well conditioned here (cond 5.7 for n = 12, 7.5 for
+    # 32), so a backward-stable Cholesky solve leaves a few cond n eps ~ 5e-14 of max |delta|: 1e-12.
+    from ttbsim.integrate import kernel
+    from ttbsim.integrate.compiled import vectorising
+
+    rng = np.random.default_rng(5)
+    a = rng.standard_normal((n, n))
+    flex = (a @ a.T / n + np.eye(n)) * 1e-9  # m/N: SPD, dense couplings like D
+    lanes = kernel.LANES
+    k = rng.uniform(0.0, 2e9, (n, lanes))  # N/m, Hertz slopes
+    k[0, 1] = 0.0  # a wheel off the rail in one lane
+    res = rng.standard_normal((n, lanes)) * 1e3
+    res[3, 5] = np.nan  # one lane not finite: only it is flagged
+
+    def step(k_, res_, tag):
+        w = k_.shape[1]
+        out = np.empty((n, w))
+        ok = np.empty(w, dtype=np.bool_)
+        with vectorising():
+            kernel._newton_step(flex, k_, res_, np.empty((n, w)), np.empty((n, w)), np.empty((n, n, w)), out, ok,
+                                tag)
+        return out, ok
+
+    batch, ok = step(k, res, kernel.GROUP)
+    assert ok.tolist() == [b != 5 for b in range(lanes)]
+    for b in range(lanes):
+        alone, ok_1 = step(np.ascontiguousarray(k[:, b:b + 1]), np.ascontiguousarray(res[:, b:b + 1]), kernel.ONE)
+        assert bool(ok_1[0]) == (b != 5)
+        if b == 5:
+            continue
+        assert np.array_equal(batch[:, b], alone[:, 0]), b
+        expected = np.linalg.solve(np.eye(n) + k[:, b:b + 1] * flex, res[:, b])
+        assert np.max(np.abs(batch[:, b] - expected)) <= 1e-12 * np.max(np.abs(expected)), b

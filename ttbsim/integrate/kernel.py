@@ -97,6 +97,7 @@ def mass_damping_times(ell_j, ell_m, ell_c, pq, m_iota, ground, out, off):
             out[off + i, g + 6] = s6 - mi * ground[g + 6]
             out[off + i, g + 7] = s7 - mi * ground[g + 7]
 
+
 @_jit
 def dense_times(a_t, x, out, column):
     """out = A @ x with A given transposed (a_t = A.T, C-contiguous), in axpy form, a column at a
@@ -358,26 +359,27 @@ def _lanes_chain(coef, z, u, start, count, g, below, wide):
 
 @_jit
 def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward):
-    """The band passes of a batch, a group of LANES columns after the other, T's chain then B's.
+    """The band passes of a batch: two lane groups at a time (a last one left over alone), T's
+    chain then B's.
 
     The operations of _chains_1, each lane's in the same order, but gathered by the row that
     receives them (dot form) rather than scattered by the row that gives them (axpy form): a row's
-    lanes are summed in locals and stored once, instead of u rows loaded and stored per row (a
-    whole solve of 8 and 16 lanes: ≈ 10 % fewer cycles, measured on the 9-span matrix). Rows that
-    are zero on entry (before first, after last) give nothing, so they are left out as the axpy
-    form skips them. A lane group's row keeps the vector units busy on its own, so T and B need not
-    be interleaved here (measured: no difference).
+    lanes are summed in registers and stored once, instead of u rows loaded and stored per row.
+    Rows that are zero on entry (before first, after last) give nothing, so they are left out as
+    the axpy form skips them. The eight-row blocks give the vector units enough independent work,
+    so T and B are not interleaved here (measured: interleaved, a lane group's solve took 58 µs
+    against 42 with four-row blocks).
     """
     n = np.uint64(z.shape[0]) - u - u
     b0 = m + u
     one = np.uint64(1)
+    groups = z.shape[1] // LANES
     if forward:
         t_first = min(first, m)
         b_last = max(last, b0 - one)
         len_t = m - t_first
         len_b = b_last + one - b0
-        groups = z.shape[1] // LANES
-        for group in range(0, groups, 2):  # two lane groups at a time (one left over: alone)
+        for group in range(0, groups, 2):
             g, wide = np.uint64(group * LANES), group + 1 < groups
             _lanes_chain(rows, z, u, t_first, len_t, g, True, wide)  # T down: a row gathers from those above
             _lanes_chain(rows, z, u, b_last, len_b, g, False, wide)  # B up: from those below
@@ -385,11 +387,10 @@ def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward):
         _scale_rows(inv_diag, z, u, b0, b_last + one)
     else:
         len_b = n - b0
-        groups = z.shape[1] // LANES
         for group in range(0, groups, 2):
             g, wide = np.uint64(group * LANES), group + 1 < groups
-            _lanes_chain(cols, z, u, m - one, m, g, False, wide)
-            _lanes_chain(cols, z, u, b0, len_b, g, True, wide)
+            _lanes_chain(cols, z, u, m - one, m, g, False, wide)  # T up
+            _lanes_chain(cols, z, u, b0, len_b, g, True, wide)  # B down
         _scale_rows(inv_diag, z, u, np.uint64(0), m)
         _scale_rows(inv_diag, z, u, b0, n)
 
@@ -651,10 +652,10 @@ def _factor(a, ok, tag):
     """a = U^T U in place on the upper triangle, a[i, i] = 1 / U[i, i]; ok[b] &= every pivot > 0.
 
     Every entry gets a[r, j] - sum over i < r of U[i, r] U[i, j], i ascending, then the scaling by
-    1 / U[r, r]; the loops differ by width, the arithmetic not. For a lane group right-looking (the
-    trailing update of row i, a lane vector per entry); for one column left-looking, four entries
-    at a time, each summed in a register (its chain of i is short; two times faster here than
-    right-looking, whose row updates are too short to vectorise: 1.8 against 4.3 µs, n = 32).
+    1 / U[r, r]; the loops differ by width, the arithmetic not. Both widths are left-looking, four
+    entries of a row at a time, each summed in registers (one column: 1.8 µs for n = 32, where
+    right-looking, whose row updates are too short to vectorise, took 4.3 and LAPACK's dpotrf with
+    numba's copy 2.7; a lane group: _factor_lanes).
     """
     n = a.shape[0]
     if len(tag) == 1:
