@@ -55,10 +55,12 @@ from ttbsim.channels import channels_for  # noqa: E402
 from ttbsim.integrate.compiled import CompiledEngine  # noqa: E402
 from ttbsim.model.track_bridge import build_track_bridge  # noqa: E402
 from ttbsim.modes import natural_modes  # noqa: E402
+from ttbsim.indicators.evaluation import evaluations  # noqa: E402
 from ttbsim.indicators.limits import LIMITS  # noqa: E402
 from ttbsim.report.thresholds import threshold  # noqa: E402
 from ttbsim.pipeline import build_system, prepare, run  # noqa: E402
 from ttbsim.scenario.load import load_scenario  # noqa: E402
+from ttbsim.sweep.runner import BASELINE, BASELINE_KEY  # noqa: E402
 
 CONFIGS = ROOT / "configs"
 G = 9.81
@@ -191,10 +193,17 @@ def no_quake(out_dir: Path) -> dict:
     force = np.concatenate(force)
     tf = (np.arange(len(force)) + 1) * c.dt
     win, winf = t >= p.window_start_s, tf >= p.window_start_s
+    rule = evaluations(sc)["force"]
+    # the evaluated numbers are the run's own (ttbsim.run: block means, filtered, window less the edges);
+    # the figure's filtered curve is the same filter on the every-step history
+    evaluated = run(sc).peaks
+    filtered = rule.apply(force, 1.0 / c.dt)
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     axes[0].plot(t[win], 1e3 * z[win], lw=0.8)
     axes[0].set_ylabel("car 1 body (mm, down)")
-    axes[1].plot(tf[winf], 1e-3 * force[winf], lw=0.5)
+    axes[1].plot(tf[winf], 1e-3 * force[winf], lw=0.5, color="0.6", label="raw (every step)")
+    axes[1].plot(tf[winf], 1e-3 * filtered[winf], lw=0.8, color="C3", label=f"evaluated: {rule.text()}")
+    axes[1].legend(fontsize=7, loc="lower right")
     axes[1].set_ylabel("ws 1 force (kN)")
     axes[1].set_xlabel("t (s)")
     fig.suptitle("Figure 9: 9-span loop, no earthquake")
@@ -203,6 +212,12 @@ def no_quake(out_dir: Path) -> dict:
     return {"window_start_s": p.window_start_s, "carbody_disp_max_m": float(z[win].max()),
             "carbody_disp_min_m": float(z[win].min()), "force_ws1_max_n": float(force[winf].max()),
             "force_ws1_min_n": float(force[winf].min()), "force_ws1_mean_n": float(force[winf].mean()),
+            "force_ws1_std_n": float(force[winf].std()),
+            "force_ws1_max_evaluated_n": float(evaluated["wheel_rail_force_max_evaluated"][0]),
+            "force_ws1_min_evaluated_n": float(evaluated["wheel_rail_force_min_evaluated"][0]),
+            "lrr_max_evaluated": float(np.max(evaluated["load_reduction_ratio_max_evaluated"])),
+            "lrr_max": float(np.max(evaluated["load_reduction_ratio_max"])),
+            "force_rule": rule.text(), "irregularity": irregularity_text(sc),
             "static_axle_load_n": float(p.train.static_axle_load_n[0]),
             "paper": {"carbody_disp_m": [1.89e-3, -4.32e-3], "force_ws1_n": [121.6e3, 196.1e3], "static_n": 156.8e3}}
 
@@ -218,7 +233,13 @@ def first_indicators(h5: Path) -> dict:
         force = f["train/wheel_rail_force"][()][w, 0]
         lrr = f["train/load_reduction_ratio"][()][w, 0]
         solver = json.loads(f.attrs["solver"])
-        return {"window_s": [float(start), float(end)], "carbody_acc_max": float(acc.max()),
+        ev = {"carbody_acc_max_abs_evaluated": float(peaks["carbody_acceleration_max_abs_evaluated"][0]),
+              "force_max_evaluated_n": float(peaks["wheel_rail_force_max_evaluated"][0]),
+              "force_min_evaluated_n": float(peaks["wheel_rail_force_min_evaluated"][0]),
+              "lrr_max_evaluated": float(peaks["load_reduction_ratio_max_evaluated"][0]),
+              "carbody_rule": str(peaks["carbody_acceleration_max_abs_evaluated"].attrs.get("rule", "")),
+              "force_rule": str(peaks["wheel_rail_force_max_evaluated"].attrs.get("rule", ""))}
+        return {**ev, "window_s": [float(start), float(end)], "carbody_acc_max": float(acc.max()),
                 "carbody_acc_min": float(acc.min()), "force_max_n": float(force.max()),
                 "force_min_n": float(force.min()), "lrr_max": float(lrr.max()), "lrr_min": float(lrr.min()),
                 "loop_s": float(solver["loop_s"]), "steps": int(solver["steps"]), "dofs": int(f.attrs["dofs"]),
@@ -245,7 +266,8 @@ def elcentro(out_dir: Path, record: Path, conventional: subprocess.Popen | None)
     fig.savefig(out_dir / "figures" / "fig11-13-elcentro.png", dpi=110)
     plt.close(fig)
     strip = ("t", "acc", "force", "lrr")
-    return {"loop": {k: v for k, v in loop.items() if k not in strip},
+    return {"irregularity": irregularity_text(load_scenario(CONFIGS / "elcentro-9.toml")),
+            "loop": {k: v for k, v in loop.items() if k not in strip},
             "conventional": {k: v for k, v in conv.items() if k not in strip},
             "paper": {"carbody_acc": [1.82, -1.74], "force_n": [114e3, 202e3], "lrr": [0.277, -0.289],
                       "loop_vs_conventional_below": 0.001, "time_ratio_at_least": 14.0, "wall_9_15s_s": 316.0}}
@@ -261,11 +283,40 @@ def start_conventional(out_dir: Path, record: Path) -> subprocess.Popen:
 
 
 # -- Figure 14, Figure 16 and §4.3: the sweep ---------------------------------------------------------
-LRR_LIMIT = next(lim for lim in LIMITS if lim.key == "load_reduction_ratio_max")
+LRR_LIMIT = next(lim for lim in LIMITS if lim.peak == "load_reduction_ratio_max_evaluated")
 PAPER_KEYS = {"kobe1995": "Kobe", "impvall1979": "Imperial Valley", "lomap1989": "Loma Prieta",
               "tabas1978": "Tabas", "northr1994": "Northridge", "trinidad1980": "Trinidad"}
 PAPER_LRR_THRESHOLD_G = {"kobe1995": 0.6, "impvall1979": 0.6, "lomap1989": 0.6, "tabas1978": 0.6,
                          "northr1994": 0.8, "trinidad1980": "> 1.0"}
+
+
+def irregularity_text(sc) -> str:
+    """The spectrum, band and seed a scenario runs with, for the tables."""
+    irr = sc.irregularity
+    return (f"{irr.spectrum} {irr.min_wavelength_m:g}–{irr.max_wavelength_m:g} m, seed {irr.seed}"
+            if irr.spectrum not in ("none", "harmonic", "file") else irr.spectrum)
+
+
+# summary column -> our key; every indicator twice: evaluated (the default rule) and raw (every step)
+SWEEP_COLUMNS = {"carbody_car1": "carbody_acceleration_car1{}_m_s2", "carbody_max": "carbody_acceleration_max{}_m_s2",
+                 "force_max": "wheel_rail_force_max{}_n", "force_ws1_max": "wheel_rail_force_ws1_max{}_n",
+                 "force_ws1_min": "wheel_rail_force_ws1_min{}_n", "lrr_max": "load_reduction_ratio_max{}",
+                 "lrr_ws1_max": "load_reduction_ratio_ws1_max{}"}
+
+
+def sweep_columns(record: str, done: list[dict], baseline: dict | None = None) -> dict:
+    """Per-amplitude indicators of one record, evaluated and raw, and its LRR thresholds on both (the
+    no-earthquake baseline, when given, is the 0 g point, as in ``ttbsim report``)."""
+    out: dict = {"amplitude_g": [r["amplitude_g"] for r in done]}
+    for tag, suffix in (("", "_evaluated"), ("_raw", "")):
+        for key, column in SWEEP_COLUMNS.items():
+            out[key + tag] = [r[column.format(suffix)] for r in done]
+        for who, key in (("train", "lrr_max"), ("ws1", "lrr_ws1_max")):
+            amps, vals = list(out["amplitude_g"]), list(out[key + tag])
+            if baseline is not None:
+                amps, vals = [0.0, *amps], [baseline[SWEEP_COLUMNS[key].format(suffix)], *vals]
+            out[f"lrr_threshold_{who}{tag}"] = threshold(record, amps, vals, LRR_LIMIT).text()
+    return out
 
 
 def sweep_file(out_dir: Path, records: Path) -> Path:
@@ -303,31 +354,18 @@ def sweep(out_dir: Path, jobs: int, records: Path) -> dict:
                 kobe_hist[round(r["amplitude_g"], 2)] = (g["time"][()], g["train/carbody_acceleration"][()][:, 0])
     with open(report_dir / "thresholds.csv") as fh:
         thresholds = list(csv.DictReader(fh))
+    baseline = next((r for r in rows if r["job"] == BASELINE_KEY and r["status"] == "done"), None)
     by_record: dict = {}
     for r in rows:
-        by_record.setdefault(r["record"], []).append(r)
+        if r["job"] != BASELINE_KEY:
+            by_record.setdefault(r["record"], []).append(r)
     per_record = {}
     for rec, rs in by_record.items():
         key = key_of.get(rec, Path(rec).stem)
         rs = sorted(rs, key=lambda r: r["amplitude_g"])
         done = [r for r in rs if r["status"] == "done"]
-        lrr_ws1 = threshold(rec, [r["amplitude_g"] for r in done], [r["load_reduction_ratio_ws1_max"] for r in done],
-                            LRR_LIMIT)
-        lrr_train = threshold(rec, [r["amplitude_g"] for r in done], [r["load_reduction_ratio_max"] for r in done],
-                              LRR_LIMIT)
-        per_record[key] = {
-            "lrr_threshold_train": lrr_train.text(), "lrr_threshold_ws1": lrr_ws1.text(),
-            "record": rec, "status": sorted({r["status"] for r in rs}),
-            "amplitude_g": [r["amplitude_g"] for r in done],
-            "carbody_car1_m_s2": [r["carbody_acceleration_car1_m_s2"] for r in done],
-            "carbody_max_m_s2": [r["carbody_acceleration_max_m_s2"] for r in done],
-            "force_max_n": [r["wheel_rail_force_max_n"] for r in done],
-            "force_ws1_max_n": [r["wheel_rail_force_ws1_max_n"] for r in done],
-            "force_ws1_min_n": [r["wheel_rail_force_ws1_min_n"] for r in done],
-            "lrr_max": [r["load_reduction_ratio_max"] for r in done],
-            "lrr_ws1_max": [r["load_reduction_ratio_ws1_max"] for r in done],
-            "wall_s": [r["wall_time_s"] for r in done],
-        }
+        per_record[key] = {"record": rec, "status": sorted({r["status"] for r in rs}),
+                           **sweep_columns(rec, done, baseline), "wall_s": [r["wall_time_s"] for r in done]}
     missing = [k for k in PAPER_KEYS if k not in per_record or not per_record[k]["amplitude_g"]]
     if kobe_hist:
         fig, ax = plt.subplots(figsize=(8, 3.5))
@@ -341,6 +379,8 @@ def sweep(out_dir: Path, jobs: int, records: Path) -> dict:
         plt.close(fig)
     copy_report_figures(out_dir)
     return {"wall_s": wall, "jobs": len(rows), "jobs_done": sum(r["status"] == "done" for r in rows),
+            "baseline": None if baseline is None else {k: v for k, v in sweep_columns(BASELINE, [baseline]).items()
+                                                      if not k.startswith("lrr_threshold")},
             "per_record": per_record, "thresholds": thresholds, "not_reproduced": missing,
             "not_reproduced_how": {k: f"{manifest[k].event} {manifest[k].year} ({manifest[k].station}): download it "
                                       f"from the PEER NGA-West2 database as {manifest[k].file_name} "
@@ -362,38 +402,42 @@ def copy_report_figures(out_dir: Path) -> None:
 
 
 def sweep_band(out_dir: Path, jobs: int, records: Path) -> dict:
-    """The sweep again with the irregularity band cut to 3–80 m (every other amplitude, peaks only):
-    how the derailment thresholds depend on the band (Figure 9 and Sensitivity)."""
-    h5 = out_dir / "paper-sweep-3-80m.h5"
+    """The sweep again on the former default, the German low-interference spectrum 1–80 m (every other
+    amplitude, peaks only): how much of the derailment thresholds is the track spectrum, and how much
+    of the former "≤ 0.1 g" the 20 Hz evaluation alone removes."""
+    h5 = out_dir / "paper-sweep-german-low.h5"
     ttbsim("sweep", str(sweep_file(out_dir, records)), "-j", str(jobs), "--skip-missing", "--amplitudes",
-           "0.2:1.0:0.2", "--histories", "none", "--set", "irregularity.min_wavelength_m=3.0", "-o", str(h5))
+           "0.2:1.0:0.2", "--histories", "none", "--set", 'irregularity.spectrum="german-low"', "-o", str(h5))
     manifest = {e.key: e for e in load_manifest()}
-    out: dict = {"min_wavelength_m": 3.0, "per_record": {}}
+    out: dict = {"spectrum": "german-low", "band_m": [1.0, 80.0], "per_record": {}}
     with h5py.File(h5, "r") as f:
         rows = [{n: (r[n].decode() if isinstance(r[n], bytes) else r[n].item()) for n in r.dtype.names}
                 for r in f["summary"][()]]
+    baseline = next((r for r in rows if r["job"] == BASELINE_KEY and r["status"] == "done"), None)
+    out["baseline"] = None if baseline is None else {k: v for k, v in sweep_columns(BASELINE, [baseline]).items()
+                                                     if not k.startswith("lrr_threshold")}
     for key in PAPER_KEYS:
         e = manifest[key]
-        rs = sorted((r for r in rows if r["status"] == "done" and (r["record"] == key or
-                     Path(r["record"]).stem == Path(e.file_name).stem)), key=lambda r: r["amplitude_g"])
-        if not rs:
-            continue
-        amps = [r["amplitude_g"] for r in rs]
-        out["per_record"][key] = {
-            "amplitude_g": amps, "lrr_max": [r["load_reduction_ratio_max"] for r in rs],
-            "lrr_ws1_max": [r["load_reduction_ratio_ws1_max"] for r in rs],
-            "carbody_max_m_s2": [r["carbody_acceleration_max_m_s2"] for r in rs],
-            "lrr_threshold_train": threshold(key, amps, [r["load_reduction_ratio_max"] for r in rs], LRR_LIMIT).text(),
-            "lrr_threshold_ws1": threshold(key, amps, [r["load_reduction_ratio_ws1_max"] for r in rs],
-                                           LRR_LIMIT).text()}
+        rs = sorted((r for r in rows if r["status"] == "done" and r["job"] != BASELINE_KEY and
+                     (r["record"] == key or Path(r["record"]).stem == Path(e.file_name).stem)),
+                    key=lambda r: r["amplitude_g"])
+        if rs:
+            out["per_record"][key] = sweep_columns(key, rs, baseline)
     return out
 
 
 # -- sensitivity ------------------------------------------------------------------------------------
 def sensitivity_variants(sc) -> list[tuple[str, list[str]]]:
     tr = sc.track
+    irr = sc.irregularity
+
+    def suspension(label: str, field: str, factor: float) -> tuple[str, list[str]]:
+        # every vehicle of the train (motor and trailer cars) by the same factor
+        return (f"{label} × {factor:g}", [f"vehicles.{name}.{field}={factor * getattr(v, field)}"
+                                          for name, v in sc.vehicles.items()])
+
     return [
-        ("baseline", []),
+        (f"baseline ({irr.spectrum} {irr.min_wavelength_m:g}–{irr.max_wavelength_m:g} m)", []),
         ("conical tread (G +18 %)", ["contact.tread=\"conical\""]),
         ("linearised Hertz (the paper's)", ["contact.model=\"hertz-linearized\""]),
         ("fastener stiffness × 0.5", [f"track.fastener.stiffness_n_per_m={0.5 * tr.fastener.stiffness_n_per_m}"]),
@@ -402,9 +446,17 @@ def sensitivity_variants(sc) -> list[tuple[str, list[str]]]:
         ("mortar stiffness × 2", [f"track.mortar.stiffness_n_per_m2={2 * tr.mortar.stiffness_n_per_m2}"]),
         (f"damping ratio 0.02 (default {sc.damping.ratio:g})", ["damping.ratio=0.02"]),
         ("damping ratio 0.10", ["damping.ratio=0.10"]),
+        suspension("secondary damping cs", "secondary_damping_ns_per_m", 0.5),
+        suspension("secondary damping cs", "secondary_damping_ns_per_m", 2.0),
+        suspension("secondary stiffness ks", "secondary_stiffness_n_per_m", 0.5),
+        suspension("secondary stiffness ks", "secondary_stiffness_n_per_m", 2.0),
+        suspension("primary stiffness kp", "primary_stiffness_n_per_m", 0.5),
+        suspension("primary stiffness kp", "primary_stiffness_n_per_m", 2.0),
         ("irregularity seed 1", ["irregularity.seed=1"]),
         ("irregularity seed 2", ["irregularity.seed=2"]),
-        ("irregularity band 3–80 m", ["irregularity.min_wavelength_m=3.0"]),
+        ("irregularity German low 1–80 m (the former default)", ["irregularity.spectrum=\"german-low\""]),
+        ("irregularity German low 3–80 m", ["irregularity.spectrum=\"german-low\"",
+                                            "irregularity.min_wavelength_m=3.0"]),
         ("no irregularity", ["irregularity.spectrum=\"none\""]),
     ]
 
@@ -416,12 +468,15 @@ def _sensitivity_one(label: str, overrides: list[str], record: str, duration_s: 
         extra = [f"earthquake.amplitude_g={amp}"] if amp is not None else ["earthquake.record=\"none\""]
         r = run(load_scenario(CONFIGS / "elcentro-9.toml", [*base, *extra, *overrides]))
         pk = r.peaks
-        out[tag] = {"carbody_car1_m_s2": float(pk["carbody_acceleration_max_abs"][0]),
-                    "force_ws1_max_n": float(pk["wheel_rail_force_max"][0]),
-                    "force_ws1_min_n": float(pk["wheel_rail_force_min"][0]),
-                    "lrr_ws1_max": float(pk["load_reduction_ratio_max"][0]),
-                    "lrr_max": float(np.max(pk["load_reduction_ratio_max"])),
-                    "midspan_max_m": float(np.max(pk["midspan_displacement_max_abs"]))}
+        out[tag] = {}
+        for suffix, key_suffix in (("_evaluated", ""), ("", "_raw")):
+            out[tag] |= {"carbody_car1_m_s2" + key_suffix: float(pk["carbody_acceleration_max_abs" + suffix][0]),
+                         "force_ws1_max_n" + key_suffix: float(pk["wheel_rail_force_max" + suffix][0]),
+                         "force_ws1_min_n" + key_suffix: float(pk["wheel_rail_force_min" + suffix][0]),
+                         "lrr_ws1_max" + key_suffix: float(pk["load_reduction_ratio_max" + suffix][0]),
+                         "lrr_max" + key_suffix: float(np.max(pk["load_reduction_ratio_max" + suffix]))}
+        out[tag]["sperling_max"] = float(np.max(pk["sperling_index"]))
+        out[tag]["midspan_max_m"] = float(np.max(pk["midspan_displacement_max_abs"]))
     return out
 
 
@@ -431,7 +486,7 @@ def sensitivity(record: Path, jobs: int, duration_s: float) -> dict:
     rows = Parallel(n_jobs=jobs)(delayed(_sensitivity_one)(label, ov, str(record), duration_s)
                                  for label, ov in variants)
     return {"case": f"El Centro 0.4 g and no earthquake, 9-span loop, {duration_s:g} s (window from 5.68 s)",
-            "rows": rows}
+            "irregularity": irregularity_text(sc), "rows": rows}
 
 
 # -- validation.md ------------------------------------------------------------------------------------
