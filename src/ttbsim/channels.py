@@ -13,7 +13,8 @@ derive from :data:`CHANNELS` and :data:`PEAKS`:
 - a channel with a ``derive`` function is computed from other channels by the recorder
   (``ttbsim.indicators``);
 - a :class:`Peak` reduces one channel over the analysis window, a chunk at a time (``max``,
-  ``min``, ``max_abs``) or from the recorded history at the end (``sperling``); an *evaluated*
+  ``min``, ``max_abs``; ``lift_off_count`` and ``lift_off_time``, the events and the time with the
+  axle force <= 0, every step) or from the recorded history at the end (``sperling``); an *evaluated*
   peak reduces the channel filtered as the standards filter it (its ``evaluation``,
   ttbsim.indicators.evaluation), a raw one every step as integrated.
 
@@ -99,7 +100,7 @@ class Peak:
 
     name: str                       # peaks/<name> in HDF5
     channel: str
-    reduction: Literal["max", "min", "max_abs", "sperling"]
+    reduction: Literal["max", "min", "max_abs", "sperling", "lift_off_count", "lift_off_time"]
     label: str                      # the run table's row
     display_scale: float            # SI -> display unit
     display_unit: str
@@ -108,6 +109,7 @@ class Peak:
     description: str = ""
     short: str = ""                 # a short name for files (the report's figures)
     evaluated: bool = False         # of the channel filtered as its evaluation says, not raw
+    units: str | None = None        # the peak's SI unit when it is not its channel's (a count, a time)
 
     @property
     def worst(self) -> str:
@@ -145,6 +147,13 @@ PEAKS: tuple[Peak, ...] = (
          "load_reduction_ratio_max", "load_reduction_ratio_ws1_max", short="lrr-raw"),
     Peak("midspan_acceleration_max_abs", "bridge/midspan_acceleration", "max_abs", "midspan acc. max |a|",
          1.0, "m/s^2", "midspan_acceleration_max_m_s2", short="deck-acceleration-raw"),
+    # wheel lift-off, every step: the short nonlinear events a peak can hide (and a larger time step lose)
+    Peak("wheel_lift_off_count", "train/wheel_rail_force", "lift_off_count", "wheel lift-off events", 1.0, "-",
+         "wheel_lift_off_count", "wheel_lift_off_ws1_count",
+         "events with the axle force <= 0 (the wheels carry no load), every step", "lift-off-count", units="1"),
+    Peak("wheel_lift_off_time", "train/wheel_rail_force", "lift_off_time", "wheel lift-off time", 1e3, "ms",
+         "wheel_lift_off_time_s", "wheel_lift_off_ws1_time_s",
+         "time with the axle force <= 0, summed over the events, every step", "lift-off-time", units="s"),
 )
 
 CHANNEL = {c.name: c for c in CHANNELS}
@@ -169,7 +178,7 @@ def peaks_for(sprung: bool) -> tuple[Peak, ...]:
 
 
 def peak_units(peak: Peak) -> str:
-    return CHANNEL[peak.channel].units
+    return peak.units or CHANNEL[peak.channel].units
 
 
 def peak_index(peak: Peak) -> str:
@@ -197,4 +206,19 @@ def summary_peak_columns() -> dict[str, tuple[Peak, int | None]]:
         out[p.summary] = (p, None)
         if p.summary_first:
             out[p.summary_first] = (p, 0)
+    return out
+
+
+def summary_values(peaks: dict[str, np.ndarray]) -> dict[str, float]:
+    """The summary columns of one run's peaks (NaN where the run computed no such peak): the worst
+    over the train (or bridge), and the first car's or wheelset's."""
+    out = {}
+    for column, (peak, index) in summary_peak_columns().items():
+        values = peaks.get(peak.name)
+        if values is None:
+            out[column] = float("nan")
+            continue
+        values = np.asarray(values)
+        worst = values.min() if peak.worst == "min" else values.max()
+        out[column] = float(values[index] if index is not None else worst)
     return out

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from ttbsim.cli import calibrate, check, modes, profile, record, report, run, schema, sweep
+from ttbsim.cli import calibrate, check, converge, modes, profile, record, report, run, schema, sweep
 
 app = typer.Typer(
     name="ttbsim",
@@ -16,6 +16,7 @@ app = typer.Typer(
 app.command("run")(run.run_command)
 app.command("sweep")(sweep.sweep_command)
 app.command("calibrate-spans")(calibrate.calibrate_command)
+app.command("converge")(converge.converge_command)
 app.command("modes")(modes.modes_command)
 app.command("report")(report.report_command)
 app.command("check")(check.check_command)

@@ -44,7 +44,8 @@ def peaks_table(result: Result, raw: bool = False) -> Table:
             checks.append(f"{lim.value * p.display_scale:g} {lim.short}{flag}")
         per = CHANNEL[p.channel].per
         label = p.label if p.evaluated or f"{p.name}_evaluated" not in PEAK else f"{p.label} (raw)"
-        table.add_row(label, f"{value * p.display_scale:.3f}", p.display_unit,
+        shown = f"{value:.0f}" if p.reduction == "lift_off_count" else f"{value * p.display_scale:.3f}"
+        table.add_row(label, shown, p.display_unit,
                       f"{per} {i + 1}" if per else "", "; ".join(checks))
     return table
 

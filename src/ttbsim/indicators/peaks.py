@@ -3,6 +3,12 @@
 LRR = (P0 - P) / P0 with P the axle force and P0 the static axle load (1 means the wheel has lifted
 off). The running reductions take a chunk of steps (k, B, width) at a time and keep the peak of
 every batch column and channel column, so a run never holds its full-resolution history.
+
+Wheel lift-off: a wheelset is off the rail at a step where its axle force is <= 0 (the Hertz law
+gives exactly 0 on separation; the linearised law without separation a tension). An event is a run
+of such steps; :func:`lift_off_chunk` counts the events that begin in a chunk and its steps off the
+rail, given the state of the step before the chunk (an event already under way is not counted
+twice). The time off the rail is steps x dt, so it is known to one step at each end of an event.
 """
 
 from __future__ import annotations
@@ -31,3 +37,12 @@ def combine(old: np.ndarray | None, new: np.ndarray, reduction: str) -> np.ndarr
     if old is None:
         return new
     return np.minimum(old, new) if reduction == "min" else np.maximum(old, new)
+
+
+def lift_off_chunk(force_n: np.ndarray, before: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lift-off events that begin in a chunk (k, ...), the chunk's steps off the rail, and the state
+    of its last step (to pass as ``before`` with the next chunk; None: in contact before)."""
+    off = force_n <= 0.0
+    prev = np.zeros_like(off[:1]) if before is None else before[None]
+    starts = off & ~np.concatenate([prev, off[:-1]])
+    return starts.sum(axis=0), off.sum(axis=0), off[-1]

@@ -19,9 +19,11 @@ import numpy as np
 
 from ttbsim.channels import CHANNEL, Channel, Context, Peak
 from ttbsim.indicators.evaluation import Evaluation
-from ttbsim.indicators.peaks import combine, reduce_chunk
+from ttbsim.indicators.peaks import combine, lift_off_chunk, reduce_chunk
 from ttbsim.indicators.ride import sperling_index
 from ttbsim.integrate.system import PickTable
+
+LIFT_OFF = ("lift_off_count", "lift_off_time")
 
 
 class Recorder:
@@ -48,6 +50,8 @@ class Recorder:
         self.block_sums = {ch.name: np.zeros_like(self.histories[ch.name]) for ch in channels
                            if ch.evaluation in self.evaluations and ch.pick is not None}
         self.block_counts = np.zeros(n_out, dtype=np.int64)
+        # lift-off: per channel, events begun, steps off the rail and the last step's state, in the window
+        self.lift_off: dict[str, list] = {}
 
     def add(self, first_step: int, values: np.ndarray, ground: np.ndarray) -> None:
         """The steps first_step .. first_step + k - 1: values (k, B, n_picks), ground (k, B)."""
@@ -73,12 +77,20 @@ class Recorder:
             history[rows] = chunk[name][keep]
         in_window = (steps >= self.window_start) & (steps <= self.window_end)
         if np.any(in_window):
+            for channel in {p.channel for p in self.peak_defs if p.reduction in LIFT_OFF}:
+                self._lift_off(channel, chunk[channel][in_window])
             for p in self.peak_defs:
-                if p.reduction == "sperling" or p.evaluated:
-                    continue  # from the recorded history or the filtered block means, at the end
+                if p.reduction == "sperling" or p.evaluated or p.reduction in LIFT_OFF:
+                    continue  # from the recorded history, the filtered block means or the lift-off counts
                 new = reduce_chunk(chunk[p.channel][in_window], p.reduction)
                 self.peaks[p.name] = combine(self.peaks.get(p.name), new, p.reduction)
         self.steps = first_step + k - 1
+
+    def _lift_off(self, channel: str, values: np.ndarray) -> None:
+        """Lift-off events and steps off the rail of a chunk's window part, added to the run's."""
+        state = self.lift_off.get(channel)
+        starts, off, last = lift_off_chunk(values, None if state is None else state[2])
+        self.lift_off[channel] = [starts, off, last] if state is None else [state[0] + starts, state[1] + off, last]
 
     @property
     def time_s(self) -> np.ndarray:
@@ -101,6 +113,10 @@ class Recorder:
             elif p.evaluated:
                 if p.name in evaluated:
                     peaks[p.name] = evaluated[p.name]
+            elif p.reduction in LIFT_OFF:
+                if p.channel in self.lift_off:
+                    starts, off = self.lift_off[p.channel][:2]
+                    peaks[p.name] = starts.astype(np.int64) if p.reduction == "lift_off_count" else off * self.dt
             elif p.name in self.peaks:
                 peaks[p.name] = self.peaks[p.name]
         nb = next(iter(self.histories.values())).shape[1]

@@ -27,7 +27,7 @@ import h5py
 import numpy as np
 
 from ttbsim import __version__
-from ttbsim.channels import summary_peak_columns, summary_units
+from ttbsim.channels import summary_peak_columns, summary_units, summary_values
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import atomic_path, write_text
 from ttbsim.io.hdf5 import write_result
@@ -47,20 +47,6 @@ class JobRow:
     message: str
     peaks: dict[str, float]
     wall_time_s: float
-
-
-def _peak_values(peaks: dict[str, np.ndarray]) -> dict[str, float]:
-    """The summary's peak columns of a finished job (NaN where the job computed no such peak)."""
-    out = {}
-    for column, (peak, index) in SUMMARY_PEAKS.items():
-        values = peaks.get(peak.name)
-        if values is None:
-            out[column] = float("nan")
-            continue
-        values = np.asarray(values)
-        worst = values.min() if peak.worst == "min" else values.max()
-        out[column] = float(values[index] if index is not None else worst)
-    return out
 
 
 def _status(group: h5py.Group) -> str | None:
@@ -184,14 +170,14 @@ class SweepStore:
                             message = self.failure(key)
                             status = "failed" if message is not None else "missing"
                             rows.append(JobRow(key, record, amplitude, status, message or "not run",
-                                               _peak_values({}), float("nan")))
+                                               summary_values({}), float("nan")))
                             continue
                         g = group[key]
                         status = _status(g) or "done"
                         if status == "done":  # a failed job's partial peaks stay in its group, not here
-                            peaks = _peak_values({n: d[()] for n, d in g["peaks"].items()})
+                            peaks = summary_values({n: d[()] for n, d in g["peaks"].items()})
                         else:
-                            peaks = _peak_values({})
+                            peaks = summary_values({})
                         rows.append(JobRow(key, record, amplitude, status, str(g.attrs.get("message", "")), peaks,
                                            float(g.attrs["wall_time_s"])))
                         g.attrs["record"] = record

@@ -1,0 +1,235 @@
+"""Time-step convergence (``ttbsim converge``): the largest time step that changes no indicator.
+
+The average-acceleration rule is unconditionally stable, not exact: it lengthens the period of a
+mode of circular frequency w by (w dt)^2 / 12 to first order and does not damp it (Bathe, Finite
+Element Procedures, §9.4.4; background knowledge, to be checked). Which modes a scenario's
+indicators see, and so which dt is fine, depends on the scenario; the proof is to run it. A
+scenario runs at each candidate time step, and every indicator the product reports (the summary
+columns of ttbsim.channels.PEAKS: raw and evaluated, the worst of the train or bridge and the first
+car or wheelset) is compared with its value at the finest step:
+
+    change = |x(dt) - x(dt_min)| / |x(dt_min)|      (0 where both are 0; infinite where only x(dt) is not)
+
+A candidate *agrees* when every change is within the tolerance and the wheel lift-off events agree
+too, since a peak can hide a short nonlinear event that a larger step loses: the same number of
+events (wheel_lift_off_*count), and a time off the rail (wheel_lift_off_*time_s) within the
+tolerance or within the time resolution of the two runs, (dt + dt_min) per event (each end of an
+event is located to a step). The recommendation is the largest candidate that agrees *and* every
+finer candidate agrees as well: a coarse step that matches by a cancellation of errors while a finer
+one does not is not a proof.
+
+The output interval is a time, not a number of steps: each candidate records every
+max(1, floor(output_every * dt_0 / dt)) steps (dt_0 the scenario's step), so the recorded rate, the
+evaluated filters' block rate and the Sperling index's series are at least those of the scenario.
+
+This module holds the rules (numpy only) and :func:`converge`, which runs a scenario through
+ttbsim.pipeline at each candidate.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ttbsim.errors import TtbsimError
+from ttbsim.scenario.schema import Scenario
+
+#: ``ttbsim converge``'s candidates and tolerance by default (issue 16).
+DEFAULT_TIME_STEPS_S = (1e-4, 2e-4, 4e-4, 5e-4, 1e-3)
+DEFAULT_TOLERANCE = 0.005
+
+#: Lift-off columns: event counts must be equal; times agree to the tolerance or the resolution.
+COUNT_COLUMNS = {"wheel_lift_off_count": None, "wheel_lift_off_ws1_count": None}
+TIME_COLUMNS = {"wheel_lift_off_time_s": "wheel_lift_off_count",
+                "wheel_lift_off_ws1_time_s": "wheel_lift_off_ws1_count"}
+
+
+def parse_time_steps(text: str) -> tuple[float, ...]:
+    """'1e-4,2e-4,4e-4' -> (1e-4, 2e-4, 4e-4), checked by :func:`check_candidates`."""
+    try:
+        values = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise TtbsimError(f"--time-steps '{text}' is not a comma list of time steps in s, e.g. "
+                          "1e-4,2e-4,4e-4") from None
+    check_candidates(values, DEFAULT_TOLERANCE, "--time-steps")
+    return values
+
+
+def check_candidates(time_steps: Sequence[float], tolerance: float, what: str = "time_steps_s") -> None:
+    """One sentence for a list that cannot prove anything: empty, one step, not positive, not increasing."""
+    if len(time_steps) < 2:
+        raise TtbsimError(f"{what} needs at least two time steps (the finest first), e.g. 1e-4,2e-4,4e-4; "
+                          f"got {len(time_steps)}")
+    bad = [t for t in time_steps if not (math.isfinite(t) and t > 0)]
+    if bad:
+        raise TtbsimError(f"{what}: {bad[0]:g} is not a positive, finite time step in s")
+    for a, b in zip(time_steps[:-1], time_steps[1:]):
+        if not b > a:
+            raise TtbsimError(f"{what} must increase from the finest step (the reference) to the coarsest: "
+                              f"{b:g} follows {a:g}")
+    if not (math.isfinite(tolerance) and 0.0 < tolerance < 1.0):
+        raise TtbsimError(f"the tolerance {tolerance:g} must lie between 0 and 1 (e.g. 0.005 for 0.5 %)")
+
+
+def relative_change(value: float, reference: float) -> float:
+    """|x - x_ref| / |x_ref|: 0 where both are 0, inf where only x is not, NaN where either is NaN."""
+    if math.isnan(value) or math.isnan(reference):
+        return math.nan
+    if reference == 0.0:
+        return 0.0 if value == 0.0 else math.inf
+    return abs(value - reference) / abs(reference)
+
+
+def agreement(time_steps: Sequence[float], values: Mapping[str, Sequence[float]],
+              tolerance: float) -> tuple[dict[str, list[float]], dict[str, list[bool]]]:
+    """Per indicator, the change of each candidate from the finest and whether it agrees (see the
+    module docstring). Indicators that the finest run did not compute (NaN) are left out; a NaN at a
+    coarser step (a run that failed) does not agree."""
+    changes: dict[str, list[float]] = {}
+    agrees: dict[str, list[bool]] = {}
+    dt0 = time_steps[0]
+    for key, xs in values.items():
+        ref = xs[0]
+        if math.isnan(ref):
+            continue
+        ch = [relative_change(x, ref) for x in xs]
+        if key in COUNT_COLUMNS:
+            ok = [x == ref for x in xs]
+        elif key in TIME_COLUMNS and TIME_COLUMNS[key] in values:
+            events = values[TIME_COLUMNS[key]][0]
+            ok = [not math.isnan(x) and abs(x - ref) <= max(tolerance * abs(ref), events * (dt + dt0) + 1e-15)
+                  for x, dt in zip(xs, time_steps)]
+        else:
+            ok = [c <= tolerance for c in ch]  # False for NaN
+        changes[key], agrees[key] = ch, ok
+    return changes, agrees
+
+
+def recommend(time_steps: Sequence[float], values: Mapping[str, Sequence[float]], tolerance: float) -> float | None:
+    """The largest candidate that agrees with the finest on every indicator, every finer one agreeing
+    too (the finest itself when the next one already disagrees); None when there is no indicator."""
+    check_candidates(time_steps, tolerance)
+    _, agrees = agreement(time_steps, values, tolerance)
+    if not agrees:
+        return None
+    best = time_steps[0]
+    for i, dt in enumerate(time_steps):
+        if all(ok[i] for ok in agrees.values()):
+            best = dt
+        else:
+            break
+    return best
+
+
+@dataclass(frozen=True)
+class CandidateRun:
+    """One run of the scenario at one candidate time step."""
+
+    time_step_s: float
+    output_every: int
+    status: str                 # "done" | "failed"
+    message: str
+    values: dict[str, float]    # summary column -> value (ttbsim.channels.summary_values)
+    wall_time_s: float          # the time loop and its setup, without numba's compile
+    steps: int
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """The candidates' runs, their changes from the finest, and the recommended time step."""
+
+    runs: tuple[CandidateRun, ...]
+    tolerance: float
+    changes: dict[str, list[float]]
+    agrees: dict[str, list[bool]]
+    recommended_s: float | None
+    duration_s: float
+    shortened: bool             # --duration: the proof covers only the first duration_s of the run
+    scenario_json: str
+
+    @property
+    def time_steps_s(self) -> tuple[float, ...]:
+        return tuple(r.time_step_s for r in self.runs)
+
+    def passes(self) -> list[bool]:
+        """Whether each candidate agrees on every indicator."""
+        return [all(ok[i] for ok in self.agrees.values()) for i in range(len(self.runs))]
+
+    def worst(self, i: int) -> tuple[str, float]:
+        """The indicator that moved most at candidate i, and its change."""
+        finite = {k: c[i] for k, c in self.changes.items() if not math.isnan(c[i])}
+        if not finite:
+            return "", math.nan
+        key = max(finite, key=finite.get)
+        return key, finite[key]
+
+
+def at_time_step(sc: Scenario, dt: float, duration_s: float | None = None) -> tuple[Scenario, int]:
+    """The scenario at another time step, with the same output interval in time (module docstring)."""
+    sim = sc.simulation
+    every = max(1, math.floor(sim.output_every * sim.time_step_s / dt * (1 + 1e-9)))
+    update = {"time_step_s": dt, "output_every": every}
+    if duration_s is not None:
+        update["duration_s"] = duration_s
+    data = sc.model_dump()
+    data["simulation"] = {**data["simulation"], **update}
+    return Scenario.model_validate(data), every
+
+
+def run_candidate(sc: Scenario, dt: float, duration_s: float | None = None) -> CandidateRun:
+    """One candidate: the scenario at ``dt``, reduced to its summary columns (what crosses processes)."""
+    from ttbsim.channels import summary_values
+    from ttbsim.pipeline import TtbsimWarning, run
+
+    scd, every = at_time_step(sc, dt, duration_s)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", TtbsimWarning)
+        r = run(scd)
+    compile_s = float(r.solver.get("compile_s", 0.0))
+    return CandidateRun(dt, every, r.status, r.message, summary_values(r.peaks), r.wall_time_s - compile_s,
+                        int(r.solver.get("steps_done", 0)),
+                        [str(w.message) for w in caught if issubclass(w.category, TtbsimWarning)])
+
+
+def converge(sc: Scenario, time_steps: Sequence[float] = DEFAULT_TIME_STEPS_S,
+             tolerance: float = DEFAULT_TOLERANCE, jobs: int = 2, duration_s: float | None = None) -> Convergence:
+    """Run ``sc`` at every candidate time step (``jobs`` processes, finest first) and recommend one.
+
+    Raises TtbsimError for bad candidates or tolerance, bad input of the scenario (at the finest step,
+    before any run), and when the run at the finest step fails (there is then nothing to compare to).
+    """
+    from joblib import Parallel, delayed
+
+    from ttbsim.pipeline import prepare
+
+    time_steps = tuple(float(t) for t in time_steps)
+    check_candidates(time_steps, tolerance)
+    if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
+        raise TtbsimError(f"--duration {duration_s:g} must be a positive number of seconds")
+    for dt in time_steps:  # bad input fails here, for every candidate, before any run
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            prepare(at_time_step(sc, dt, duration_s)[0])
+    runs = Parallel(n_jobs=min(jobs, len(time_steps)), backend="loky")(
+        delayed(run_candidate)(sc, dt, duration_s) for dt in time_steps)
+    if runs[0].status != "done":
+        raise TtbsimError(f"the run at the finest time step, {time_steps[0]:g} s, stopped ({runs[0].message}); "
+                          "there is nothing to compare the others with")
+    keys = list(runs[0].values)
+    values = {k: [r.values[k] if r.status == "done" else math.nan for r in runs] for k in keys}
+    changes, agrees = agreement(time_steps, values, tolerance)
+    best = recommend(time_steps, values, tolerance)
+    duration = sc.simulation.duration_s if duration_s is None else duration_s
+    return Convergence(tuple(runs), tolerance, changes, agrees, best, duration,
+                       duration_s is not None and duration_s < sc.simulation.duration_s, sc.model_dump_json())
+
+
+def elongation_step_s(omega_rad_s: float, tolerance: float) -> float:
+    """The time step at which the average-acceleration rule lengthens a period 2 pi / omega by
+    ``tolerance`` to first order: (omega dt)^2 / 12 = tolerance."""
+    return float(np.sqrt(12.0 * tolerance) / omega_rad_s)

@@ -1,0 +1,84 @@
+"""The rules of ``ttbsim converge`` on made-up results (ttbsim.convergence)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from ttbsim.convergence import agreement, check_candidates, parse_time_steps, recommend, relative_change
+from ttbsim.errors import TtbsimError
+
+STEPS = (1e-4, 2e-4, 4e-4, 5e-4, 1e-3)
+
+
+def test_the_recommendation_is_the_largest_candidate_within_the_tolerance() -> None:
+    values = {"force": [300.0, 300.3, 301.2, 301.4, 305.0],      # +0.1, +0.4, +0.47, +1.7 %
+              "carbody": [1.0, 1.0, 1.001, 1.002, 1.004]}
+    assert recommend(STEPS, values, 0.005) == 5e-4
+    assert recommend(STEPS, values, 0.002) == 2e-4
+    assert recommend(STEPS, values, 0.05) == 1e-3
+    # the finest alone when the next already disagrees
+    assert recommend(STEPS, values, 0.0005) == 1e-4
+
+
+def test_a_coarse_step_that_agrees_by_chance_is_not_recommended_past_one_that_does_not() -> None:
+    values = {"force": [300.0, 300.3, 310.0, 300.1, 330.0]}  # 4e-4 is 3 % off, 5e-4 matches
+    assert recommend(STEPS, values, 0.005) == 2e-4
+
+
+def test_a_failed_run_does_not_agree() -> None:
+    values = {"force": [300.0, 300.3, math.nan, 300.1, 300.2]}
+    assert recommend(STEPS, values, 0.005) == 2e-4
+
+
+def test_an_indicator_the_finest_run_did_not_compute_is_left_out() -> None:
+    values = {"force": [300.0, 300.3, 300.4, 300.5, 300.6], "carbody": [math.nan] * 5}
+    changes, _ = agreement(STEPS, values, 0.005)
+    assert "carbody" not in changes
+    assert recommend(STEPS, values, 0.005) == 1e-3
+
+
+def test_lift_off_events_must_match_in_number_and_their_time_to_the_resolution() -> None:
+    base = {"force": [300.0] * 5}
+    # a lost event at 1e-3 s: the peaks agree, the event count does not
+    counts = {**base, "wheel_lift_off_count": [2, 2, 2, 2, 1],
+              "wheel_lift_off_time_s": [0.004, 0.004, 0.004, 0.004, 0.002]}
+    assert recommend(STEPS, counts, 0.005) == 5e-4
+    # the time off the rail of 2 events at 5e-4 s is known to 2 x (5e-4 + 1e-4) = 1.2 ms
+    times = {**base, "wheel_lift_off_count": [2] * 5,
+             "wheel_lift_off_time_s": [0.0040, 0.0042, 0.0048, 0.0051, 0.0070]}
+    _, agrees = agreement(STEPS, times, 0.005)
+    assert agrees["wheel_lift_off_time_s"] == [True, True, True, True, False]  # 3 ms > 2 x 1.1 ms
+    assert recommend(STEPS, times, 0.005) == 5e-4
+    # no lift-off at the finest step: a coarse step that lifts a wheel off does not agree
+    none = {**base, "wheel_lift_off_count": [0, 0, 0, 1, 3], "wheel_lift_off_time_s": [0, 0, 0, 5e-4, 3e-3]}
+    assert recommend(STEPS, none, 0.005) == 4e-4
+
+
+def test_relative_change_of_zero_and_nan() -> None:
+    assert relative_change(0.0, 0.0) == 0.0
+    assert relative_change(1.0, 0.0) == math.inf
+    assert math.isnan(relative_change(math.nan, 1.0))
+    assert relative_change(-1.01, -1.0) == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("", "at least two time steps"),
+    ("1e-4", "at least two time steps"),
+    ("2e-4,1e-4", "must increase"),
+    ("1e-4,1e-4,2e-4", "must increase"),
+    ("1e-4,-2e-4", "not a positive"),
+    ("1e-4,inf", "not a positive"),
+    ("1e-4,fast", "not a comma list"),
+])
+def test_bad_candidates_give_one_sentence(text: str, words: str) -> None:
+    with pytest.raises(TtbsimError, match=words) as err:
+        parse_time_steps(text)
+    assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("tolerance", [0.0, -0.01, 1.0, math.nan, math.inf])
+def test_a_tolerance_outside_0_1_gives_one_sentence(tolerance: float) -> None:
+    with pytest.raises(TtbsimError, match="tolerance"):
+        check_candidates(STEPS, tolerance)
