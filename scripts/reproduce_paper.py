@@ -217,6 +217,7 @@ def no_quake(out_dir: Path) -> dict:
             "force_ws1_min_evaluated_n": float(evaluated["wheel_rail_force_min_evaluated"][0]),
             "lrr_max_evaluated": float(np.max(evaluated["load_reduction_ratio_max_evaluated"])),
             "lrr_max": float(np.max(evaluated["load_reduction_ratio_max"])),
+            "lift_off_count": int(np.max(evaluated["wheel_lift_off_count"])),
             "force_rule": rule.text(), "irregularity": irregularity_text(sc),
             "static_axle_load_n": float(p.train.static_axle_load_n[0]),
             "paper": {"carbody_disp_m": [1.89e-3, -4.32e-3], "force_ws1_n": [121.6e3, 196.1e3], "static_n": 156.8e3}}
@@ -311,6 +312,8 @@ def sweep_columns(record: str, done: list[dict], baseline: dict | None = None) -
     for tag, suffix in (("", "_evaluated"), ("_raw", "")):
         for key, column in SWEEP_COLUMNS.items():
             out[key + tag] = [r[column.format(suffix)] for r in done]
+        out["lift_off_count"] = [r["wheel_lift_off_count"] for r in done]  # every step: one value, no rule
+        out["lift_off_time_s"] = [r["wheel_lift_off_time_s"] for r in done]
         for who, key in (("train", "lrr_max"), ("ws1", "lrr_ws1_max")):
             amps, vals = list(out["amplitude_g"]), list(out[key + tag])
             if baseline is not None:
@@ -476,6 +479,8 @@ def _sensitivity_one(label: str, overrides: list[str], record: str, duration_s: 
                          "lrr_ws1_max" + key_suffix: float(pk["load_reduction_ratio_max" + suffix][0]),
                          "lrr_max" + key_suffix: float(np.max(pk["load_reduction_ratio_max" + suffix]))}
         out[tag]["sperling_max"] = float(np.max(pk["sperling_index"]))
+        out[tag]["lift_off_count"] = int(np.max(pk["wheel_lift_off_count"]))
+        out[tag]["lift_off_time_s"] = float(np.max(pk["wheel_lift_off_time"]))
         out[tag]["midspan_max_m"] = float(np.max(pk["midspan_displacement_max_abs"]))
     return out
 

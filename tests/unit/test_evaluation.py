@@ -50,3 +50,25 @@ def test_the_scenario_chooses_the_rules_and_zero_means_raw() -> None:
     assert raw["force"].apply(x, 1.0) is x
     assert evaluations(scenario_from_dict({"indicators": {"carbody_highpass_hz": 0.4, "carbody_lowpass_hz": 0.0}}
                                           ))["carbody"].kind == "highpass"
+
+
+@pytest.mark.parametrize("phase", [0.0, 0.37, 1.0, 2.2])
+def test_the_peak_of_a_sampled_band_limited_series_does_not_depend_on_the_samples_phase(phase: float) -> None:
+    """A 53 Hz sine of amplitude 1 sampled at 1 kHz: its samples miss the crest by up to
+    1 - cos(pi 53 / 1000) = 1.4 %; the quadratic vertex errs by O((f / f_s)^4), below 1e-3 here (the
+    parabola's error on a cosine, (2 pi f / f_s)^4 / 96 relative at worst)."""
+    from ttbsim.indicators.peaks import reduce_chunk, reduce_sampled
+
+    f, fs = 53.1, 1000.0
+    t = np.arange(0.0, 0.05, 1 / fs)
+    x = np.stack([np.sin(2 * np.pi * f * t + phase), 150e3 - 20e3 * np.cos(2 * np.pi * f * t + phase)], axis=1)
+    bound = (2 * np.pi * f / fs) ** 4 / 96
+    assert bound < 1e-3
+    assert reduce_sampled(x[:, :1], "max_abs")[0] == pytest.approx(1.0, rel=bound)
+    assert reduce_sampled(x[:, :1], "max")[0] == pytest.approx(1.0, rel=bound)
+    assert reduce_sampled(x[:, 1:], "min")[0] == pytest.approx(130e3, rel=bound)
+    assert reduce_sampled(x[:, 1:], "max")[0] == pytest.approx(170e3, rel=bound)
+    # never below what the samples show; an extreme at the end is left as sampled
+    assert reduce_sampled(x, "max")[0] >= reduce_chunk(x, "max")[0]
+    ramp = np.linspace(0.0, 1.0, 11)[:, None]
+    assert reduce_sampled(ramp, "max")[0] == 1.0 and reduce_sampled(ramp, "min")[0] == 0.0

@@ -32,6 +32,31 @@ def reduce_chunk(values: np.ndarray, reduction: str) -> np.ndarray:
     raise ValueError(f"'{reduction}' is not a running reduction (max, min, max_abs)")
 
 
+def reduce_sampled(values: np.ndarray, reduction: str) -> np.ndarray:
+    """The peak of a band-limited series sampled at a rate well above its band (k, ...) over its first
+    axis, refined between the samples: the vertex of the parabola through the extreme sample and its
+    two neighbours (quadratic peak interpolation, background knowledge). A sample's phase would
+    otherwise lower a peak by up to 1 - cos(pi f / f_s) (1.4 % for 53 Hz at 1 kHz) and make it depend
+    on the sampling rate; the vertex errs by O((f / f_s)^4). An extreme at either end stays as sampled."""
+    sign = -1.0 if reduction == "min" else 1.0
+    if reduction not in ("max", "min", "max_abs"):
+        raise ValueError(f"'{reduction}' is not a running reduction (max, min, max_abs)")
+    y = np.abs(values) if reduction == "max_abs" else sign * values
+    i = np.argmax(y, axis=0)
+    peak = np.take_along_axis(y, i[None], axis=0)[0]
+    inner = (i > 0) & (i < len(y) - 1)
+    if len(y) >= 3 and np.any(inner):
+        j = np.clip(i, 1, len(y) - 2)
+        y0 = np.take_along_axis(y, (j - 1)[None], axis=0)[0]
+        y1 = np.take_along_axis(y, j[None], axis=0)[0]
+        y2 = np.take_along_axis(y, (j + 1)[None], axis=0)[0]
+        curvature = y0 - 2.0 * y1 + y2  # < 0 at a strict maximum
+        with np.errstate(divide="ignore", invalid="ignore"):
+            vertex = y1 - (y2 - y0) ** 2 / (8.0 * curvature)
+        peak = np.where(inner & (curvature < 0), vertex, peak)
+    return sign * peak if reduction != "max_abs" else peak
+
+
 def combine(old: np.ndarray | None, new: np.ndarray, reduction: str) -> np.ndarray:
     """The peak so far combined with a chunk's."""
     if old is None:

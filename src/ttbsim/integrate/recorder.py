@@ -10,7 +10,8 @@ Every array carries a batch axis (one column per job of a batch) right after the
 
 For the evaluated peaks (ttbsim.indicators.evaluation) the recorder also keeps the mean of each
 block of ``output_every`` steps of the channels that have an evaluation; at the end it filters
-those block means over the whole run and takes the peaks of the filtered series in the window.
+those block means over the whole run and takes the peaks of the filtered series in the window,
+refined between the block centres (ttbsim.indicators.peaks.reduce_sampled).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import numpy as np
 
 from ttbsim.channels import CHANNEL, Channel, Context, Peak
 from ttbsim.indicators.evaluation import Evaluation
-from ttbsim.indicators.peaks import combine, lift_off_chunk, reduce_chunk
+from ttbsim.indicators.peaks import combine, lift_off_chunk, reduce_chunk, reduce_sampled
 from ttbsim.indicators.ride import sperling_index
 from ttbsim.integrate.system import PickTable
 
@@ -157,5 +158,5 @@ class Recorder:
             edge = self.evaluations[CHANNEL[p.channel].evaluation].edge_s  # the filter's ringing at the ends
             valid = in_window & (times >= times[0] + edge - 1e-12) & (times <= times[-1] - edge + 1e-12)
             if np.any(valid):
-                peaks[p.name] = reduce_chunk(filtered[p.channel][valid], p.reduction)
+                peaks[p.name] = reduce_sampled(filtered[p.channel][valid], p.reduction)
         return peaks
