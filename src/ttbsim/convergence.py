@@ -43,7 +43,7 @@ DEFAULT_TIME_STEPS_S = (1e-4, 2e-4, 4e-4, 5e-4, 1e-3)
 DEFAULT_TOLERANCE = 0.005
 
 #: Lift-off columns: event counts must be equal; times agree to the tolerance or the resolution.
-COUNT_COLUMNS = {"wheel_lift_off_count": None, "wheel_lift_off_ws1_count": None}
+COUNT_COLUMNS = ("wheel_lift_off_count", "wheel_lift_off_ws1_count")
 TIME_COLUMNS = {"wheel_lift_off_time_s": "wheel_lift_off_count",
                 "wheel_lift_off_ws1_time_s": "wheel_lift_off_ws1_count"}
 
@@ -97,10 +97,12 @@ def agreement(time_steps: Sequence[float], values: Mapping[str, Sequence[float]]
         if math.isnan(ref):
             continue
         ch = [relative_change(x, ref) for x in xs]
-        if key in COUNT_COLUMNS:
+        prefix, _, column = key.rpartition("/")  # "LABEL/column" for a proof of several scenarios
+        count_key = f"{prefix}/{TIME_COLUMNS[column]}" if prefix and column in TIME_COLUMNS else TIME_COLUMNS.get(column)
+        if column in COUNT_COLUMNS:
             ok = [x == ref for x in xs]
-        elif key in TIME_COLUMNS and TIME_COLUMNS[key] in values:
-            events = values[TIME_COLUMNS[key]][0]
+        elif count_key in values:
+            events = values[count_key][0]
             ok = [not math.isnan(x) and abs(x - ref) <= max(tolerance * abs(ref), events * (dt + dt0) + 1e-15)
                   for x, dt in zip(xs, time_steps)]
         else:
@@ -127,13 +129,14 @@ def recommend(time_steps: Sequence[float], values: Mapping[str, Sequence[float]]
 
 @dataclass(frozen=True)
 class CandidateRun:
-    """One run of the scenario at one candidate time step."""
+    """The proof's scenarios (a batch, or one) at one candidate time step."""
 
     time_step_s: float
     output_every: int
-    status: str                 # "done" | "failed"
+    status: str                 # "done", or "failed" when any of its scenarios stopped
     message: str
-    values: dict[str, float]    # summary column -> value (ttbsim.channels.summary_values)
+    values: dict[str, float]    # indicator -> value: a summary column (ttbsim.channels.summary_values),
+                                # "LABEL/column" when the proof has several scenarios
     wall_time_s: float          # the time loop and its setup, without numba's compile
     steps: int
     warnings: list[str] = field(default_factory=list)
@@ -151,6 +154,7 @@ class Convergence:
     duration_s: float
     shortened: bool             # --duration: the proof covers only the first duration_s of the run
     scenario_json: str
+    labels: tuple[str, ...] = ()  # the proof's scenarios when there are several (a sweep's jobs)
 
     @property
     def time_steps_s(self) -> tuple[float, ...]:
@@ -161,12 +165,22 @@ class Convergence:
         return [all(ok[i] for ok in self.agrees.values()) for i in range(len(self.runs))]
 
     def worst(self, i: int) -> tuple[str, float]:
-        """The indicator that moved most at candidate i, and its change."""
-        finite = {k: c[i] for k, c in self.changes.items() if not math.isnan(c[i])}
-        if not finite:
-            return "", math.nan
-        key = max(finite, key=finite.get)
-        return key, finite[key]
+        """The indicator that moved most at candidate i, and its change (a failed lift-off check first)."""
+        failing = [k for k, ok in self.agrees.items() if not ok[i]]
+        pool = {k: self.changes[k][i] for k in (failing or self.changes) if not math.isnan(self.changes[k][i])}
+        if not pool:
+            return (failing[0] if failing else ""), math.nan
+        key = max(pool, key=pool.get)
+        return key, pool[key]
+
+    def to_json(self) -> dict:
+        """Everything but the scenario, for a sweep's file and its report."""
+        return {"time_steps_s": list(self.time_steps_s), "tolerance": self.tolerance,
+                "recommended_s": self.recommended_s, "duration_s": self.duration_s, "shortened": self.shortened,
+                "labels": list(self.labels), "agrees": self.passes(),
+                "wall_time_s": [r.wall_time_s for r in self.runs], "status": [r.status for r in self.runs],
+                "values": {k: [r.values.get(k, math.nan) for r in self.runs] for k in self.changes},
+                "changes": self.changes}
 
 
 def at_time_step(sc: Scenario, dt: float, duration_s: float | None = None) -> tuple[Scenario, int]:
@@ -181,32 +195,48 @@ def at_time_step(sc: Scenario, dt: float, duration_s: float | None = None) -> tu
     return Scenario.model_validate(data), every
 
 
-def run_candidate(sc: Scenario, dt: float, duration_s: float | None = None) -> CandidateRun:
-    """One candidate: the scenario at ``dt``, reduced to its summary columns (what crosses processes)."""
+def run_candidate(scenarios: Sequence[Scenario], labels: Sequence[str], dt: float,
+                  duration_s: float | None = None) -> CandidateRun:
+    """One candidate: the scenarios at ``dt`` as one batch (ttbsim.pipeline.run_batch), reduced to
+    their summary columns (what crosses processes)."""
     from ttbsim.channels import summary_values
-    from ttbsim.pipeline import TtbsimWarning, run
+    from ttbsim.pipeline import TtbsimWarning, run_batch
 
-    scd, every = at_time_step(sc, dt, duration_s)
+    pairs = [at_time_step(sc, dt, duration_s) for sc in scenarios]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", TtbsimWarning)
-        r = run(scd)
-    compile_s = float(r.solver.get("compile_s", 0.0))
-    return CandidateRun(dt, every, r.status, r.message, summary_values(r.peaks), r.wall_time_s - compile_s,
-                        int(r.solver.get("steps_done", 0)),
-                        [str(w.message) for w in caught if issubclass(w.category, TtbsimWarning)])
+        results = run_batch([scd for scd, _ in pairs])
+    values: dict[str, float] = {}
+    for label, r in zip(labels or [""], results):
+        for column, x in summary_values(r.peaks).items():
+            values[f"{label}/{column}" if labels else column] = x if r.success else math.nan
+    failed = [(label, r) for label, r in zip(labels or [""], results) if not r.success]
+    first = results[0]
+    compile_s = float(first.solver.get("compile_s", 0.0))
+    message = "; ".join(f"{label + ': ' if label else ''}{r.message}" for label, r in failed)
+    return CandidateRun(dt, pairs[0][1], "failed" if failed else "done", message, values,
+                        max(r.wall_time_s for r in results) - compile_s, int(first.solver.get("steps_done", 0)),
+                        sorted({str(w.message) for w in caught if issubclass(w.category, TtbsimWarning)}))
 
 
-def converge(sc: Scenario, time_steps: Sequence[float] = DEFAULT_TIME_STEPS_S,
-             tolerance: float = DEFAULT_TOLERANCE, jobs: int = 2, duration_s: float | None = None) -> Convergence:
+def converge(sc: Scenario | Sequence[Scenario], time_steps: Sequence[float] = DEFAULT_TIME_STEPS_S,
+             tolerance: float = DEFAULT_TOLERANCE, jobs: int = 2, duration_s: float | None = None,
+             labels: Sequence[str] = ()) -> Convergence:
     """Run ``sc`` at every candidate time step (``jobs`` processes, finest first) and recommend one.
 
-    Raises TtbsimError for bad candidates or tolerance, bad input of the scenario (at the finest step,
+    ``sc`` may be several scenarios that differ only in their earthquake (a sweep's proof jobs, named
+    by ``labels``): they run as one batch at each candidate, and the recommendation holds for all.
+    Raises TtbsimError for bad candidates or tolerance, bad input of the scenario (at every candidate,
     before any run), and when the run at the finest step fails (there is then nothing to compare to).
     """
     from joblib import Parallel, delayed
 
     from ttbsim.pipeline import prepare
 
+    scenarios = [sc] if isinstance(sc, Scenario) else list(sc)
+    if len(scenarios) > 1 and len(labels) != len(scenarios):
+        raise TtbsimError("converge: give one label per scenario of the proof")
+    labels = tuple(labels) if len(scenarios) > 1 else ()
     time_steps = tuple(float(t) for t in time_steps)
     check_candidates(time_steps, tolerance)
     if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
@@ -214,19 +244,20 @@ def converge(sc: Scenario, time_steps: Sequence[float] = DEFAULT_TIME_STEPS_S,
     for dt in time_steps:  # bad input fails here, for every candidate, before any run
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            prepare(at_time_step(sc, dt, duration_s)[0])
+            prepare(at_time_step(scenarios[0], dt, duration_s)[0])
     runs = Parallel(n_jobs=min(jobs, len(time_steps)), backend="loky")(
-        delayed(run_candidate)(sc, dt, duration_s) for dt in time_steps)
+        delayed(run_candidate)(scenarios, labels, dt, duration_s) for dt in time_steps)
     if runs[0].status != "done":
         raise TtbsimError(f"the run at the finest time step, {time_steps[0]:g} s, stopped ({runs[0].message}); "
                           "there is nothing to compare the others with")
     keys = list(runs[0].values)
-    values = {k: [r.values[k] if r.status == "done" else math.nan for r in runs] for k in keys}
+    values = {k: [r.values.get(k, math.nan) for r in runs] for k in keys}
     changes, agrees = agreement(time_steps, values, tolerance)
     best = recommend(time_steps, values, tolerance)
-    duration = sc.simulation.duration_s if duration_s is None else duration_s
+    duration = scenarios[0].simulation.duration_s if duration_s is None else duration_s
     return Convergence(tuple(runs), tolerance, changes, agrees, best, duration,
-                       duration_s is not None and duration_s < sc.simulation.duration_s, sc.model_dump_json())
+                       duration_s is not None and duration_s < scenarios[0].simulation.duration_s,
+                       scenarios[0].model_dump_json(), labels)
 
 
 def elongation_step_s(omega_rad_s: float, tolerance: float) -> float:

@@ -181,3 +181,50 @@ def test_resume_refuses_jobs_of_another_scenario(case: Path, tmp_path: Path) -> 
 def test_repeated_amplitudes_are_refused(case: Path, tmp_path: Path) -> None:
     result = runner.invoke(app, ["sweep", str(case), "-o", str(tmp_path / "d.h5"), "--amplitudes", "0.1,0.2,0.1"])
     assert result.exit_code == 1 and "repeat a value" in result.stderr
+
+
+def test_time_step_auto_proves_the_step_on_each_records_top_amplitude_and_uses_it(case: Path, tmp_path: Path,
+                                                                                monkeypatch) -> None:
+    import json
+
+    import ttbsim.sweep.runner as runner_module
+
+    out = tmp_path / "auto.h5"
+    args = ["sweep", str(case), "-o", str(out), "--time-step", "auto", "--time-steps", "2e-4,4e-4,1e-3",
+            "--tolerance", "0.05"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    text = " ".join(result.output.split())
+    assert "time-step proof on A_0.6g, B_0.6g" in text
+    with h5py.File(out) as f:
+        proof = json.loads(f.attrs["time_step_proof"])
+        dt = float(f.attrs["time_step_s"])
+        assert proof["labels"] == ["A_0.6g", "B_0.6g"] and proof["time_steps_s"] == [2e-4, 4e-4, 1e-3]
+        assert dt == proof["recommended_s"] and f"time step: {dt:g} s for every job" in text
+        i = proof["time_steps_s"].index(dt)
+        assert all(proof["agrees"][: i + 1]) and (i == 2 or not proof["agrees"][i + 1])
+        for key, g in f["jobs"].items():  # every job, the baseline too, at the proven step
+            assert json.loads(g.attrs["scenario"])["simulation"]["time_step_s"] == dt, key
+            assert json.loads(g.attrs["scenario"])["simulation"]["output_every"] * dt <= 1e-3 + 1e-12
+    # the report states the step and its proof
+    report = runner.invoke(app, ["report", str(out), "-o", str(tmp_path / "rep")])
+    assert report.exit_code == 0, report.output
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "## Time step" in md and f"| {dt:g} s (used) |" in md and "proven by `ttbsim converge` on A_0.6g" in md
+    # a resume reuses the proof (and the jobs): no convergence run the second time
+    monkeypatch.setattr(runner_module, "converge", lambda *a, **k: pytest.fail("the proof ran again"))
+    again = runner.invoke(app, args)
+    assert again.exit_code == 0, again.output
+    with h5py.File(out) as f:
+        assert float(f.attrs["time_step_s"]) == dt
+
+
+def test_a_given_time_step_is_every_jobs_with_the_output_interval_kept(case: Path, tmp_path: Path) -> None:
+    plan = plan_sweep(case, time_step="4e-4")
+    for job in plan.jobs:
+        assert job.scenario.simulation.time_step_s == 4e-4 and job.scenario.simulation.output_every == 2
+    result = runner.invoke(app, ["sweep", str(case), "-o", str(tmp_path / "x.h5"), "--time-step", "fast"])
+    assert result.exit_code == 1 and "neither a number of seconds nor 'auto'" in " ".join(result.stderr.split())
+    result = runner.invoke(app, ["sweep", str(case), "-o", str(tmp_path / "x.h5"), "--time-step", "auto",
+                                 "--time-steps", "4e-4,2e-4"])
+    assert result.exit_code == 1 and "must increase" in " ".join(result.stderr.split())

@@ -82,3 +82,13 @@ def test_bad_candidates_give_one_sentence(text: str, words: str) -> None:
 def test_a_tolerance_outside_0_1_gives_one_sentence(tolerance: float) -> None:
     with pytest.raises(TtbsimError, match="tolerance"):
         check_candidates(STEPS, tolerance)
+
+
+def test_the_lift_off_rules_hold_per_scenario_of_a_proof_of_several() -> None:
+    values = {"kobe/force": [300.0] * 5, "kobe/wheel_lift_off_count": [2, 2, 2, 2, 2],
+              "kobe/wheel_lift_off_time_s": [0.004, 0.0042, 0.0048, 0.0051, 0.0070],
+              "northr/force": [200.0] * 5, "northr/wheel_lift_off_count": [0, 0, 0, 0, 1]}
+    _, agrees = agreement(STEPS, values, 0.005)
+    assert agrees["kobe/wheel_lift_off_time_s"] == [True, True, True, True, False]
+    assert agrees["northr/wheel_lift_off_count"] == [True, True, True, True, False]
+    assert recommend(STEPS, values, 0.005) == 5e-4

@@ -17,7 +17,9 @@ from ttbsim.errors import TtbsimError
 from ttbsim.sweep.runner import Progress as SweepProgress
 from ttbsim.indicators.evaluation import evaluations
 from ttbsim.indicators.limits import LIMITS, limits_on
-from ttbsim.sweep.runner import DEFAULT_BATCH_SIZE, check_backend, estimated_bytes, plan_sweep, run_sweep
+from ttbsim.convergence import parse_time_steps
+from ttbsim.sweep.runner import (DEFAULT_BATCH_SIZE, check_backend, estimated_bytes, plan_sweep, resolve_time_step,
+                                 run_sweep)
 from ttbsim.sweep.store import SweepStore
 
 
@@ -35,13 +37,21 @@ def sweep_command(
                                    help="Jobs integrated together at most (8: one vector lane group)."),
     skip_missing: bool = typer.Option(False, "--skip-missing", help="Run the records that are on disk."),
     set_: list[str] = typer.Option([], "--set", help="Override a field of the base scenario: PATH=VALUE."),
+    time_step: Optional[str] = typer.Option(None, "--time-step",
+                                            help="Every job's time step in s, or 'auto': proven first by "
+                                                 "ttbsim converge on the highest amplitude of each record."),
+    time_steps: Optional[str] = typer.Option(None, "--time-steps",
+                                             help="The candidates of --time-step auto, finest first "
+                                                  "(default 1e-4,2e-4,4e-4,5e-4,1e-3)."),
+    tolerance: Optional[float] = typer.Option(None, "--tolerance",
+                                              help="The tolerance of --time-step auto (default 0.005)."),
 ) -> None:
     """Run every record × amplitude on the base scenario; re-running resumes where it stopped."""
     if histories not in (None, "full", "decimated", "none"):
         raise TtbsimError(f"--histories '{histories}' is not one of full, decimated, none")
     check_backend(backend)
     plan = plan_sweep(sweep, [str(r) for r in records] if records else None, amplitudes, histories, set_,
-                      skip_missing)
+                      skip_missing, time_step, parse_time_steps(time_steps) if time_steps else None, tolerance)
     out = output or Path(f"{sweep.stem}.h5")
     for ref in plan.missing:
         console.print(f"[yellow]skipped[/] {ref.label}: not at '{ref.path}'", highlight=False)
@@ -53,7 +63,35 @@ def sweep_command(
                   f"writing {out}", highlight=False)
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("{task.fields[state]}"), TimeElapsedColumn(), TimeRemainingColumn())
-    with SweepStore(out) as store, Progress(*columns, console=console) as bar:
+    with SweepStore(out) as store:
+        if plan.time_step is not None:
+            with console.status("proving the time step") as status:
+                plan = resolve_time_step(plan, store, jobs, lambda text: status.update(text))
+            console.print(proof_table(plan.time_step_proof))
+            console.print(f"time step: [bold]{plan.base.simulation.time_step_s:g} s[/] for every job (the largest "
+                          f"candidate whose indicators all stay within {100 * plan.time_step.tolerance:g} % of "
+                          f"{plan.time_step.candidates_s[0]:g} s on the proof's jobs, lift-off events the same)",
+                          highlight=False)
+        rows = _run(plan, store, jobs, backend, scheduler, batch_size, columns)
+    _summary(plan, rows, out, store)
+
+
+def proof_table(proof: dict) -> Table:
+    """The time-step proof of a sweep, one row per candidate: its worst change and where."""
+    table = Table(title=f"time-step proof on {', '.join(proof['labels']) or 'the base scenario'}", box=box.SIMPLE_HEAD)
+    for col in ("time step s", "worst change", "indicator", "agrees", "wall s"):
+        table.add_column(col, justify="left" if col == "indicator" else "right")
+    for i, dt in enumerate(proof["time_steps_s"]):
+        changes = {k: v[i] for k, v in proof["changes"].items() if v[i] == v[i]}
+        key = max(changes, key=changes.get) if changes and i else ""
+        worst = "reference" if i == 0 else (f"{100 * changes[key]:.2f} %" if key else "—")
+        table.add_row(f"{dt:g}", worst, key, "yes" if proof["agrees"][i] else "[red]no[/]",
+                      f"{proof['wall_time_s'][i]:.0f}")
+    return table
+
+
+def _run(plan, store, jobs, backend, scheduler, batch_size, columns):
+    with Progress(*columns, console=console) as bar:
         task = bar.add_task("jobs", total=len(plan.jobs), state="")
 
         def show(p: SweepProgress) -> None:
@@ -61,8 +99,11 @@ def sweep_command(
             bar.update(task, completed=p.done + p.failed,
                        state=f"running {running}, failed {p.failed}, resumed {p.skipped}")
 
-        rows = run_sweep(plan, store, n_jobs=jobs, backend=backend, scheduler=scheduler, batch_size=batch_size,
+        return run_sweep(plan, store, n_jobs=jobs, backend=backend, scheduler=scheduler, batch_size=batch_size,
                          on_progress=show)
+
+
+def _summary(plan, rows, out, store) -> None:
     failed = [r for r in rows if r.status != "done"]
     done = [r for r in rows if r.status == "done"]
     lrr = "; ".join(f"{lim.shown()} {lim.short}" for lim in limits_on("load_reduction_ratio_max_evaluated", LIMITS))

@@ -113,11 +113,47 @@ def _scenario_lines(data: SweepData) -> list[tuple[str, str]]:
                   f"{sc['train']['speed_kmh']:g} km/h, start {sc['train']['start']}"),
         ("irregularity", profile),
         ("contact", f"{sc['contact']['model']}, {sc['contact']['tread']} tread"),
-        ("time", f"{sc['simulation']['duration_s']:g} s at dt = {sc['simulation']['time_step_s']:g} s"),
+        ("time", f"{sc['simulation']['duration_s']:g} s at dt = {sc['simulation']['time_step_s']:g} s, "
+                 + _time_step_text(data)),
         ("earthquake", f"vertical, start {sc['earthquake']['start_s']}, scaled to each amplitude; records: "
                        + ", ".join(data.records())),
         ("damping", f"Rayleigh {sc['damping']['ratio']:g} on {', '.join(sc['damping']['layers'])}"),
     ]
+
+
+def time_step_proof(data: SweepData) -> dict | None:
+    """The proof of a sweep's time step (``--time-step auto``), or None when the step was given."""
+    text = str(data.attrs.get("time_step_proof", "") or "")
+    return json.loads(text) if text else None
+
+
+def _time_step_text(data: SweepData) -> str:
+    proof = time_step_proof(data)
+    if proof is None:
+        return "as the scenario gives it (not proven by `ttbsim converge`)"
+    return (f"proven by `ttbsim converge` on {', '.join(proof['labels'])} (the highest amplitude of each record): "
+            f"the largest of {', '.join(f'{t:g}' for t in proof['time_steps_s'])} s whose indicators all stay "
+            f"within {100 * proof['tolerance']:g} % of the finest, the lift-off events the same (table below)")
+
+
+def _sentence(text: str) -> str:
+    return text[:1].upper() + text[1:]
+
+
+def _time_step_rows(data: SweepData) -> list[list[str]]:
+    """One row per candidate of the proof: time step, worst change, its indicator, agrees, wall time."""
+    proof = time_step_proof(data)
+    if proof is None:
+        return []
+    rows = []
+    for i, dt in enumerate(proof["time_steps_s"]):
+        changes = {k: v[i] for k, v in proof["changes"].items() if v[i] == v[i]}
+        key = max(changes, key=changes.get) if changes and i else ""
+        worst = "reference" if i == 0 else (f"{100 * changes[key]:.2f} %" if key else "—")
+        mark = " (used)" if dt == proof["recommended_s"] else ""
+        rows.append([f"{dt:g} s{mark}", worst, key, "yes" if proof["agrees"][i] else "no",
+                     f"{proof['wall_time_s'][i]:.0f} s"])
+    return rows
 
 
 def _histories(data: SweepData, keys: list[str]) -> tuple[list, float]:
@@ -266,6 +302,11 @@ def _markdown(data, limits, thresholds, figures, failed, missing) -> str:
                      "It did not finish, so the thresholds have no point at 0 g."),
                   "", "| limit | without earthquake | |", "|---|---|---|"]
         lines += ["| " + " | ".join(row) + " |" for row in baseline]
+    proof_rows = _time_step_rows(data)
+    if proof_rows:
+        lines += ["", "## Time step", "", _sentence(_time_step_text(data)) + ".", "",
+                  "| time step | largest change | indicator | agrees | wall time |", "|---|---|---|---|---|"]
+        lines += ["| " + " | ".join(row) + " |" for row in proof_rows]
     lines += ["", "## Conclusions", ""]
     for lim in limits:
         lines.append(f"- {conclusion(lim, [t for t in thresholds if t.limit is lim])}")
@@ -308,6 +349,12 @@ def _html(data, limits, thresholds, figures, failed, missing) -> str:
         parts.append("<h2>Without earthquake (the baseline)</h2><table><tr><th>limit</th><th>without earthquake"
                      "</th><th></th></tr>")
         parts += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>" for row in baseline]
+        parts.append("</table>")
+    proof_rows = _time_step_rows(data)
+    if proof_rows:
+        parts.append(f"<h2>Time step</h2><p>{e(_sentence(_time_step_text(data)))}.</p><table><tr><th>time step"
+                     "</th><th>largest change</th><th>indicator</th><th>agrees</th><th>wall time</th></tr>")
+        parts += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>" for row in proof_rows]
         parts.append("</table>")
     parts.append("<h2>Conclusions</h2><ul>")
     parts += [f"<li>{e(conclusion(lim, [t for t in thresholds if t.limit is lim]))}</li>" for lim in limits]

@@ -12,14 +12,20 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import math
 import tomllib
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+import h5py
+
+from ttbsim.convergence import (DEFAULT_TIME_STEPS_S, DEFAULT_TOLERANCE, at_time_step, check_candidates,
+                                converge)
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.ground_motion import read_record
+from ttbsim.io.atomic import write_text
 from ttbsim.result import Result
 from ttbsim.pipeline import TtbsimWarning, batch_signature, prepare, run_batch
 from ttbsim.scenario.load import load_scenario
@@ -37,12 +43,22 @@ class Job:
 
 
 @dataclass(frozen=True)
+class TimeStepRule:
+    """``time_step_s = "auto"``: the candidates and tolerance of the proof (ttbsim.convergence)."""
+
+    candidates_s: tuple[float, ...]
+    tolerance: float
+
+
+@dataclass(frozen=True)
 class SweepPlan:
     jobs: list[Job]
     missing: list[RecordRef]
     histories: str
     base: Scenario
     source: str
+    time_step: TimeStepRule | None = None   # "auto": resolved by resolve_time_step before the jobs run
+    time_step_proof: dict | None = None      # ... and its proof, once resolved (Convergence.to_json)
 
 
 #: The no-earthquake job of every sweep: its record label and key.
@@ -56,8 +72,13 @@ def job_key(label: str, amplitude_g: float) -> str:
 
 def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | None = None,
                histories: str | None = None, overrides: list[str] | None = None,
-               skip_missing: bool = False) -> SweepPlan:
-    """Read a sweep file (or a scenario plus ``records``/``amplitudes``) into the list of jobs."""
+               skip_missing: bool = False, time_step: str | None = None,
+               candidates_s: tuple[float, ...] | None = None, tolerance: float | None = None) -> SweepPlan:
+    """Read a sweep file (or a scenario plus ``records``/``amplitudes``) into the list of jobs.
+
+    ``time_step`` (or the sweep file's ``time_step_s``): a number sets every job's time step (the
+    output interval kept in seconds), ``"auto"`` leaves it to :func:`resolve_time_step`.
+    """
     if not path.is_file():
         raise TtbsimError(f"sweep file '{path}' does not exist; give a sweep or scenario .toml file")
     try:
@@ -73,6 +94,11 @@ def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | N
         amps = parse_amplitudes(amplitudes) if amplitudes else spec.amplitude_list()
         keep = histories or spec.histories
         sets = [*spec.set, *(overrides or [])]
+        time_step = time_step if time_step is not None else (None if spec.time_step_s is None
+                                                             else str(spec.time_step_s))
+        candidates_s = candidates_s or (tuple(spec.convergence_time_steps_s) if spec.convergence_time_steps_s
+                                        else None)
+        tolerance = tolerance if tolerance is not None else spec.convergence_tolerance
     else:
         if not records or not amplitudes:
             raise TtbsimError(f"'{path}' is a scenario, not a sweep file; give --records and --amplitudes "
@@ -80,6 +106,19 @@ def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | N
         scenario_path, records_dir, entries, folder = path, None, records, Path.cwd()
         amps, keep, sets = parse_amplitudes(amplitudes), histories or "decimated", list(overrides or [])
     base = load_scenario(scenario_path, sets)
+    rule = None
+    if time_step == "auto":
+        rule = TimeStepRule(tuple(candidates_s or DEFAULT_TIME_STEPS_S), DEFAULT_TOLERANCE if tolerance is None
+                            else tolerance)
+        check_candidates(rule.candidates_s, rule.tolerance, "the time-step candidates")
+    elif time_step is not None:
+        try:
+            dt = float(time_step)
+        except ValueError:
+            raise TtbsimError(f"time step '{time_step}' is neither a number of seconds nor 'auto'") from None
+        if not (math.isfinite(dt) and dt > 0):
+            raise TtbsimError(f"time step {time_step} must be a positive number of seconds, or 'auto'")
+        base = at_time_step(base, dt)[0]
     refs = resolve_records(entries, folder, records_dir)
     missing = [r for r in refs if not r.path.is_file()]
     if missing and not skip_missing:
@@ -104,7 +143,57 @@ def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | N
     eq = {**base.earthquake.model_dump(), "record": "none", "amplitude_g": 0.0}
     quiet = base.model_copy(update={"earthquake": type(base.earthquake).model_validate(eq)})
     jobs.insert(0, Job(BASELINE_KEY, RecordRef(BASELINE, Path("none"), ""), 0.0, quiet))
-    return SweepPlan(jobs, missing, keep, base, str(path))
+    return SweepPlan(jobs, missing, keep, base, str(path), rule)
+
+
+def proof_jobs(plan: SweepPlan) -> list[Job]:
+    """The jobs ``time_step_s = "auto"`` proves its time step on: the highest amplitude of each record.
+
+    Why these: the response grows with the amplitude, and the short nonlinear events a coarse step
+    can lose (wheel lift-off) appear first at the highest amplitude; the records differ in frequency
+    content, so each gets its own. They share the base scenario, so they run as one batch at each
+    candidate (ttbsim.convergence.converge).
+    """
+    top: dict[str, Job] = {}
+    for job in plan.jobs:
+        if job.key != BASELINE_KEY and (job.record.label not in top or job.amplitude_g > top[job.record.label].amplitude_g):
+            top[job.record.label] = job
+    return list(top.values())
+
+
+def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
+                      on_status: Callable[[str], None] | None = None) -> SweepPlan:
+    """A plan with ``time_step_s = "auto"`` -> the same plan at the proven time step, its proof attached.
+
+    The proof is kept in the output's jobs folder, so a resumed sweep does not repeat it; it is redone
+    when the base scenario, the proof's jobs, the candidates or the tolerance changed.
+    """
+    if plan.time_step is None:
+        return plan
+    jobs = proof_jobs(plan)
+    rule = plan.time_step
+    key = hashlib.sha256(json.dumps([plan_fingerprint(plan), [j.key for j in jobs], list(rule.candidates_s),
+                                     rule.tolerance]).encode()).hexdigest()[:16]
+    saved = store.jobs_dir / "time-step-proof.json"
+    proof = None
+    if saved.is_file():  # a sweep under way
+        stored = json.loads(saved.read_text())
+        proof = stored["proof"] if stored.get("key") == key else None
+    elif store.output.is_file():  # a sweep assembled (its jobs folder is gone)
+        with h5py.File(store.output, "r") as f:
+            if f.attrs.get("time_step_proof_key", "") == key:
+                proof = json.loads(f.attrs["time_step_proof"])
+    if proof is None:
+        if on_status:
+            on_status(f"proving the time step on {len(jobs)} job(s) at {len(rule.candidates_s)} candidates")
+        conv = converge([j.scenario for j in jobs], rule.candidates_s, rule.tolerance, n_jobs,
+                        labels=[j.key for j in jobs])
+        proof = conv.to_json()
+        write_text(saved, json.dumps({"key": key, "proof": proof}))
+    dt = float(proof["recommended_s"])
+    retimed = [Job(j.key, j.record, j.amplitude_g, at_time_step(j.scenario, dt)[0]) for j in plan.jobs]
+    return SweepPlan(retimed, plan.missing, plan.histories, at_time_step(plan.base, dt)[0], plan.source,
+                     plan.time_step, {**proof, "key": key})
 
 
 def estimated_bytes(plan: SweepPlan) -> int:
@@ -206,6 +295,8 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     import joblib
 
     check_backend(backend)
+    if plan.time_step is not None and plan.time_step_proof is None:
+        raise TtbsimError("the sweep's time step is 'auto' but was not resolved; call resolve_time_step first")
     store.claim(plan_fingerprint(plan))
     done = store.completed()
     todo = [j for j in plan.jobs if j.key not in done]
@@ -250,7 +341,10 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
                 on_progress(progress)
     attrs = {"sweep": plan.source, "scenario": plan.base.model_dump_json(), "histories": plan.histories,
              "missing_records": json.dumps([r.label for r in plan.missing]),
-             "plan_fingerprint": plan_fingerprint(plan)}
+             "plan_fingerprint": plan_fingerprint(plan),
+             "time_step_s": plan.base.simulation.time_step_s,
+             "time_step_proof": json.dumps(plan.time_step_proof) if plan.time_step_proof else "",
+             "time_step_proof_key": (plan.time_step_proof or {}).get("key", "")}
     rows = store.assemble([(j.key, j.record.label, j.amplitude_g) for j in plan.jobs], attrs)
     return rows
 

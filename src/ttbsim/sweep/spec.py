@@ -8,6 +8,9 @@ A sweep file (TOML):
     amplitudes_g = [0.1, 0.2, 0.3]        # or amplitudes = "0.1:1.0:0.1" (start:stop:step, inclusive)
     histories = "decimated"               # full | decimated | none
     set = ["simulation.duration_s=45"]    # --set overrides applied to the base scenario
+    time_step_s = "auto"                  # or seconds; auto: proven first (ttbsim.convergence), with
+    convergence_time_steps_s = [1e-4, 2e-4, 4e-4, 5e-4, 1e-3]   # these candidates (the default)
+    convergence_tolerance = 0.005                                 # and this tolerance (the default)
 
 A record entry is a key of the records manifest (``records/manifest.toml``: resolved to its expected
 file name in ``records_dir``), a file path, or a folder (every ``.AT2`` in it).
@@ -15,6 +18,7 @@ file name in ``records_dir``), a file path, or a folder (every ``.AT2`` in it).
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,6 +63,18 @@ class SweepSpec(BaseModel):
     amplitudes: str | None = None
     histories: Literal["decimated", "full", "none"] = "decimated"
     set: list[str] = Field(default_factory=list)
+    #: every job's time step: a number of seconds, or "auto" (proven by ttbsim converge on the highest
+    #: amplitude of each record, from convergence_time_steps_s within convergence_tolerance)
+    time_step_s: float | Literal["auto"] | None = None
+    convergence_time_steps_s: list[float] | None = None
+    convergence_tolerance: float | None = None
+
+    @field_validator("time_step_s")
+    @classmethod
+    def _positive_step(cls, v: float | str | None) -> float | str | None:
+        if isinstance(v, float) and not (math.isfinite(v) and v > 0):
+            raise ValueError('time_step_s must be a positive number of seconds, or "auto"')
+        return v
 
     @field_validator("amplitudes_g")
     @classmethod
