@@ -5,6 +5,8 @@
     python scripts/bench.py --batch            # figure 2: ten (and eight) amplitudes together vs one run
     python scripts/bench.py --sweep            # figure 3: the paper sweep, and 63 stand-in jobs, 2 workers (~20 min)
     python scripts/bench.py --conventional-45  # figure 4: 45-s run of the 115-span bridge, peak memory
+    python scripts/bench.py --converged 4e-4   # issue 16: figures 1 and 3 at a proven time step, and the
+                                               # paper sweep with --time-step auto (proof + jobs)
     python scripts/bench.py --all              # all of them
 
 Every case: 8-car ICE-3 at 300 km/h, nonlinear Hertz contact, the default irregularity (TB/T 3352-2014),
@@ -35,6 +37,7 @@ from pathlib import Path  # noqa: E402
 import h5py  # noqa: E402
 import numba  # noqa: E402
 
+from ttbsim.io.sweep import read_summary  # noqa: E402
 from ttbsim.pipeline import integrate, prepare, run, run_batch  # noqa: E402
 from ttbsim.scenario.load import load_scenario, scenario_from_dict  # noqa: E402
 from ttbsim.scenario.schema import Scenario  # noqa: E402
@@ -64,14 +67,23 @@ def elcentro(record: Path, extra: list[str]) -> Scenario:
     return load_scenario(ROOT / "configs" / "elcentro-9.toml", [f"earthquake.record={json.dumps(str(record))}", *extra])
 
 
-def elcentro_case(record: Path) -> dict[str, object]:
-    run(elcentro(record, ["simulation.duration_s=6"]))  # warm-up: loads (or compiles) the kernel
-    result = run(elcentro(record, []))
+def elcentro_case(record: Path, dt: float | None = None) -> dict[str, object]:
+    from ttbsim.convergence import at_time_step
+
+    def at(sc: Scenario) -> Scenario:
+        return sc if dt is None else at_time_step(sc, dt)[0]
+
+    run(at(elcentro(record, ["simulation.duration_s=6"])))  # warm-up: loads (or compiles) the kernel
+    result = run(at(elcentro(record, [])))
     assert result.success, result.message
     s = result.solver
-    return {"case": "figure 1: closed-loop-9 El Centro 0.4 g, 45 s, one core", "dofs": result.dofs,
+    if dt is None:
+        return {"case": "figure 1: closed-loop-9 El Centro 0.4 g, 45 s, one core", "dofs": result.dofs,
+                "steps": s["steps"], "wall_s": round(result.wall_time_s, 1),
+                "steps_per_s": round(s["steps_per_s"], 1), "target_s": 60, "paper_s": 950}
+    return {"case": f"issue 16: closed-loop-9 El Centro 0.4 g, 45 s at dt = {dt:g} s, one core", "dofs": result.dofs,
             "steps": s["steps"], "wall_s": round(result.wall_time_s, 1), "steps_per_s": round(s["steps_per_s"], 1),
-            "target_s": 60, "paper_s": 950}
+            "target_s": 10}
 
 
 def batch_case(record: Path, duration_s: float) -> list[dict[str, object]]:
@@ -92,14 +104,14 @@ def batch_case(record: Path, duration_s: float) -> list[dict[str, object]]:
     return rows
 
 
-def _sweep(sweep: Path, jobs: int, out: Path) -> tuple[float, int, int]:
+def _sweep(sweep: Path, jobs: int, out: Path, extra: list[str] = ()) -> tuple[float, int, int]:
     cmd = [sys.executable, "-m", "ttbsim", "sweep", str(sweep), "-j", str(jobs), "--skip-missing",
-           "--histories", "none", "-o", str(out)]
+           "--histories", "none", "-o", str(out), *extra]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
     with h5py.File(out, "r") as f:
-        status = [s.decode() if isinstance(s, bytes) else str(s) for s in f["summary"]["status"]]
+        status = list(read_summary(f)["status"])
     return wall, sum(s == "done" for s in status), len(status)
 
 
@@ -127,6 +139,28 @@ def sweep_case(jobs: int, records: Path) -> list[dict[str, object]]:
         rows.append({"case": f"figure 3: 63 jobs of 45 s (7 records on disk x 9 amplitudes), {jobs} workers",
                      "jobs_run": done, "wall_s": round(wall, 1), "wall_min": round(wall / 60, 2), "target_min": 15,
                      "paper_h": 17})
+    return rows
+
+
+def converged_sweep_case(jobs: int, records: Path, dt: float) -> list[dict[str, object]]:
+    """The 63 stand-in jobs at a given (proven) time step, and the paper sweep with --time-step auto:
+    the proof on the highest amplitude of each record, then its jobs at the recommended step."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = Path(tmp) / "stand-ins.toml"
+        spec.write_text(f"scenario = {json.dumps(str(ROOT / 'configs' / 'elcentro-9.toml'))}\n"
+                        f"records = {json.dumps([str(records / name) for name in STAND_INS])}\n"
+                        'amplitudes = "0.1:0.9:0.1"\n')
+        wall, done, listed = _sweep(spec, jobs, Path(tmp) / "stand-ins.h5", ["--time-step", f"{dt:g}"])
+        rows.append({"case": f"issue 16: 63 jobs of 45 s (7 records on disk x 9 amplitudes) at dt = {dt:g} s, "
+                             f"{jobs} workers", "jobs_run": done, "wall_s": round(wall, 1), "target_s": 90})
+        out = Path(tmp) / "auto.h5"
+        wall, done, listed = _sweep(ROOT / "configs" / "paper-sweep.toml", jobs, out, ["--time-step", "auto"])
+        with h5py.File(out, "r") as f:
+            proof = json.loads(f.attrs["time_step_proof"])
+        rows.append({"case": f"issue 16: configs/paper-sweep.toml --time-step auto, the records on disk, {jobs} workers",
+                     "jobs_run": done, "wall_s": round(wall, 1), "time_step_s": proof["recommended_s"],
+                     "proof_wall_s_per_candidate": [round(w, 1) for w in proof["wall_time_s"]]})
     return rows
 
 
@@ -195,6 +229,9 @@ def main() -> None:
     parser.add_argument("--sweep", action="store_true", help="figure 3: the paper sweep with 2 workers")
     parser.add_argument("--conventional-45", action="store_true", help="figure 4: 45-s run of the 115-span bridge")
     parser.add_argument("--all", action="store_true", help="every figure")
+    parser.add_argument("--converged", type=float, default=None, metavar="DT",
+                        help="issue 16: the El Centro case and the 63-job sweep at DT, the paper sweep with "
+                             "--time-step auto")
     parser.add_argument("--records", type=Path, default=ROOT.parent / "shared" / "records",
                         help="folder of the PEER records (default ../shared/records)")
     args = parser.parse_args()
@@ -221,6 +258,10 @@ def main() -> None:
         print(json.dumps(conventional_45_case(record)), flush=True)
     if args.sweep or args.all:
         for row in sweep_case(2, args.records):
+            print(json.dumps(row), flush=True)
+    if args.converged is not None:
+        print(json.dumps(elcentro_case(record, args.converged)), flush=True)
+        for row in converged_sweep_case(2, args.records, args.converged):
             print(json.dumps(row), flush=True)
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps({"case": "peak memory of this process", "value_mib": round(peak_mib, 1)}), flush=True)

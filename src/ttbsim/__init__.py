@@ -6,8 +6,11 @@ The Python API (what the ``ttbsim`` command itself uses)::
     result = run(load_scenario("configs/elcentro-9.toml"))     # a Result: histories, peaks, status
     again = read_result("elcentro-9.h5")                       # the inverse of the HDF5 writer
 
-``run_batch`` integrates scenarios that differ only in the earthquake as columns of one batch.
-The names are loaded on first use, so ``import ttbsim`` stays light.
+``run_batch`` integrates scenarios that differ only in the earthquake as columns of one batch;
+``run_sweep_file`` is ``ttbsim sweep`` and ``read_sweep`` its summary as a pandas DataFrame;
+``build_report`` is ``ttbsim report``; ``converge`` is ``ttbsim converge``. The names are loaded on
+first use, so ``import ttbsim`` stays light (and ``ttbsim.report`` and ``ttbsim.sweep`` stay the
+packages they are: no function is named after a module).
 """
 
 from importlib import import_module
@@ -29,6 +32,10 @@ _API = {
     "read_result": "ttbsim.io.hdf5",
     "write_result": "ttbsim.io.hdf5",
     "TtbsimError": "ttbsim.errors",
+    "read_sweep": "ttbsim.io.sweep",
+    "run_sweep_file": "ttbsim.sweep.runner",
+    "build_report": "ttbsim.report.build",
+    "converge": "ttbsim.convergence",
 }
 
 __all__ = ["__version__", *_API]

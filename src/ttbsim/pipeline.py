@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ttbsim.channels import Context, channels_for, peaks_for
 from ttbsim.contact.laws import AxleContact
@@ -37,8 +38,13 @@ from ttbsim.model.vehicle import Train, build_train
 from ttbsim.result import Result
 from ttbsim.scenario.schema import Scenario
 
-#: Steps per period of the wheelset-on-contact-spring mode below which we warn.
-MIN_STEPS_PER_CONTACT_PERIOD = 20
+#: Steps per period of the wheelset-on-contact-spring mode below which we warn. What it rests on:
+#: ``ttbsim converge`` of configs/elcentro-9.toml (45 s, 0.4 g and 1.0 g, TB/T 3352 2-200 m; and 1.0 g
+#: on the German low-interference spectrum 1-80 m, where wheels lift off): every indicator stays within
+#: 0.5 % of dt = 1e-4 s up to 5e-4 s (11 steps a period of the 178 Hz mode), not at 1e-3 s (5.6
+#: steps); the README's "Time step" section has the tables. The former 20 (a rule of thumb) warned
+#: at anything above 2.8e-4 s. A scenario's own proof is ``ttbsim converge``.
+MIN_STEPS_PER_CONTACT_PERIOD = 10
 
 
 class TtbsimWarning(UserWarning):
@@ -150,8 +156,10 @@ def prepare(sc: Scenario) -> Prepared:
         f_contact = float(np.max(np.sqrt(k / train.wheelset_mass_kg))) / (2 * math.pi)
         if dt * f_contact * MIN_STEPS_PER_CONTACT_PERIOD > 1.0:
             _warn(messages, f"simulation.time_step_s = {dt:g} s resolves the wheelset-on-contact mode "
-                            f"({f_contact:.0f} Hz) with only {1 / (dt * f_contact):.1f} steps per period; "
-                            f"use at most {1 / (MIN_STEPS_PER_CONTACT_PERIOD * f_contact):.1e} s")
+                            f"({f_contact:.0f} Hz) with only {1 / (dt * f_contact):.1f} steps per period; below "
+                            f"{MIN_STEPS_PER_CONTACT_PERIOD} the indicators of the paper's cases moved by more than "
+                            f"0.5 % (use at most {1 / (MIN_STEPS_PER_CONTACT_PERIOD * f_contact):.1e} s, or prove "
+                            "this scenario's step with `ttbsim converge`)")
     nyquist = 0.5 / (sc.simulation.output_every * dt)
     for key, ev in evaluations(sc).items():
         if ev.cutoffs_hz and max(ev.cutoffs_hz) >= nyquist:
@@ -262,6 +270,20 @@ def run_batch(scenarios: list[Scenario], engine: str = "compiled", progress: Cal
     """
     if not scenarios:
         return []
+    with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
+        return _run_batch(scenarios, engine, progress, on_status)
+
+
+#: Each step of a run is a chain of small dense and banded operations (32 x 32 solves, 80 x 80
+#: products, one banded solve): a threaded BLAS only adds spinning threads, and with two processes on
+#: two cores (a sweep, or a run beside the test suite) it made a run ten times slower (measured: 251
+#: against 2121 steps/s on the 9-span loop). ``run`` and ``run_batch`` hold BLAS to one thread while
+#: they integrate (threadpoolctl, restored afterwards: a notebook keeps its own setting); sweeps
+#: parallelise over jobs instead.
+BLAS_THREADS = 1
+
+
+def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status) -> list[Result]:
     start = time.perf_counter()
     first = scenarios[0]
     signature = batch_signature(first)

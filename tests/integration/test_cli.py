@@ -325,6 +325,20 @@ def test_profile_bad_input_is_one_sentence(tmp_path: Path) -> None:
     assert not list(tmp_path.iterdir())  # nothing written
 
 
+def vertex_max(x: np.ndarray) -> np.ndarray:
+    """Per column, the vertex of the parabola through the largest sample and its two neighbours (the
+    largest sample itself at either end): the evaluated peaks' refinement between samples."""
+    out = []
+    for col in x.T:
+        i = int(np.argmax(col))
+        if 0 < i < len(col) - 1:
+            y0, y1, y2 = col[i - 1], col[i], col[i + 1]
+            out.append(y1 + (y2 - y0) ** 2 / (8 * (2 * y1 - y0 - y2)) if 2 * y1 - y0 - y2 > 0 else y1)
+        else:
+            out.append(col[i])
+    return np.array(out)
+
+
 def test_the_evaluated_lrr_is_the_filtered_force_of_the_file(tmp_path: Path) -> None:
     """peaks/load_reduction_ratio_max_evaluated equals (P0 - filtered P)/P0 computed here from the raw
     force history of the same file (written every step: output_every = 1, so the block means are the
@@ -349,8 +363,11 @@ def test_the_evaluated_lrr_is_the_filtered_force_of_the_file(tmp_path: Path) -> 
                             fs=1.0 / (t[1] - t[0]), output="sos")
         pad = int(round(float(attrs["pad_s"]) / (t[1] - t[0])))
         filtered = signal.sosfiltfilt(sos, force, axis=0, padlen=pad)
-        expected = ((p0 - filtered) / p0)[window].max(axis=0)
+        assert "parabola" in attrs["peak"]
+        expected = vertex_max(((p0 - filtered) / p0)[window])
         np.testing.assert_allclose(ds[()], expected, rtol=0, atol=1e-9)
+        # the refinement is small but not nothing: above the largest sample, never below
+        assert np.all(ds[()] >= ((p0 - filtered) / p0)[window].max(axis=0) - 1e-15)
         raw = f["peaks/load_reduction_ratio_max"][()]
         assert np.all(ds[()] < raw)  # the filter takes the high-frequency unloading off
         assert f["peaks/wheel_rail_force_max"].attrs["rule"].startswith("raw")
@@ -376,7 +393,7 @@ def test_evaluated_peaks_filter_the_block_means_of_output_every_steps(tmp_path: 
         edge = float(ds.attrs["edge_s"])
         window = (centres >= g["peaks"].attrs["window_start_s"] - 1e-12) & (centres <= centres[-1] - edge + 1e-12)
         pad = int(round(float(ds.attrs["pad_s"]) / (10 * dt)))
-        expected = signal.sosfiltfilt(sos, blocks, axis=0, padlen=pad)[window].max(axis=0)
+        expected = vertex_max(signal.sosfiltfilt(sos, blocks, axis=0, padlen=pad)[window])
         np.testing.assert_allclose(ds[()], expected, rtol=1e-12)
         # and the evaluated peak hardly depends on the block length: within 0.5 % of the every-step one
         np.testing.assert_allclose(ds[()], f["peaks/wheel_rail_force_max_evaluated"][()], rtol=5e-3)

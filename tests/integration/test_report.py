@@ -12,6 +12,7 @@ from typer.testing import CliRunner
 
 from tests.integration.conftest import write_at2
 from ttbsim.cli.main import app
+from ttbsim.io.sweep import read_summary
 from ttbsim.indicators.limits import LIMITS
 from ttbsim.report.thresholds import threshold
 
@@ -49,9 +50,8 @@ def test_report_files_thresholds_and_failures(sweep_file: Path, tmp_path: Path) 
     assert "C_0.2g" in md and "failed" in md  # failed jobs are listed as such
     # thresholds.csv equals an independent computation from the sweep's summary
     with h5py.File(sweep_file) as f:
-        s = f["summary"][()]
-    rec = np.array([x.decode() for x in s["record"]])
-    status = np.array([x.decode() for x in s["status"]])
+        s = read_summary(f)
+    rec, status = s["record"], s["status"]
     rows = _csv(out / "thresholds.csv")
     lrr_rows = {r["record"]: r for r in rows if r["indicator"] == "load_reduction_ratio_max_evaluated"}
     assert "baseline" not in lrr_rows  # the baseline is no record: it is every record's point at 0 g

@@ -17,19 +17,15 @@ from typer.testing import CliRunner
 from ttbsim.cli.main import app
 from tests.integration.conftest import BASE, write_at2
 from ttbsim.sweep.runner import plan_sweep, run_sweep
+from ttbsim.io.sweep import read_summary
 from ttbsim.sweep.store import SUMMARY_PEAKS, SweepStore
 
 runner = CliRunner()
 
 def _summary(path: Path) -> dict[str, np.ndarray]:
     with h5py.File(path) as f:
-        s = f["summary"][()]
-
-    def column(name: str) -> np.ndarray:
-        values = s[name]
-        return np.array([v.decode() for v in values]) if values.dtype == object else values
-
-    return {name: column(name) for name in s.dtype.names if name != "wall_time_s"}
+        columns = read_summary(f)
+    return {name: values for name, values in columns.items() if name != "wall_time_s"}
 
 
 def _assert_same_summary(a: dict, b: dict, rtol: float = 0.0) -> None:

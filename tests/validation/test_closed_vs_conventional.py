@@ -10,7 +10,7 @@ the two models differ only at the bridge start: the ring's rail continues into s
 has no ground spring, the conventional rail ends on the abutment spring.
 
 dt = 2e-4 s: the stiffest mode that matters, the wheelset on its contact spring (179 Hz), gets
-28 steps per period (ttbsim warns below 20); a run at 1e-4 s changes span 1's midspan history
+28 steps per period (ttbsim warns below 10); a run at 1e-4 s changes span 1's midspan history
 by 2.4e-7 m (0.02 % of its peak) and the entry force peak by 0.02 %.
 (The far abutment of the conventional model is irrelevant here: 6 and 8 spans give span 1
 histories equal to 1e-13 m.)

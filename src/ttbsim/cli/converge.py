@@ -43,7 +43,7 @@ def _change(change: float, agrees: bool) -> str:
 
 def convergence_table(conv: Convergence) -> Table:
     steps = conv.time_steps_s
-    table = Table(title=f"indicators at each time step and their change from {steps[0]:g} s "
+    table = Table(title=f"indicators at each time step, and below each its change from {steps[0]:g} s "
                         f"(tolerance {100 * conv.tolerance:g} %)", box=box.SIMPLE_HEAD)
     table.add_column("indicator")
     table.add_column("unit")
@@ -51,7 +51,7 @@ def convergence_table(conv: Convergence) -> Table:
         table.add_column(f"{dt:g} s", justify="right")
     for column, changes in conv.changes.items():
         peak, _ = summary_peak_columns()[column]
-        cells = [f"{_value(column, r.values[column])}" + ("" if i == 0 else f" ({_change(changes[i], ok)})")
+        cells = [f"{_value(column, r.values[column])}" + ("" if i == 0 else f"\n{_change(changes[i], ok)}")
                  for i, (r, ok) in enumerate(zip(conv.runs, conv.agrees[column]))]
         table.add_row(row_label(column), peak.display_unit, *cells)
     table.add_section()

@@ -60,6 +60,8 @@ class Evaluation:
                 "padding": "odd extension of pad_s at each end" if self.kind else "none",
                 "pad_s": self.pad_s, "edge_s": self.edge_s,
                 "input": "block means of simulation.output_every steps", "rule": self.text(),
+                "peak": "between block centres: the vertex of the parabola through the extreme block mean and its "
+                        "two neighbours (ttbsim.indicators.peaks.reduce_sampled)",
                 "source": self.source}
 
     def apply(self, values: np.ndarray, sample_rate_hz: float) -> np.ndarray:

@@ -10,7 +10,11 @@ Layout of one run (a sweep writes the same layout in one group per job):
     peaks/<indicator>                 small datasets, attrs units, index, max (or min), rule; an
                                       evaluated peak (``*_evaluated``) also its filter: filter,
                                       filter_type, filter_order, cutoff_hz, phase, input, source
-Every dataset has ``units`` and ``description`` and, where it has one, ``positive``. A failed run's
+Every dataset has ``units`` and ``description`` and, where it has one, ``positive``. The dimensions
+are HDF5 dimension scales, in every group that uses them (hard links to one dataset, no copies):
+``time`` (the root's ``time``), and ``car``, ``wheelset``, ``span`` (1 = the first, front to back),
+so that ``xarray.open_dataset(path, engine="h5netcdf", group="train")`` has named dimensions with
+their coordinates (``Result.to_xarray`` builds the same in memory). A failed run's
 file holds its histories up to the failing step and the peaks of the window part it reached.
 Files are written to a temporary name beside the target and renamed (ttbsim.io.atomic), so a
 killed run never leaves a file that looks complete.
@@ -30,17 +34,52 @@ from ttbsim.io.atomic import atomic_path
 from ttbsim.result import Result
 
 
+INDEX_DESCRIPTION = {"car": "car number, front to back (1 = the leading car)",
+                     "wheelset": "wheelset number over the whole train, front to back (1 = the leading wheelset)",
+                     "span": "span number along the bridge (1 = the first)"}
+
+
+class _Scales:
+    """The dimension scales of one run's group, linked into each subgroup that uses them."""
+
+    def __init__(self, group: h5py.Group, time: h5py.Dataset) -> None:
+        self.group, self.made = group, {"time": time}
+
+    def get(self, where: h5py.Group, dim: str, size: int) -> h5py.Dataset:
+        scale = self.made.get(dim)
+        if scale is None:
+            scale = where.create_dataset(dim, data=np.arange(1, size + 1))
+            scale.make_scale(dim)
+            scale.attrs["units"] = "1"
+            scale.attrs["description"] = INDEX_DESCRIPTION[dim]
+            self.made[dim] = scale
+        if dim not in where:
+            where[dim] = scale  # a hard link: the same dataset, no copy
+        return scale
+
+    def attach(self, ds: h5py.Dataset, dims: list[str]) -> None:
+        where = ds.parent
+        for axis, dim in enumerate(dims):
+            ds.dims[axis].attach_scale(self.get(where, dim, ds.shape[axis]))
+
+
 def write_group(group: h5py.Group, result: Result) -> None:
     """Write ``result`` into an open group (a file root or a sweep job's group)."""
     name, units, description = TIME
-    _dataset(group, name, result.time_s, units, None, description)
+    time = _dataset(group, name, result.time_s, units, None, description)
+    time.make_scale("time")
+    scales = _Scales(group, time)
     for name, values in result.histories.items():
         ch = CHANNEL[name]
-        _dataset(group, name, values, ch.units, ch.positive, ch.description)
+        ds = _dataset(group, name, values, ch.units, ch.positive, ch.description)
+        scales.attach(ds, ["time"] + ([ch.per] if ch.per and ds.ndim == 2 else []))
     peaks = group.create_group("peaks")
     for name, values in result.peaks.items():
         p = PEAK[name]
         ds = peaks.create_dataset(name, data=np.asarray(values))
+        per = CHANNEL[p.channel].per
+        if per and ds.ndim == 1:
+            scales.attach(ds, [per])
         ds.attrs["units"] = peak_units(p)
         ds.attrs["index"] = peak_index(p)
         worst = np.min(values) if p.worst == "min" else np.max(values)
@@ -65,7 +104,7 @@ def write_group(group: h5py.Group, result: Result) -> None:
 
 
 def _dataset(group: h5py.Group, name: str, values: np.ndarray, units: str, positive: str | None,
-             description: str) -> None:
+             description: str) -> h5py.Dataset:
     values = np.asarray(values)
     chunks = (min(len(values), 4096),) + values.shape[1:] if values.size else None
     ds = group.create_dataset(name, data=values, chunks=chunks, compression="gzip" if values.size else None,
@@ -74,6 +113,7 @@ def _dataset(group: h5py.Group, name: str, values: np.ndarray, units: str, posit
     if positive is not None:
         ds.attrs["positive"] = positive
     ds.attrs["description"] = description
+    return ds
 
 
 def write_result(path: str | Path, result: Result) -> Path:
@@ -92,7 +132,7 @@ def read_group(group: h5py.Group) -> Result:
     for ch in CHANNELS:
         if ch.name in group:
             histories[ch.name] = group[ch.name][()]
-    peaks = {name: ds[()] for name, ds in group["peaks"].items()} if "peaks" in group else {}
+    peaks = {name: ds[()] for name, ds in group["peaks"].items() if name in PEAK} if "peaks" in group else {}
     attrs = group.attrs
     status = str(attrs.get("status", "done" if attrs.get("complete", False) else "failed"))
     return Result(Scenario.model_validate_json(attrs["scenario"]), int(attrs["dofs"]), group["time"][()],

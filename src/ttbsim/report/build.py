@@ -28,6 +28,7 @@ from ttbsim.report.figures import histories_figure, peaks_figure, record_colours
 from ttbsim.indicators.evaluation import evaluations
 from ttbsim.indicators.limits import Limit
 from ttbsim.io.atomic import atomic_path, write_text
+from ttbsim.io.sweep import read_summary
 from ttbsim.report.thresholds import Threshold, conclusion, threshold
 from ttbsim.scenario.schema import Scenario
 from ttbsim.sweep.runner import BASELINE
@@ -52,7 +53,8 @@ class SweepData:
         return Scenario.model_validate(self.scenario)
 
 
-def read_sweep(path: Path) -> SweepData:
+def load_sweep(path: Path) -> SweepData:
+    """A sweep file as the report needs it: the summary rows (ttbsim.io.sweep), the scenario, the attributes."""
     if not path.is_file():
         raise TtbsimError(f"sweep file '{path}' does not exist; give the .h5 that `ttbsim sweep` wrote")
     try:
@@ -62,10 +64,9 @@ def read_sweep(path: Path) -> SweepData:
     with f:
         if "summary" not in f or not f.attrs.get("complete", False):
             raise TtbsimError(f"'{path}' has no complete sweep summary; run `ttbsim sweep` to the end first")
-        s = f["summary"][()]
-        names = s.dtype.names
-        rows = [{n: (v.decode() if isinstance(v, bytes) else v.item() if hasattr(v, "item") else v)
-                 for n, v in zip(names, row)} for row in s]
+        columns = read_summary(f)
+        rows = [{n: (v.item() if hasattr(v, "item") else v) for n, v in zip(columns, values)}
+                for values in zip(*columns.values())]
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
     data = SweepData(path, rows, json.loads(attrs["scenario"]), attrs)
     try:
@@ -185,8 +186,16 @@ def default_history_jobs(data: SweepData) -> list[str]:
     return list(dict.fromkeys(k for _, k in picks))
 
 
-def build_report(sweep: Path, out_dir: Path, limits: list[Limit], history_jobs: list[str] | None = None) -> list[Path]:
-    data = read_sweep(sweep)
+def build_report(sweep: str | Path, out_dir: str | Path | None = None, limits: list[Limit] | None = None,
+                 history_jobs: list[str] | None = None) -> list[Path]:
+    """The report of a sweep file into ``out_dir`` (default SWEEP-report): report.md, report.html,
+    thresholds.csv, peaks.csv and the figures; ``limits`` default to ttbsim.indicators.limits.LIMITS."""
+    from ttbsim.indicators.limits import LIMITS
+
+    sweep = Path(sweep)
+    out_dir = Path(out_dir) if out_dir is not None else sweep.with_name(sweep.stem + "-report")
+    limits = list(LIMITS) if limits is None else limits
+    data = load_sweep(sweep)
     missing = sorted({lim.key for lim in limits if data.rows and lim.key not in data.rows[0]})
     if missing:
         raise TtbsimError(f"'{sweep}' has no summary column {', '.join(missing)} (made by ttbsim "

@@ -349,6 +349,20 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     return rows
 
 
+def run_sweep_file(path: str | Path, output: str | Path | None = None, n_jobs: int = 2, backend: str = "loky",
+                   scheduler: str | None = None, batch_size: int = DEFAULT_BATCH_SIZE, **plan_options) -> Path:
+    """Plan, run (resuming what an earlier run finished) and assemble a sweep: the Python form of
+    ``ttbsim sweep``. ``plan_options`` are :func:`plan_sweep`'s (records, amplitudes, histories,
+    overrides, skip_missing, time_step, candidates_s, tolerance). Returns the output file."""
+    path = Path(path)
+    out = Path(output) if output is not None else path.with_suffix(".h5")
+    plan = plan_sweep(path, **plan_options)
+    with SweepStore(out) as store:
+        plan = resolve_time_step(plan, store, n_jobs)
+        run_sweep(plan, store, n_jobs=n_jobs, backend=backend, scheduler=scheduler, batch_size=batch_size)
+    return out
+
+
 BACKENDS = ("loky", "dask")
 
 

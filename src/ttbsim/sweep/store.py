@@ -30,7 +30,8 @@ from ttbsim import __version__
 from ttbsim.channels import summary_peak_columns, summary_units, summary_values
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import atomic_path, write_text
-from ttbsim.io.hdf5 import write_result
+from ttbsim.io.hdf5 import read_group, write_group, write_result
+from ttbsim.io.sweep import write_summary
 from ttbsim.result import Result
 from ttbsim.sweep.spec import DECIMATION
 
@@ -161,11 +162,13 @@ class SweepStore:
                 try:
                     for key, record, amplitude in jobs:
                         source = self._job_file(key)
+                        # read back and written again, not h5py's copy: a copy keeps the dimension
+                        # scales' object references of the source file, which then point nowhere
                         if source.is_file():
                             with h5py.File(source, "r") as src:
-                                src.copy(src["/"], group, name=key)
+                                write_group(group.create_group(key), read_group(src))
                         elif old is not None and key in previous:
-                            old.copy(old["jobs"][key], group, name=key)
+                            write_group(group.create_group(key), read_group(old["jobs"][key]))
                         else:
                             message = self.failure(key)
                             status = "failed" if message is not None else "missing"
@@ -211,15 +214,13 @@ def summary_columns() -> list[str]:
 
 
 def _write_summary(out: h5py.File, rows: list[JobRow]) -> None:
-    text = h5py.string_dtype()
-    dtype = [("job", text), ("record", text), ("amplitude_g", "f8"), ("status", text)]
-    dtype += [(c, "f8") for c in SUMMARY_PEAKS] + [("wall_time_s", "f8"), ("message", text)]
-    data = np.array([(r.key, r.record, r.amplitude_g, r.status, *r.peaks.values(), r.wall_time_s, r.message)
-                     for r in rows], dtype=dtype)
-    ds = out.create_dataset("summary", data=data)
-    ds.attrs["units"] = json.dumps({"amplitude_g": "g", "wall_time_s": "s", **summary_units()})
-    ds.attrs["description"] = ("one row per job; peaks over each job's analysis window; NaN where the job did not "
-                               "finish (a failed job's partial peaks are in its group)")
+    columns: dict[str, list] = {"job": [r.key for r in rows], "record": [r.record for r in rows],
+                                "amplitude_g": [r.amplitude_g for r in rows], "status": [r.status for r in rows]}
+    for column in SUMMARY_PEAKS:
+        columns[column] = [r.peaks[column] for r in rows]
+    columns["wall_time_s"] = [r.wall_time_s for r in rows]
+    columns["message"] = [r.message for r in rows]
+    write_summary(out, columns)
 
 
 def _write_csv(path: Path, rows: list[JobRow]) -> None:

@@ -1,0 +1,97 @@
+"""ttbsim as a library: the public API, files that xarray opens with named dimensions, the README's
+example run as written, BLAS held to one thread inside a run."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SHARED = ROOT.parent / "shared" / "records"
+
+
+def test_the_public_names_are_functions_not_modules() -> None:
+    import ttbsim
+
+    for name in ("run", "run_batch", "read_result", "write_result", "read_sweep", "run_sweep_file",
+                 "build_report", "converge", "load_scenario"):
+        assert callable(getattr(ttbsim, name)), name
+        assert not isinstance(getattr(ttbsim, name), type(ttbsim)), f"ttbsim.{name} is a module"
+
+
+def test_a_run_file_opens_in_xarray_with_named_dimensions_and_its_time(tmp_path: Path) -> None:
+    import xarray as xr
+
+    import ttbsim
+
+    sc = ttbsim.load_scenario(None, ["simulation.duration_s=1.2", 'train.cars=["ICE3-motor","ICE3-trailer"]'])
+    result = ttbsim.run(sc)
+    path = ttbsim.write_result(tmp_path / "r.h5", result)
+    train = xr.open_dataset(path, engine="h5netcdf", group="train")
+    assert train["wheel_rail_force"].dims == ("time", "wheelset")
+    assert train["carbody_acceleration"].dims == ("time", "car")
+    np.testing.assert_array_equal(train["time"].values, result.time_s)
+    np.testing.assert_array_equal(train["wheelset"].values, np.arange(1, 9))
+    np.testing.assert_array_equal(train["wheel_rail_force"].values, result.histories["train/wheel_rail_force"])
+    assert train["wheel_rail_force"].attrs["units"] == "N" and train["wheel_rail_force"].attrs["positive"]
+    bridge = xr.open_dataset(path, engine="h5netcdf", group="bridge")
+    assert bridge["midspan_displacement"].dims == ("time", "span")
+    peaks = xr.open_dataset(path, engine="h5netcdf", group="peaks")
+    assert peaks["wheel_rail_force_max_evaluated"].dims == ("wheelset",)
+    # the in-memory form has the same names and values
+    ds = result.to_xarray()
+    assert ds["train_wheel_rail_force"].dims == ("time", "wheelset")
+    np.testing.assert_array_equal(ds["time"].values, train["time"].values)
+    np.testing.assert_array_equal(ds["peaks_wheel_rail_force_max_evaluated"].values,
+                                  peaks["wheel_rail_force_max_evaluated"].values)
+    # and the scales are links, not copies: one time dataset in the file
+    with h5py.File(path) as f:
+        assert f["time"].id == f["train/time"].id == f["bridge/time"].id
+
+
+def test_blas_is_held_to_one_thread_inside_a_run_and_restored_after() -> None:
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    import ttbsim
+
+    seen: list[int] = []
+
+    def progress(done: int, total: int) -> None:
+        seen.extend(lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas")
+
+    sc = ttbsim.load_scenario(None, ["simulation.duration_s=0.4", 'train.cars=["ICE3-motor"]',
+                                     "simulation.discard_initial_s=0.1", "simulation.settle_after_entry_s=0.1"])
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+        ttbsim.run(sc, progress=progress)
+        after = [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+    assert seen and set(seen) == {1}
+    assert after == before
+
+
+@pytest.mark.skipif(not SHARED.is_dir(), reason="needs ../shared/records (the Kobe record)")
+def test_the_readme_python_example_runs_as_written(tmp_path: Path) -> None:
+    """The README's "Python API" block, run from a folder where configs/ is the repository's (its
+    paths are relative to the repository root); matplotlib draws off screen."""
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Python API", 1)[1]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    (tmp_path / "configs").symlink_to(ROOT / "configs")
+    script = tmp_path / "example.py"
+    script.write_text(code)
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "done" in done.stdout and "baseline" in done.stdout and "kobe1995" in done.stdout
+    import ttbsim
+
+    table = ttbsim.read_sweep(tmp_path / "kobe-8s.h5")
+    assert list(table.index) == ["baseline_0g", "kobe1995_0.2g", "kobe1995_0.4g"]
+    assert (table["status"] == "done").all()
