@@ -45,7 +45,8 @@ from ttbsim.scenario.schema import Scenario  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def per_step_case(name: str, bridge_model: str, n_spans: int, steps: int, engine: str = "compiled") -> dict[str, object]:
+def per_step_case(name: str, bridge_model: str, n_spans: int, steps: int,
+                  engine: str = "compiled") -> dict[str, object]:
     dt = 1e-4
     sc = scenario_from_dict({
         "simulation": {"duration_s": steps * dt, "time_step_s": dt, "discard_initial_s": 0.0,
@@ -158,7 +159,8 @@ def converged_sweep_case(jobs: int, records: Path, dt: float) -> list[dict[str, 
         wall, done, listed = _sweep(ROOT / "configs" / "paper-sweep.toml", jobs, out, ["--time-step", "auto"])
         with h5py.File(out, "r") as f:
             proof = json.loads(f.attrs["time_step_proof"])
-        rows.append({"case": f"issue 16: configs/paper-sweep.toml --time-step auto, the records on disk, {jobs} workers",
+        rows.append({"case": f"issue 16: configs/paper-sweep.toml --time-step auto, the records on disk, "
+                             f"{jobs} workers",
                      "jobs_run": done, "wall_s": round(wall, 1), "time_step_s": proof["recommended_s"],
                      "proof_wall_s_per_candidate": [round(w, 1) for w in proof["wall_time_s"]]})
     return rows

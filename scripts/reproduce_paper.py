@@ -50,15 +50,15 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # the analytic oracles of tests/validation
 
 from ttbsim import __version__  # noqa: E402
-from ttbsim.excitation.manifest import load_manifest  # noqa: E402
 from ttbsim.channels import channels_for  # noqa: E402
+from ttbsim.excitation.manifest import load_manifest  # noqa: E402
+from ttbsim.indicators.evaluation import evaluations  # noqa: E402
+from ttbsim.indicators.limits import LIMITS  # noqa: E402
 from ttbsim.integrate.compiled import CompiledEngine  # noqa: E402
 from ttbsim.model.track_bridge import build_track_bridge  # noqa: E402
 from ttbsim.modes import natural_modes  # noqa: E402
-from ttbsim.indicators.evaluation import evaluations  # noqa: E402
-from ttbsim.indicators.limits import LIMITS  # noqa: E402
-from ttbsim.report.thresholds import threshold  # noqa: E402
 from ttbsim.pipeline import build_system, prepare, run  # noqa: E402
+from ttbsim.report.thresholds import threshold  # noqa: E402
 from ttbsim.scenario.load import load_scenario  # noqa: E402
 from ttbsim.sweep.runner import BASELINE, BASELINE_KEY  # noqa: E402
 

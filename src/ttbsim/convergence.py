@@ -98,7 +98,8 @@ def agreement(time_steps: Sequence[float], values: Mapping[str, Sequence[float]]
             continue
         ch = [relative_change(x, ref) for x in xs]
         prefix, _, column = key.rpartition("/")  # "LABEL/column" for a proof of several scenarios
-        count_key = f"{prefix}/{TIME_COLUMNS[column]}" if prefix and column in TIME_COLUMNS else TIME_COLUMNS.get(column)
+        count_key = (f"{prefix}/{TIME_COLUMNS[column]}" if prefix and column in TIME_COLUMNS
+                     else TIME_COLUMNS.get(column))
         if column in COUNT_COLUMNS:
             ok = [x == ref for x in xs]
         elif count_key in values:

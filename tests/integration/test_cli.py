@@ -12,8 +12,8 @@ import pytest
 import tomli_w
 from typer.testing import CliRunner
 
-from ttbsim.cli.main import app
 from ttbsim.channels import CHANNELS, PEAKS
+from ttbsim.cli.main import app
 from ttbsim.sweep.runner import plan_sweep
 
 runner = CliRunner()

@@ -14,12 +14,12 @@ from typer.testing import CliRunner
 
 import ttbsim.pipeline as run_module
 from tests.integration.conftest import BASE
+from ttbsim.channels import channels_for
 from ttbsim.cli.main import app
 from ttbsim.errors import TtbsimError
 from ttbsim.integrate.compiled import CompiledEngine
 from ttbsim.io.hdf5 import write_result
 from ttbsim.pipeline import ENGINES, build_system, prepare, run, run_batch
-from ttbsim.channels import channels_for
 from ttbsim.scenario.load import scenario_from_dict
 from ttbsim.sweep.runner import plan_sweep, run_sweep
 from ttbsim.sweep.store import SweepStore

@@ -12,8 +12,8 @@ from typer.testing import CliRunner
 
 from tests.integration.conftest import write_at2
 from ttbsim.cli.main import app
-from ttbsim.io.sweep import read_summary
 from ttbsim.indicators.limits import LIMITS
+from ttbsim.io.sweep import read_summary
 from ttbsim.report.thresholds import threshold
 
 runner = CliRunner()

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from ttbsim.cli.main import app
 from tests.integration.conftest import BASE, write_at2
-from ttbsim.sweep.runner import plan_sweep, run_sweep
+from ttbsim.cli.main import app
 from ttbsim.io.sweep import read_summary
+from ttbsim.sweep.runner import plan_sweep, run_sweep
 from ttbsim.sweep.store import SUMMARY_PEAKS, SweepStore
 
 runner = CliRunner()

@@ -64,7 +64,6 @@ def _two_ended_solve(solver: BandedCholesky, b: np.ndarray, first: int, last: in
     """The kernel's substitutions on the two-ended factor, b (n, B) in the solver's ordering."""
     from ttbsim.integrate.compiled import vectorising
     from ttbsim.integrate.kernel import common as kernel
-    from ttbsim.integrate.kernel import newton
     from ttbsim.integrate.kernel.substitution import two_ended_solve
 
     f = solver.two_ended()
@@ -138,7 +137,6 @@ def test_newton_step_lanes_are_bitwise_one_column_and_solve_the_jacobian(n) -> N
     from ttbsim.integrate.compiled import vectorising
     from ttbsim.integrate.kernel import common as kernel
     from ttbsim.integrate.kernel import newton
-    from ttbsim.integrate.kernel.substitution import two_ended_solve
 
     rng = np.random.default_rng(5)
     a = rng.standard_normal((n, n))

@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
+from tests.conftest import reference_engine
+from tests.validation.test_fryba import one_moving_force, single
 from ttbsim.excitation.ground_motion import read_record, scaled_acceleration
 from ttbsim.excitation.irregularity import build_profile
 from ttbsim.integrate.newmark import NewmarkCoefficients
-from tests.conftest import reference_engine
 from ttbsim.model.track_bridge import build_track_bridge
 from ttbsim.scenario.load import scenario_from_dict
-from tests.validation.test_fryba import one_moving_force, single
 
 F_HZ = 0.5
 DT = 1e-3  # s: 2000 steps per period of the input; the bridge responds quasi-statically

@@ -19,9 +19,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from tests.conftest import reference_engine
 from ttbsim.excitation.irregularity import build_profile
 from ttbsim.integrate.newmark import NewmarkCoefficients
-from tests.conftest import reference_engine
 from ttbsim.model.track_bridge import build_track_bridge, rayleigh_coefficients
 from ttbsim.model.vehicle import Train
 from ttbsim.scenario.load import scenario_from_dict

@@ -4,9 +4,10 @@ properties of a profile that both bridge models rely on (MODEL.md §5, PARAMETER
 Every random spectrum is checked on one period of its sample (about 21 km on a 1 cm grid): its
 variance is the sum of a_k^2 / 2 over the period's lines exactly, and that sum is the midpoint rule
 of the band integral with lines 3e-4 rad/m apart, so the 5 % the issue allows is far more than the
-0.8 % the discretisation leaves (half a line at each band edge, where TB/T 3352 is steep). The Welch estimate (Hann, 2^17 points = 1.3 km segments, half
-overlap: about 30 averages) has a standard error of about 0.8 dB a line; averaged over the lines of
-an octave it is a few tenths of a dB, so +-1.5 dB a octave holds unless the sample's spectrum is off.
+0.8 % the discretisation leaves (half a line at each band edge, where TB/T 3352 is steep). The Welch
+estimate (Hann, 2^17 points = 1.3 km segments, half overlap: about 30 averages) has a standard error
+of about 0.8 dB a line; averaged over the lines of an octave it is a few tenths of a dB, so +-1.5 dB
+a octave holds unless the sample's spectrum is off.
 """
 
 from __future__ import annotations

@@ -31,6 +31,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
+from tests.validation.test_fryba import one_moving_force
 from ttbsim.channels import channels_for
 from ttbsim.excitation.irregularity import build_profile
 from ttbsim.integrate.compiled import CompiledEngine
@@ -39,7 +40,6 @@ from ttbsim.integrate.reference import ReferenceEngine
 from ttbsim.integrate.system import CoupledSystem
 from ttbsim.model.track_bridge import Layout, TrackBridge
 from ttbsim.scenario.load import scenario_from_dict
-from tests.validation.test_fryba import one_moving_force
 
 GAMMA, BETA = 0.6, 0.3025
 DT = 1e-3             # s

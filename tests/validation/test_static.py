@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spl
 
-from ttbsim.integrate.newmark import NewmarkCoefficients
 from tests.conftest import reference_engine
+from ttbsim.integrate.newmark import NewmarkCoefficients
 from ttbsim.integrate.reference import ReferenceEngine
 from ttbsim.model.track_bridge import GIRDER, RAIL, SLAB, build_track_bridge, dof
 from ttbsim.pipeline import prepare

@@ -26,7 +26,8 @@ def _mm(value: float | None) -> str:
 def profile_command(
     scenario: Optional[Path] = typer.Argument(None, help="Scenario TOML file (default: the built-in quickstart)."),
     output: Optional[Path] = typer.Option(None, "-o", "--output",
-                                          help="CSV to write: distance_m, irregularity_m (default: SCENARIO-profile.csv)."),
+                                          help="CSV to write: distance_m, irregularity_m "
+                                               "(default: SCENARIO-profile.csv)."),
     plot: Optional[Path] = typer.Option(None, "--plot", help="PNG of the sample and its PSD over the formula."),
     set_: list[str] = typer.Option([], "--set", help="Override a field: PATH=VALUE (TOML value), repeatable."),
 ) -> None:
@@ -48,7 +49,8 @@ def profile_command(
         table.add_column(col, justify="left" if col == "RMS over" else "right")
     band = "" if stats.band_m is None else f"{stats.band_m[0]:g}–{stats.band_m[1]:g} m"
     table.add_row(f"the band {band}".strip(), _mm(stats.rms_m), _mm(stats.rms_spectrum_m))
-    table.add_row(f"EN 13848-1 D1, {D1_BAND_M[0]:g}–{D1_BAND_M[1]:g} m", _mm(stats.d1_rms_m), _mm(stats.d1_rms_spectrum_m))
+    table.add_row(f"EN 13848-1 D1, {D1_BAND_M[0]:g}–{D1_BAND_M[1]:g} m", _mm(stats.d1_rms_m),
+                  _mm(stats.d1_rms_spectrum_m))
     console.print(table)
     if stats.rms_spectrum_m is not None and x[-1] - x[0] < 20 * stats.band_m[1]:
         console.print(f"(the run covers {x[-1] - x[0]:.0f} m, less than 20 of the longest wavelengths: the sample's "

@@ -16,9 +16,10 @@ from ttbsim.cli.common import console, handle_errors
 from ttbsim.errors import TtbsimError
 from ttbsim.indicators.limits import LIMITS, limits_on
 from ttbsim.io.hdf5 import write_result
-from ttbsim.result import Result
 from ttbsim.pipeline import run
+from ttbsim.result import Result
 from ttbsim.scenario.load import load_scenario
+
 
 def peaks_table(result: Result, raw: bool = False) -> Table:
     """The peak indicators with the limits of the registry (ttbsim.indicators.limits) they are checked
@@ -90,7 +91,8 @@ def run_command(
                       highlight=False)
     console.print(f"{sc.bridge.model} bridge, {sc.bridge.n_spans} spans, {len(sc.train.cars)} cars at "
                   f"{sc.train.speed_kmh:g} km/h: {result.dofs} DOFs, {s['steps_done']} steps of {s['time_step_s']:g} s "
-                  f"in {result.wall_time_s - s['compile_s']:.1f} s wall ({s['steps_per_s']:.0f} steps/s)", highlight=False)
+                  f"in {result.wall_time_s - s['compile_s']:.1f} s wall ({s['steps_per_s']:.0f} steps/s)",
+                  highlight=False)
     console.print(peaks_table(result, raw))
     console.print(evaluation_note(result), highlight=False)
     if not result.success:

@@ -13,13 +13,19 @@ from rich.table import Table
 from rich.text import Text
 
 from ttbsim.cli.common import console, handle_errors
+from ttbsim.convergence import parse_time_steps
 from ttbsim.errors import TtbsimError
-from ttbsim.sweep.runner import Progress as SweepProgress
 from ttbsim.indicators.evaluation import evaluations
 from ttbsim.indicators.limits import LIMITS, limits_on
-from ttbsim.convergence import parse_time_steps
-from ttbsim.sweep.runner import (DEFAULT_BATCH_SIZE, check_backend, estimated_bytes, plan_sweep, resolve_time_step,
-                                 run_sweep)
+from ttbsim.sweep.runner import (
+    DEFAULT_BATCH_SIZE,
+    check_backend,
+    estimated_bytes,
+    plan_sweep,
+    resolve_time_step,
+    run_sweep,
+)
+from ttbsim.sweep.runner import Progress as SweepProgress
 from ttbsim.sweep.store import SweepStore
 
 
@@ -58,7 +64,8 @@ def sweep_command(
     n_records = len({j.record.label for j in plan.jobs}) - 1  # the baseline has none
     console.print(f"{len(plan.jobs)} jobs ({n_records} records × {(len(plan.jobs) - 1) // max(n_records, 1)} "
                   "amplitudes, and the baseline without earthquake) "
-                  f"on {plan.base.bridge.model} {plan.base.bridge.n_spans} spans, {plan.base.simulation.duration_s:g} s; "
+                  f"on {plan.base.bridge.model} {plan.base.bridge.n_spans} spans, "
+                  f"{plan.base.simulation.duration_s:g} s; "
                   f"histories {plan.histories}, ≈ {estimated_bytes(plan) / 2**20:.0f} MiB before compression; "
                   f"writing {out}", highlight=False)
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),

@@ -127,7 +127,8 @@ def _profile_from_file(path: Path, x_min_m: float, x_max_m: float) -> Profile:
     try:
         data = np.loadtxt(path, comments="#", ndmin=2)
     except ValueError as exc:
-        raise TtbsimError(f"{where} is not two numeric columns ({exc}); write 'distance_m irregularity_m' per line") from None
+        raise TtbsimError(f"{where} is not two numeric columns ({exc}); write 'distance_m irregularity_m' "
+                          "per line") from None
     if data.shape[1] != 2 or data.shape[0] < 2:
         raise TtbsimError(f"{where} needs at least two rows of two columns (distance m, irregularity m)")
     if not np.all(np.isfinite(data)):

@@ -9,14 +9,15 @@ and harmonics combine as W = (sum W_i^10)^(1/10) (PARAMETERS.md §5; grades: < 2
 A random signal is not a set of harmonics, and applying the line formula to every FFT line makes
 the index depend on the record's length: a line's amplitude falls as 1/sqrt(T) while the number
 of lines grows as T, so (sum a_i^3)^(1/10) falls as T^(-1/20) (the test's stationary signal: 2.38
-over 2-s windows against 2.09 over 40-s ones; issue 15 reported 2.41 against 2.05). ttbsim therefore evaluates the spectrum in fixed frequency bands, as
-ride-index practice does for random vibration (background knowledge, to be checked against GB 5599):
-the one-third-octave bands with centres f_c = 10^(n/10) Hz from 0.5 to 31.6 Hz; each band's mean
-square is the sum of the FFT's one-sided line powers inside it (Parseval: the signal's power in the
-band, whatever the length); its equivalent harmonic, amplitude sqrt(2 mean square) at f_c, gives
-W_band by the line formula; the bands combine as (sum W_band^10)^(1/10). A band's mean square
-estimates a fixed quantity for a stationary signal, so the index no longer drifts with the length,
-and a harmonic at a band centre gets exactly its line value.
+over 2-s windows against 2.09 over 40-s ones; issue 15 reported 2.41 against 2.05). ttbsim therefore
+evaluates the spectrum in fixed frequency bands, as ride-index practice does for random vibration
+(background knowledge, to be checked against GB 5599): the one-third-octave bands with centres f_c =
+10^(n/10) Hz from 0.5 to 31.6 Hz; each band's mean square is the sum of the FFT's one-sided line
+powers inside it (Parseval: the signal's power in the band, whatever the length); its equivalent
+harmonic, amplitude sqrt(2 mean square) at f_c, gives W_band by the line formula; the bands combine
+as (sum W_band^10)^(1/10). A band's mean square estimates a fixed quantity for a stationary signal,
+so the index no longer drifts with the length, and a harmonic at a band centre gets exactly its line
+value.
 """
 
 from __future__ import annotations

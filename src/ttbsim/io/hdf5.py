@@ -33,7 +33,6 @@ from ttbsim.channels import CHANNEL, CHANNELS, PEAK, TIME, peak_index, peak_unit
 from ttbsim.io.atomic import atomic_path
 from ttbsim.result import Result
 
-
 INDEX_DESCRIPTION = {"car": "car number, front to back (1 = the leading car)",
                      "wheelset": "wheelset number over the whole train, front to back (1 = the leading wheelset)",
                      "span": "span number along the bridge (1 = the first)"}
@@ -148,7 +147,8 @@ def read_result(path: str | Path) -> Result:
     try:
         f = h5py.File(path, "r")
     except (OSError, FileNotFoundError):
-        raise TtbsimError(f"'{path}' is not an HDF5 file ttbsim can read; give the .h5 that `ttbsim run` wrote") from None
+        raise TtbsimError(f"'{path}' is not an HDF5 file ttbsim can read; give the .h5 that `ttbsim run` "
+                          "wrote") from None
     with f:
         if "scenario" not in f.attrs or "time" not in f:
             raise TtbsimError(f"'{path}' holds no ttbsim run (no scenario or time); give the .h5 that `ttbsim run` "

@@ -17,18 +17,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
-from pydantic import ValidationError
 import numpy as np
+from pydantic import ValidationError
 
 from ttbsim import __version__
 from ttbsim.channels import CHANNEL
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.spectra import SPECTRA
-from ttbsim.report.figures import histories_figure, peaks_figure, record_colours
 from ttbsim.indicators.evaluation import evaluations
 from ttbsim.indicators.limits import Limit
 from ttbsim.io.atomic import atomic_path, write_text
 from ttbsim.io.sweep import read_summary
+from ttbsim.report.figures import histories_figure, peaks_figure, record_colours
 from ttbsim.report.thresholds import Threshold, conclusion, threshold
 from ttbsim.scenario.schema import Scenario
 from ttbsim.sweep.runner import BASELINE

@@ -10,8 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib as mpl
-from matplotlib.figure import Figure
 import numpy as np
+from matplotlib.figure import Figure
 
 from ttbsim.indicators.limits import Limit
 from ttbsim.io.atomic import atomic_path

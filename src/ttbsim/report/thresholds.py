@@ -6,8 +6,8 @@ linear interpolation between the last amplitude below the limit and the first ab
     a* = a_i + (limit - v_i) / (v_{i+1} - v_i) * (a_{i+1} - a_i).
 If the lowest tested amplitude already exceeds the limit, the threshold is "at or below" it; if no
 tested amplitude does, it is "not reached up to" the highest. The sweep's baseline (no earthquake)
-is every record's point at 0 g: when it already exceeds the limit, the irregularity alone does. Jobs that failed or did not run are
-left out of the interpolation and listed, never read as zeros.
+is every record's point at 0 g: when it already exceeds the limit, the irregularity alone does. Jobs
+that failed or did not run are left out of the interpolation and listed, never read as zeros.
 """
 
 from __future__ import annotations

@@ -21,13 +21,12 @@ from pathlib import Path
 
 import h5py
 
-from ttbsim.convergence import (DEFAULT_TIME_STEPS_S, DEFAULT_TOLERANCE, at_time_step, check_candidates,
-                                converge)
+from ttbsim.convergence import DEFAULT_TIME_STEPS_S, DEFAULT_TOLERANCE, at_time_step, check_candidates, converge
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.ground_motion import read_record
 from ttbsim.io.atomic import write_text
-from ttbsim.result import Result
 from ttbsim.pipeline import TtbsimWarning, batch_signature, prepare, run_batch
+from ttbsim.result import Result
 from ttbsim.scenario.load import load_scenario
 from ttbsim.scenario.schema import Scenario
 from ttbsim.sweep.spec import DECIMATION, RecordRef, load_sweep_spec, parse_amplitudes, resolve_records
@@ -156,7 +155,10 @@ def proof_jobs(plan: SweepPlan) -> list[Job]:
     """
     top: dict[str, Job] = {}
     for job in plan.jobs:
-        if job.key != BASELINE_KEY and (job.record.label not in top or job.amplitude_g > top[job.record.label].amplitude_g):
+        if job.key == BASELINE_KEY:
+            continue
+        best = top.get(job.record.label)
+        if best is None or job.amplitude_g > best.amplitude_g:
             top[job.record.label] = job
     return list(top.values())
 

@@ -24,10 +24,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
-import numpy as np
 
 from ttbsim import __version__
-from ttbsim.channels import summary_peak_columns, summary_units, summary_values
+from ttbsim.channels import summary_peak_columns, summary_values
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import atomic_path, write_text
 from ttbsim.io.hdf5 import read_group, write_group, write_result

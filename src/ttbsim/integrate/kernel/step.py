@@ -31,11 +31,11 @@ from typing import NamedTuple
 import numpy as np
 
 from ttbsim.integrate.banded import TwoEndedFactor
-from ttbsim.integrate.state import State  # noqa: F401 - the kernel's state argument
 from ttbsim.integrate.kernel.common import LANES, batch_width, jit
 from ttbsim.integrate.kernel.newton import contact_forces, newton_scratch
 from ttbsim.integrate.kernel.status import OK, STATE_NOT_FINITE
 from ttbsim.integrate.kernel.substitution import two_ended_solve
+from ttbsim.integrate.state import State  # noqa: F401 - the kernel's state argument
 
 #: Where a recorded column is read (Picks.source): the order of ttbsim.channels.SOURCES.
 U_B, V_B, A_B, U_V, V_V, A_V, FORCE = range(7)
@@ -257,7 +257,8 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, picks, s
                                                     train.wheel_dofs)
     shape, dofs, slots, pos, on, r, local, columns = (geometry.shape, geometry.dofs, geometry.slots, geometry.pos,
                                                       geometry.on, geometry.r, geometry.local, geometry.columns)
-    u_b, v_b, a_b, u_v, v_v, a_v, force = state.u_b, state.v_b, state.a_b, state.u_v, state.v_v, state.a_v, state.force_n
+    u_b, v_b, a_b = state.u_b, state.v_b, state.a_b
+    u_v, v_v, a_v, force = state.u_v, state.v_v, state.a_v, state.force_n
     n, width = u_b.shape  # track–bridge: batch_width(nb) columns, those past nb zero (and kept so)
     n_v = u_v.shape[0]
     n_w, nb = force.shape
