@@ -55,6 +55,7 @@ from ttbsim.excitation.manifest import load_manifest  # noqa: E402
 from ttbsim.indicators.evaluation import evaluations  # noqa: E402
 from ttbsim.indicators.limits import LIMITS  # noqa: E402
 from ttbsim.integrate.compiled import CompiledEngine  # noqa: E402
+from ttbsim.io.sweep import read_summary  # noqa: E402
 from ttbsim.model.track_bridge import build_track_bridge  # noqa: E402
 from ttbsim.modes import natural_modes  # noqa: E402
 from ttbsim.pipeline import build_system, prepare, run  # noqa: E402
@@ -256,7 +257,8 @@ def elcentro(out_dir: Path, record: Path, conventional: subprocess.Popen | None)
     loop = first_indicators(loop_h5)
     conv = first_indicators(out_dir / "elcentro-conventional-115.h5")
     fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    for ax, key, label, scale in ((axes[0], "acc", "car 1 body (m/s²)", 1.0), (axes[1], "force", "ws 1 force (kN)", 1e-3),
+    for ax, key, label, scale in ((axes[0], "acc", "car 1 body (m/s²)", 1.0),
+                                  (axes[1], "force", "ws 1 force (kN)", 1e-3),
                                   (axes[2], "lrr", "ws 1 LRR", 1.0)):
         ax.plot(conv["t"], scale * conv[key], "k", lw=0.6, label="115-span bridge")
         ax.plot(loop["t"], scale * loop[key], "r--", lw=0.6, label="9-span loop")
@@ -322,6 +324,13 @@ def sweep_columns(record: str, done: list[dict], baseline: dict | None = None) -
     return out
 
 
+def summary_rows(f: h5py.File) -> list[dict]:
+    """A sweep file's summary as one dict per job (ttbsim.io.sweep)."""
+    columns = read_summary(f)
+    return [{n: (v.item() if hasattr(v, "item") else str(v)) for n, v in zip(columns, values)}
+            for values in zip(*columns.values())]
+
+
 def sweep_file(out_dir: Path, records: Path) -> Path:
     """configs/paper-sweep.toml with its records looked up in ``records`` (--records)."""
     spec = tomllib.loads((CONFIGS / "paper-sweep.toml").read_text())
@@ -342,11 +351,7 @@ def sweep(out_dir: Path, jobs: int, records: Path) -> dict:
     manifest = {e.key: e for e in load_manifest()}
     rows = []
     with h5py.File(h5, "r") as f:
-        summary = f["summary"][()]
-        names = summary.dtype.names
-        for r in summary:
-            rows.append({n: (r[n].decode() if isinstance(r[n], bytes) else (r[n].item() if hasattr(r[n], "item") else r[n]))
-                         for n in names})
+        rows = summary_rows(f)
         key_of = {r["record"]: key for r in rows for key, e in manifest.items() if key in PAPER_KEYS
                   and (r["record"] == key or Path(r["record"]).stem == Path(e.file_name).stem)}
         kobe_hist = {}
@@ -414,8 +419,7 @@ def sweep_band(out_dir: Path, jobs: int, records: Path) -> dict:
     manifest = {e.key: e for e in load_manifest()}
     out: dict = {"spectrum": "german-low", "band_m": [1.0, 80.0], "per_record": {}}
     with h5py.File(h5, "r") as f:
-        rows = [{n: (r[n].decode() if isinstance(r[n], bytes) else r[n].item()) for n in r.dtype.names}
-                for r in f["summary"][()]]
+        rows = summary_rows(f)
     baseline = next((r for r in rows if r["job"] == BASELINE_KEY and r["status"] == "done"), None)
     out["baseline"] = None if baseline is None else {k: v for k, v in sweep_columns(BASELINE, [baseline]).items()
                                                      if not k.startswith("lrr_threshold")}
@@ -515,7 +519,8 @@ def render(res: dict) -> str:
           "|---|---|---|---|---|",
           f"| DOFs, 9-span closed loop | 2834 | {fp['dofs_closed-loop-9']} | {fp['dofs_closed-loop-9'] - 2834} | "
           "same layout: 3 layers × 2 DOFs × 459 stations + 8 cars × 10 |",
-          f"| DOFs, 115-span bridge | 35270 | {fp['dofs_conventional-115']} | {fp['dofs_conventional-115'] - 35270} | |",
+          f"| DOFs, 115-span bridge | 35270 | {fp['dofs_conventional-115']} | "
+          f"{fp['dofs_conventional-115'] - 35270} | |",
           f"| static axle load, motor car | 156.8 kN | {fp['static_axle_load_motor_n'] / 1e3:.2f} kN | "
           f"{pct(rel(fp['static_axle_load_motor_n'], 156.8e3))} | g = 9.81 (MODEL.md) against the paper's 9.8 |",
           f"| static axle load, trailer | — | {fp['static_axle_load_trailer_n'] / 1e3:.2f} kN | | |", ""]
@@ -523,17 +528,21 @@ def render(res: dict) -> str:
     L += ["## Analytic cases (PARAMETERS.md §6; tests/validation holds each to a stated tolerance)", "",
           "| case | reference | ttbsim | difference |", "|---|---|---|---|"]
     for c in an["fryba"]:
-        L.append(f"| Frýba undamped DAF, α = {c['alpha']:.4f} | {c['daf_series']:.4f} (series; table {c['daf_table']}) | "
+        L.append(f"| Frýba undamped DAF, α = {c['alpha']:.4f} | {c['daf_series']:.4f} "
+                 f"(series; table {c['daf_table']}) | "
                  f"{c['daf']:.4f} | {pct(rel(c['daf'], c['daf_series']))} |")
     for i, (m, e) in enumerate(zip(an["girder_hz"]["model"], an["girder_hz"]["exact"]), start=1):
         L.append(f"| girder f{i}, 32 m, simply supported | {e:.3f} Hz | {m:.3f} Hz | {pct(rel(m, e))} |")
     ring = an["ring_hz"]
-    L.append(f"| 9-span ring, first cluster | 5.535–5.537 Hz | {ring['model_first']:.3f}–{ring['model_ninth']:.3f} Hz | |")
-    L.append(f"| 9-span ring, next cluster | 19.37 Hz | {ring['model_tenth']:.2f} Hz | {pct(rel(ring['model_tenth'], 19.37))} |")
+    L.append(f"| 9-span ring, first cluster | 5.535–5.537 Hz | {ring['model_first']:.3f}–"
+             f"{ring['model_ninth']:.3f} Hz | |")
+    L.append(f"| 9-span ring, next cluster | 19.37 Hz | {ring['model_tenth']:.2f} Hz | "
+             f"{pct(rel(ring['model_tenth'], 19.37))} |")
     wk = an["winkler_m"]
     L.append(f"| rail on fasteners, load over a support | 0.654 mm | {1e3 * wk['support']:.4f} mm | "
              f"{pct(rel(wk['support'], 0.654e-3))} |")
-    L.append(f"| rail on fasteners, load mid-bay | 0.663 mm | {1e3 * wk['mid_bay']:.4f} mm | {pct(rel(wk['mid_bay'], 0.663e-3))} |")
+    L.append(f"| rail on fasteners, load mid-bay | 0.663 mm | {1e3 * wk['mid_bay']:.4f} mm | "
+             f"{pct(rel(wk['mid_bay'], 0.663e-3))} |")
     L.append("")
     sp = res["spans"]
     lp = sp["loops"]
@@ -548,7 +557,8 @@ def render(res: dict) -> str:
         c = lp[n]
         paper_peak = "1.58 mm" if n == "5" else "—"
         paper_err = pct(rel(1.58e-3, 0.91e-3)) if n == "5" else ("< 0.2 %" if n == "9" else "—")
-        L.append(f"| {n} spans | {paper_peak} | {1e3 * c['peak_loop_m']:.3f} mm | 0.91 / {1e3 * c['peak_reference_m']:.3f} mm | "
+        L.append(f"| {n} spans | {paper_peak} | {1e3 * c['peak_loop_m']:.3f} mm | 0.91 / "
+                 f"{1e3 * c['peak_reference_m']:.3f} mm | "
                  f"{paper_err} | {pct(c['peak_error'])} |")
     L += ["", f"Recommended by ttbsim: {sp['recommended_spans']} spans (the paper: 9). The 5-span loop is "
           "shorter than the train and superposes its own vibration on each lap, as the paper says. Our "
@@ -568,15 +578,25 @@ def render(res: dict) -> str:
     L.append("")
     nq = res["no_quake"]
     L += ["## Figure 9: the train without earthquake (§3)", "",
-          f"9-span loop, 15 s, from t = {nq['window_start_s']:.2f} s (every wheelset on the bridge plus 1 s).", "",
-          "| quantity | paper | ttbsim | why |", "|---|---|---|---|",
+          f"9-span loop, 15 s, from t = {nq['window_start_s']:.2f} s (every wheelset on the bridge plus 1 s); "
+          f"irregularity {nq['irregularity']} (the track's default spectrum, TB/T 3352-2014 for CRTS II). "
+          f"*Evaluated*: the force {nq['force_rule']}, as EN 14363 / UIC 518 assess Q (the README's "
+          "Indicators section); *raw*: every time step.", "",
+          "| quantity | paper | ttbsim, raw | ttbsim, evaluated | why |", "|---|---|---|---|---|",
           f"| car 1 body displacement | 1.89 to −4.32 mm | {1e3 * nq['carbody_disp_max_m']:.2f} to "
-          f"{1e3 * nq['carbody_disp_min_m']:.2f} mm (about the static position, down positive) | sign convention "
+          f"{1e3 * nq['carbody_disp_min_m']:.2f} mm (about the static position, down positive) | | sign convention "
           "and reference position of the paper unknown; the range, 6.2 mm, is what compares |",
           f"| ws 1 wheel–rail force | 121.6 to 196.1 kN | {nq['force_ws1_min_n'] / 1e3:.1f} to "
-          f"{nq['force_ws1_max_n'] / 1e3:.1f} kN | the irregularity band: see Sensitivity |",
+          f"{nq['force_ws1_max_n'] / 1e3:.1f} kN | {nq['force_ws1_min_evaluated_n'] / 1e3:.1f} to "
+          f"{nq['force_ws1_max_evaluated_n'] / 1e3:.1f} kN | the irregularity sample and spectrum: see Sensitivity |",
+          f"| LRR max over the train | — | {nq['lrr_max']:.3f} | {nq['lrr_max_evaluated']:.3f} | |",
+          f"| wheel lift-off events (every step) | — | {nq['lift_off_count']} | | |",
           f"| mean force (static axle load) | 156.8 kN | {nq['force_ws1_mean_n'] / 1e3:.1f} kN "
-          f"({nq['static_axle_load_n'] / 1e3:.2f} kN) | g |", ""]
+          f"({nq['static_axle_load_n'] / 1e3:.2f} kN) | | g = 9.81 against 9.8 |", "",
+          f"The paper's first-wheelset force range, 121.6–196.1 kN, is ±{(196.1 - 121.6) / 2:.1f} kN about the "
+          f"static load; ours is {nq['force_ws1_min_n'] / 1e3:.1f}–{nq['force_ws1_max_n'] / 1e3:.1f} kN raw and "
+          f"{nq['force_ws1_min_evaluated_n'] / 1e3:.1f}–{nq['force_ws1_max_evaluated_n'] / 1e3:.1f} kN evaluated "
+          "(one sample of the spectrum; the paper does not give its sample or its spectrum's band).", ""]
     el = res["elcentro"]
     lo, co = el["loop"], el["conventional"]
     ratio = (co["loop_s"] / co["steps"]) / (lo["loop_s"] / lo["steps"])
@@ -592,123 +612,160 @@ def render(res: dict) -> str:
              "the paper's grew faster than its DOF ratio (12.4)." if co["loop_s"] / lo["loop_s"] < 14 else ""), "",
           "## Figures 11–13: El Centro 0.4 g, loop against conventional (§4.1)", "",
           f"Analysis window {lo['window_s'][0]:.2f}–{lo['window_s'][1]:.2f} s (loop) and {co['window_s'][0]:.2f}–"
-          f"{co['window_s'][1]:.2f} s (conventional); the earthquake starts when the last wheelset is on the bridge, "
-          "the first second after it is left out, as in the paper.", "",
+          f"{co['window_s'][1]:.2f} s (conventional); the earthquake starts when the last wheelset is on the "
+          f"bridge, the first second after it is left out, as in the paper; irregularity {el['irregularity']}. "
+          f"Evaluated: car body {lo['carbody_rule']}; force and LRR {lo['force_rule']}.", "",
           "| indicator | paper | loop | conventional | loop vs conventional |", "|---|---|---|---|---|"]
-    for label, key, paper, unit, scale in (("car 1 body acceleration, max", "carbody_acc_max", "1.82", "m/s²", 1.0),
-                                           ("car 1 body acceleration, min", "carbody_acc_min", "−1.74", "m/s²", 1.0),
-                                           ("ws 1 force, max", "force_max_n", "202", "kN", 1e-3),
-                                           ("ws 1 force, min", "force_min_n", "114", "kN", 1e-3),
-                                           ("ws 1 LRR, max", "lrr_max", "0.277", "", 1.0),
-                                           ("ws 1 LRR, min", "lrr_min", "−0.289", "", 1.0)):
+    rows = (("car 1 body acceleration, max (raw)", "carbody_acc_max", "1.82", "m/s²", 1.0),
+            ("car 1 body acceleration, min (raw)", "carbody_acc_min", "−1.74", "m/s²", 1.0),
+            ("car 1 body acceleration, max abs (evaluated)", "carbody_acc_max_abs_evaluated", "—", "m/s²", 1.0),
+            ("ws 1 force, max (raw)", "force_max_n", "202", "kN", 1e-3),
+            ("ws 1 force, max (evaluated)", "force_max_evaluated_n", "—", "kN", 1e-3),
+            ("ws 1 force, min (raw)", "force_min_n", "114", "kN", 1e-3),
+            ("ws 1 force, min (evaluated)", "force_min_evaluated_n", "—", "kN", 1e-3),
+            ("ws 1 LRR, max (raw)", "lrr_max", "0.277", "", 1.0),
+            ("ws 1 LRR, max (evaluated)", "lrr_max_evaluated", "—", "", 1.0),
+            ("ws 1 LRR, min (raw)", "lrr_min", "−0.289", "", 1.0))
+    for label, key, paper, unit, scale in rows:
         L.append(f"| {label} | {paper} {unit} | {scale * lo[key]:.3f} {unit} | {scale * co[key]:.3f} {unit} | "
                  f"{pct(rel(lo[key], co[key]))} |")
-    worst = max(abs(rel(lo[k], co[k])) for k in ("carbody_acc_max", "carbody_acc_min", "force_max_n", "lrr_min")
-                if co[k] != 0)
-    L += ["", f"The loop and the 115-span bridge agree to {100 * worst:.2f} % or better on every indicator with a "
-          "non-zero peak (the paper: 0.1 %): the closed loop does what it is for. Against the paper, the car-body "
+    keys = [k for _, k, *_ in rows]
+    worst = max(abs(rel(lo[k], co[k])) for k in keys if co[k] != 0)
+    L += ["", f"The loop and the 115-span bridge agree to {100 * worst:.2f} % or better on every indicator, raw and "
+          "evaluated (the paper: 0.1 %): the closed loop does what it is for. Against the paper, the car-body "
           f"acceleration is {pct(rel(lo['carbody_acc_max'], 1.82))} (max) and "
           f"{pct(rel(abs(lo['carbody_acc_min']), 1.74))} (min, in magnitude): the record is scaled to the same PGA, "
-          "so the "
-          "difference is in the train's vertical response (PARAMETERS.md §1's ICE-3 suspension, the paper's "
-          "Table 1 is not printed) and in the record itself (PEER RSN 6, El Centro Array #9, UP; the paper does "
-          "not name its station or component). The force and LRR ranges are much wider than the paper's for "
-          "the reason of Figure 9 — the wheels unload completely under the default irregularity band, with or "
-          "without an earthquake.", ""]
+          "so the difference is in the train's vertical response (PARAMETERS.md §1's ICE-3 suspension, the "
+          "paper's Table 1 is not printed; Sensitivity) and in the record itself (PEER RSN 6, El Centro Array #9, "
+          f"UP; the paper does not name its station or component). The raw force range, "
+          f"{lo['force_min_n'] / 1e3:.0f}–{lo['force_max_n'] / 1e3:.0f} kN against the paper's 114–202 kN, and the "
+          f"raw LRR, {lo['lrr_max']:.3f} against 0.277, are those of our irregularity sample; evaluated at 20 Hz "
+          f"the first wheelset's LRR is {lo['lrr_max_evaluated']:.3f}.", ""]
     sw = res["sweep"]
     pr = sw["per_record"]
     L += ["## Figure 14: Kobe at 0.1, 0.2, 0.4 g (§4.2)", ""]
     if "kobe1995" in pr and pr["kobe1995"]["amplitude_g"]:
         k = pr["kobe1995"]
-        L += ["| amplitude | car 1 body max: paper | ttbsim | difference | ws 1 force: paper | ttbsim | ws 1 LRR max: paper | ttbsim |",
-              "|---|---|---|---|---|---|---|---|"]
         paper = sw["paper"]
+        L += ["| amplitude | car 1 body max: paper | ttbsim raw | evaluated | ws 1 force: paper | ttbsim raw | "
+              "evaluated | ws 1 LRR max: paper | ttbsim raw | evaluated |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+        amps = [round(x, 2) for x in k["amplitude_g"]]
         for a in (0.1, 0.2, 0.4):
-            if a not in [round(x, 2) for x in k["amplitude_g"]]:
+            if a not in amps:
                 continue
-            i = [round(x, 2) for x in k["amplitude_g"]].index(a)
-            pa = paper["kobe_carbody_m_s2"][str(a)]
-            pf = paper["kobe_force_ws1_n"][str(a)]
+            i = amps.index(a)
+            pa, pf = paper["kobe_carbody_m_s2"][str(a)], paper["kobe_force_ws1_n"][str(a)]
             plrr = paper["kobe_lrr_max"].get(str(a))
-            L.append(f"| {a:g} g | {pa} m/s² | {k['carbody_car1_m_s2'][i]:.2f} m/s² | {pct(rel(k['carbody_car1_m_s2'][i], pa))} | "
-                     f"{pf[0] / 1e3:.0f}–{pf[1] / 1e3:.0f} kN | {k['force_ws1_min_n'][i] / 1e3:.0f}–{k['force_ws1_max_n'][i] / 1e3:.0f} kN | "
-                     f"{plrr if plrr is not None else '—'} | {k['lrr_ws1_max'][i]:.2f} |")
-        diffs = [rel(k["carbody_car1_m_s2"][i], paper["kobe_carbody_m_s2"][str(a)])
-                 for i, a in enumerate(round(x, 2) for x in k["amplitude_g"]) if a in (0.1, 0.2, 0.4)]
+            L.append(f"| {a:g} g | {pa} m/s² | {k['carbody_car1_raw'][i]:.2f} m/s² "
+                     f"({pct(rel(k['carbody_car1_raw'][i], pa))}) | {k['carbody_car1'][i]:.2f} m/s² | "
+                     f"{pf[0] / 1e3:.0f}–{pf[1] / 1e3:.0f} kN | "
+                     f"{k['force_ws1_min_raw'][i] / 1e3:.0f}–{k['force_ws1_max_raw'][i] / 1e3:.0f} kN | "
+                     f"{k['force_ws1_min'][i] / 1e3:.0f}–{k['force_ws1_max'][i] / 1e3:.0f} kN | "
+                     f"{plrr if plrr is not None else '—'} | {k['lrr_ws1_max_raw'][i]:.2f} | "
+                     f"{k['lrr_ws1_max'][i]:.2f} |")
+        diffs = [rel(k["carbody_car1_raw"][amps.index(a)], paper["kobe_carbody_m_s2"][str(a)])
+                 for a in (0.1, 0.2, 0.4) if a in amps]
         L += ["", f"Car-body accelerations are linear in the amplitude, as in the paper, and {pct(min(diffs))} to "
-              f"{pct(max(diffs))} from its values: the "
-              "paper's car-body suspension and the Kobe record's station are not given; ttbsim uses the "
-              "ICE-3 set of PARAMETERS.md §1 and the record of records/manifest.toml. "
-              + (f"The LRR of the first wheelset is {min(k['lrr_ws1_max']):.2f} or more at every amplitude — a "
-                 "wheel unloads (nearly) completely — because of the irregularity band, not the earthquake "
-                 "(Sensitivity)." if min(k["lrr_ws1_max"]) > 0.9 else ""), ""]
+              f"{pct(max(diffs))} from its values (raw, which is what the paper plots): the paper's car-body "
+              "suspension and the Kobe record's station are not given; ttbsim uses the ICE-3 set of PARAMETERS.md "
+              "§1 and the record of records/manifest.toml (Sensitivity: the suspension's share). The evaluated "
+              "car-body peak (band-pass 0.4–10 Hz) is close to the raw one: the car body's response is below "
+              "10 Hz.", ""]
+    base = sw.get("baseline")
     L += ["## Figure 16 and the §4.3 thresholds", "",
-          f"`ttbsim sweep configs/paper-sweep.toml -j 2 --skip-missing` ({sw['jobs_done']} jobs done, "
-          f"{sw['wall_s'] / 60:.1f} min with 2 workers), then `ttbsim report`.", "",
-          "| record | car body max at 1.0 g: paper | ttbsim | max force at 1.0 g | LRR max at 1.0 g (train / ws 1) "
-          "| LRR 0.6 threshold: paper | ttbsim, train | ttbsim, ws 1 |",
-          "|---|---|---|---|---|---|---|---|"]
+          f"`ttbsim sweep configs/paper-sweep.toml -j 2 --skip-missing` ({sw['jobs_done']} jobs done, the "
+          f"no-earthquake baseline among them, {sw['wall_s'] / 60:.1f} min with 2 workers), then `ttbsim report`. "
+          "The thresholds take the baseline as every record's point at 0 g, as the report does. *Evaluated*: "
+          "force and LRR low-passed at 20 Hz, car body band-passed 0.4–10 Hz; *raw*: every step.", "",
+          "| record | car body max at 1.0 g: paper | ttbsim raw | evaluated | LRR max at 1.0 g, train: raw | "
+          "evaluated | LRR 0.6 threshold: paper | ttbsim evaluated, train | raw, train | evaluated, ws 1 |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
+    if base is not None:
+        L.append(f"| no earthquake (baseline) | | {base['carbody_max_raw'][0]:.2f} m/s² | {base['carbody_max'][0]:.2f} "
+                 f"m/s² | {base['lrr_max_raw'][0]:.3f} | {base['lrr_max'][0]:.3f} | | | | |")
     for key, name in PAPER_KEYS.items():
         paper_acc = sw["paper"]["carbody_1g_m_s2"].get(key, "—")
         if key in sw["not_reproduced"]:
-            L.append(f"| {name} | {paper_acc} | not reproduced | | | {PAPER_LRR_THRESHOLD_G[key]} g | not reproduced | |")
+            L.append(f"| {name} | {paper_acc} | not reproduced | | | | {PAPER_LRR_THRESHOLD_G[key]} g | "
+                     "not reproduced | | |")
             continue
         r = pr[key]
         i = len(r["amplitude_g"]) - 1
-        L.append(f"| {name} | {paper_acc} | {r['carbody_max_m_s2'][i]:.1f} m/s² | {r['force_max_n'][i] / 1e3:.0f} kN | "
-                 f"{r['lrr_max'][i]:.2f} / {r['lrr_ws1_max'][i]:.2f} | {PAPER_LRR_THRESHOLD_G[key]} g | "
-                 f"{r['lrr_threshold_train']} | {r['lrr_threshold_ws1']} |")
+        L.append(f"| {name} | {paper_acc} | {r['carbody_max_raw'][i]:.1f} m/s² | {r['carbody_max'][i]:.1f} m/s² | "
+                 f"{r['lrr_max_raw'][i]:.2f} | {r['lrr_max'][i]:.2f} | {PAPER_LRR_THRESHOLD_G[key]} g | "
+                 f"{r['lrr_threshold_train']} | {r['lrr_threshold_train_raw']} | {r['lrr_threshold_ws1']} |")
     nr = pr.get("northr1994")
     if nr and nr["amplitude_g"]:
         L += ["", f"At 1.0 g the paper's largest car-body acceleration is Northridge's, 14.0 m/s²; ours is "
-              f"{nr['carbody_max_m_s2'][-1]:.1f} m/s² ({pct(rel(nr['carbody_max_m_s2'][-1], 14.0))}) with the record "
-              "of records/manifest.toml (PEER RSN 953, Beverly Hills–Mulholland, UP): the paper does not name its "
-              "Northridge station, and vertical records of one event differ by station far more than that."]
-    L += ["", "Not reproduced: " + "; ".join(sw["not_reproduced_how"].values()) + ".", "",
-          "With the default irregularity band (1–80 m) the wheels lift off momentarily even without an earthquake "
-          f"(Figure 9: the first wheelset's force goes down to {nq['force_ws1_min_n'] / 1e3:.1f} kN), so the train's "
-          "LRR is near 1.0 at every amplitude and the LRR thresholds read \"≤ 0.1 g\" where they are crossed at "
-          "the lowest amplitude; the paper's thresholds (0.6–1.0 g) are what a band without the shortest "
-          "wavelengths gives (Sensitivity: 3–80 m). The band is a scenario field "
-          "(`irregularity.min_wavelength_m`). The car-body peaks are linear in the amplitude as in the paper.", ""]
+              f"{nr['carbody_max_raw'][-1]:.1f} m/s² raw ({pct(rel(nr['carbody_max_raw'][-1], 14.0))}) with the "
+              "record of records/manifest.toml (PEER RSN 953, Beverly Hills–Mulholland, UP): the paper does not name "
+              "its Northridge station, and vertical records of one event differ by station far more than that."]
+    L += ["", "Not reproduced: " + "; ".join(sw["not_reproduced_how"].values()) + ".", ""]
+    reached = {key: pr[key] for key in PAPER_KEYS if key in pr and pr[key]["amplitude_g"]}
+    if base is not None and reached:
+        L += [f"Without earthquake the train's LRR is {base['lrr_max'][0]:.3f} evaluated and "
+              f"{base['lrr_max_raw'][0]:.3f} raw: the irregularity alone is far from the 0.6 limit, so the "
+              "thresholds above are the earthquake's. Raw thresholds are lower than evaluated ones by the "
+              "wheelsets' high-frequency unloading, which the 20 Hz evaluation leaves out, as the standards do. "
+              "The paper's thresholds are raw peaks of an unstated irregularity sample: ours come out "
+              + ", ".join(f"{PAPER_KEYS[k]} {v['lrr_threshold_train']} (paper {PAPER_LRR_THRESHOLD_G[k]} g)"
+                          for k, v in reached.items()) + " evaluated.", ""]
     band = res.get("sweep_band")
     if band and band["per_record"]:
-        L += [f"The same sweep with the irregularity band cut to {band['min_wavelength_m']:g}–80 m "
-              "(amplitudes 0.2–1.0 g in steps of 0.2, `--set irregularity.min_wavelength_m=3`):", "",
-              "| record | LRR max (train) at 0.2 / 1.0 g | LRR 0.6 threshold: paper | ttbsim, train | ttbsim, ws 1 |",
-              "|---|---|---|---|---|"]
+        bb = band.get("baseline")
+        L += [f"The same sweep on the former default, the German low-interference spectrum {band['band_m'][0]:g}–"
+              f"{band['band_m'][1]:g} m (amplitudes 0.2–1.0 g in steps of 0.2, "
+              "`--set irregularity.spectrum=\"german-low\"`): its 1-m wavelengths unload the wheels without any "
+              "earthquake"
+              + (f" (baseline LRR {bb['lrr_max_raw'][0]:.2f} raw, {bb['lrr_max'][0]:.2f} evaluated)" if bb else "")
+              + ".", "",
+              "| record | LRR max (train) at 0.2 / 1.0 g: raw | evaluated | LRR 0.6 threshold: paper | ttbsim "
+              "evaluated, train | raw, train |", "|---|---|---|---|---|---|"]
         for key, name in PAPER_KEYS.items():
             b = band["per_record"].get(key)
             if b is None:
                 continue
-            L.append(f"| {name} | {b['lrr_max'][0]:.2f} / {b['lrr_max'][-1]:.2f} | {PAPER_LRR_THRESHOLD_G[key]} g | "
-                     f"{b['lrr_threshold_train']} | {b['lrr_threshold_ws1']} |")
+            L.append(f"| {name} | {b['lrr_max_raw'][0]:.2f} / {b['lrr_max_raw'][-1]:.2f} | {b['lrr_max'][0]:.2f} / "
+                     f"{b['lrr_max'][-1]:.2f} | {PAPER_LRR_THRESHOLD_G[key]} g | {b['lrr_threshold_train']} | "
+                     f"{b['lrr_threshold_train_raw']} |")
         L.append("")
     se = res["sensitivity"]
-    base = se["rows"][0]
-    L += ["## Sensitivity: what moves our numbers", "", se["case"] + ". Each row changes one thing from the baseline.", "",
-          "| variant | car 1 body max, 0.4 g | ws 1 force min–max, 0.4 g | LRR max (train), 0.4 g | ws 1 force min–max, no quake | LRR max (train), no quake | midspan max, no quake |",
-          "|---|---|---|---|---|---|---|"]
+    base_row = se["rows"][0]
+    L += ["## Sensitivity: what moves our numbers", "",
+          se["case"] + f"; irregularity {se['irregularity']} unless the row says otherwise. Each row changes one "
+          "thing from the baseline; the suspension rows scale the motor and trailer cars alike. Force and LRR "
+          "evaluated (20 Hz), with the raw LRR beside; lift-offs over every step.", "",
+          "| variant | car 1 body max, 0.4 g | ws 1 force min–max, 0.4 g | LRR max (train), 0.4 g: evaluated / raw | "
+          "ws 1 force min–max, no quake | LRR max, no quake: evaluated / raw | lift-offs, no quake | "
+          "Sperling, no quake |",
+          "|---|---|---|---|---|---|---|---|"]
     for r in se["rows"]:
         q, n = r["quake"], r["no_quake"]
-        d = "" if r is base else f" ({pct(rel(q['carbody_car1_m_s2'], base['quake']['carbody_car1_m_s2']))})"
-        L.append(f"| {r['label']} | {q['carbody_car1_m_s2']:.2f} m/s²{d} | {q['force_ws1_min_n'] / 1e3:.0f}–{q['force_ws1_max_n'] / 1e3:.0f} kN | "
-                 f"{q['lrr_max']:.2f} | {n['force_ws1_min_n'] / 1e3:.0f}–{n['force_ws1_max_n'] / 1e3:.0f} kN | {n['lrr_max']:.2f} | "
-                 f"{1e3 * n['midspan_max_m']:.3f} mm |")
+        d = "" if r is base_row else f" ({pct(rel(q['carbody_car1_m_s2'], base_row['quake']['carbody_car1_m_s2']))})"
+        L.append(f"| {r['label']} | {q['carbody_car1_m_s2']:.2f} m/s²{d} | "
+                 f"{q['force_ws1_min_n'] / 1e3:.0f}–{q['force_ws1_max_n'] / 1e3:.0f} kN | "
+                 f"{q['lrr_max']:.2f} / {q['lrr_max_raw']:.2f} | "
+                 f"{n['force_ws1_min_n'] / 1e3:.0f}–{n['force_ws1_max_n'] / 1e3:.0f} kN | "
+                 f"{n['lrr_max']:.2f} / {n['lrr_max_raw']:.2f} | {n['lift_off_count']} | {n['sperling_max']:.2f} |")
+    suspension = [r for r in se["rows"] if r["label"].startswith(("secondary", "primary"))]
     irr = [r for r in se["rows"] if "irregularity" in r["label"]]
-    other = [r for r in se["rows"][1:] if r not in irr]
+    other = [r for r in se["rows"][1:] if r not in irr and r not in suspension]
 
     def spread(rows, key, tag="quake"):
-        return max(abs(rel(r[tag][key], base[tag][key])) for r in rows)
+        return max(abs(rel(r[tag][key], base_row[tag][key])) for r in rows) if rows else float("nan")
 
-    L += ["", f"Reading it: the car-body acceleration under the earthquake moves by at most "
-          f"{100 * spread(other, 'carbody_car1_m_s2'):.1f} % for the contact, track and damping variants and by up "
-          f"to {100 * spread(irr, 'carbody_car1_m_s2'):.1f} % for the irregularity (sample, band, none): the "
-          "irregularity carries part of it. The wheel–rail force range and the LRR — and with them the derailment "
-          "thresholds — are decided by the irregularity band and by the fastener stiffness (the wheel–rail "
-          "resonance), far more than by the earthquake: without the shortest wavelengths, or with softer "
-          "fasteners, the first wheelset stays loaded; the contact constant, the mortar and the damping move them "
-          "little.", "",
+    L += ["", "Reading it: under the earthquake the car-body acceleration moves by up to "
+          f"{100 * spread(suspension, 'carbody_car1_m_s2'):.0f} % with the suspension (secondary damping and "
+          f"stiffness, primary stiffness, ×0.5 and ×2), by at most {100 * spread(other, 'carbody_car1_m_s2'):.1f} % "
+          "with the contact, track and bridge damping, and by up to "
+          f"{100 * spread(irr, 'carbody_car1_m_s2'):.1f} % with the irregularity (sample, spectrum, none). The "
+          "car-body accelerations below the paper's are therefore most likely the suspension of the paper's "
+          "unprinted Table 1: a plausible change of the ICE-3 set moves them by as much as the gap. The "
+          "wheel–rail force range and the LRR — and with them the derailment thresholds — are decided by the "
+          "irregularity's spectrum and band (the German 1–80 m spectrum unloads the wheels even without an "
+          "earthquake, the China 2–200 m spectrum of the CRTS II track does not) and by the fastener stiffness "
+          "(the wheel–rail resonance), far more than by the earthquake.", "",
           "## Figures", "", "Written by the script to `figures/` next to this file:", ""]
     for png in res["figures"]:
         L.append(f"- [{png}](figures/{png})")

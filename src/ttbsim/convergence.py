@@ -166,9 +166,11 @@ class Convergence:
         return [all(ok[i] for ok in self.agrees.values()) for i in range(len(self.runs))]
 
     def worst(self, i: int) -> tuple[str, float]:
-        """The indicator that moved most at candidate i, and its change (a failed lift-off check first)."""
+        """The indicator that moved most at candidate i, and its change: among those that disagree if any
+        do, else among those held to the tolerance (the lift-off columns have rules of their own)."""
         failing = [k for k, ok in self.agrees.items() if not ok[i]]
-        pool = {k: self.changes[k][i] for k in (failing or self.changes) if not math.isnan(self.changes[k][i])}
+        judged = [k for k in self.changes if k.rpartition("/")[2] not in (*COUNT_COLUMNS, *TIME_COLUMNS)]
+        pool = {k: self.changes[k][i] for k in (failing or judged) if not math.isnan(self.changes[k][i])}
         if not pool:
             return (failing[0] if failing else ""), math.nan
         key = max(pool, key=pool.get)

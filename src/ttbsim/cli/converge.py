@@ -109,6 +109,16 @@ def converge_command(
         console.print(f"recommended: [bold]simulation.time_step_s = {best:g}[/] — every indicator within "
                       f"{100 * tolerance:g} % of {steps[0]:g} s (the most moved: {row_label(key)}, "
                       f"{100 * change:.2f} %), and the wheel lift-off events the same", highlight=False)
+    events = {k: v for k, v in conv.runs[0].values.items() if k.rpartition("/")[2] == "wheel_lift_off_count"}
+    lifted = {k: v for k, v in events.items() if v > 0}
+    if lifted:
+        times = [r.values.get(k.replace("_count", "_time_s"), math.nan) for r in conv.runs for k in lifted]
+        console.print(f"wheel lift-off at {steps[0]:g} s: {', '.join(f'{v:.0f} events' for v in lifted.values())} "
+                      f"(the worst wheelset); time off the rail {1e3 * min(times):.1f}–{1e3 * max(times):.1f} ms "
+                      "over the candidates, held to the tolerance or to one step at each end of an event",
+                      highlight=False)
+    elif events:
+        console.print(f"no wheel lifts off at {steps[0]:g} s", highlight=False)
     console.print(f"wrote {out}", highlight=False)
     if best is None:
         raise TtbsimError("no indicator was computed at the finest time step")
