@@ -52,9 +52,25 @@ def test_conclusion_names_the_first_record_and_the_ones_that_never_reach() -> No
     ts = [threshold("Kobe", [0.2, 0.4, 0.6], [0.3, 0.5, 0.7], LRR),
           threshold("Trinidad", [0.2, 0.4, 0.6], [0.1, 0.2, 0.3], LRR)]
     text = conclusion(LRR, ts)
-    assert "1 of 2 records" in text and "Kobe" in text and "Trinidad (up to 0.6 g)" in text
+    assert "1 of 2 records" in text and "Kobe" in text and "Trinidad (tested 0.2–0.6 g)" in text
     custom = Limit("load_reduction_ratio_max", 0.9, "ratio", "test", "test")
-    assert "stays within 0.9 for every record" in conclusion(custom, [threshold("Kobe", [0.2], [0.3], custom)])
+    text = conclusion(custom, [threshold("Kobe", [0.2], [0.3], custom)])
+    assert "stays within 0.9 for Kobe (tested 0.2–0.2 g)" in text
+
+
+def test_a_conclusion_rests_only_on_finished_jobs_that_computed_the_indicator() -> None:
+    # every job failed (or the indicator was not computed: a moving-force train has no car body)
+    nothing = [threshold("Kobe", [0.2, 0.4], [math.nan, math.nan], LRR, excluded=[0.2, 0.4]),
+               threshold("Trinidad", [], [], LRR)]
+    text = conclusion(LRR, nothing)
+    assert text.startswith("No finished job computed") and "stays within" not in text and "Kobe, Trinidad" in text
+    # the highest amplitudes diverged: the conclusion says up to where it holds, and what did not finish
+    partial = threshold("Kobe", [0.2, 0.4, 0.6, 0.8], [0.2, 0.3, math.nan, math.nan], LRR, excluded=[0.6, 0.8])
+    text = conclusion(LRR, [partial])
+    assert "stays within 0.6 for Kobe (tested 0.2–0.4 g; the jobs at 0.6, 0.8 g did not finish)" in text
+    # a record without data beside one with data is named, not counted as within the limit
+    text = conclusion(LRR, [threshold("A", [0.2], [0.3], LRR), threshold("B", [0.2], [math.nan], LRR)])
+    assert "A (tested 0.2–0.2 g)" in text and "no finished job computed it for B" in text
 
 
 def test_the_baseline_is_the_point_at_zero_g() -> None:

@@ -13,8 +13,10 @@ from rich.table import Table
 
 from ttbsim.channels import PEAK, summary_peak_columns
 from ttbsim.cli.common import console, handle_errors
+from ttbsim.cli.run import record_path
 from ttbsim.convergence import DEFAULT_TOLERANCE, Convergence, converge, parse_time_steps
 from ttbsim.errors import TtbsimError
+from ttbsim.io.atomic import check_output
 from ttbsim.io.convergence import write_convergence
 from ttbsim.scenario.load import load_scenario
 
@@ -82,6 +84,7 @@ def converge_command(
     steps = parse_time_steps(time_steps)
     sc = load_scenario(scenario, set_)
     out = output or Path(f"{scenario.stem if scenario else 'quickstart'}-converge.h5")
+    check_output(out, inputs=[p for p in (scenario, record_path(sc)) if p is not None])
     if duration is not None and duration < sc.simulation.duration_s:
         console.print(f"[yellow]warning:[/] --duration {duration:g} s shortens the runs from "
                       f"{sc.simulation.duration_s:g} s: the proof covers only the first {duration:g} s",

@@ -15,10 +15,17 @@ from ttbsim.channels import PEAKS
 from ttbsim.cli.common import console, handle_errors
 from ttbsim.errors import TtbsimError
 from ttbsim.indicators.limits import LIMITS, limits_on
+from ttbsim.io.atomic import check_output
 from ttbsim.io.hdf5 import write_result
 from ttbsim.pipeline import run
 from ttbsim.result import Result
 from ttbsim.scenario.load import load_scenario
+
+
+def record_path(sc) -> Path | None:
+    """The ground-motion file a scenario reads, if any."""
+    rec = sc.earthquake.record
+    return None if rec in ("none", "synthetic") else Path(rec)
 
 
 def peaks_table(result: Result, raw: bool = False) -> Table:
@@ -72,6 +79,7 @@ def run_command(
     """Simulate one scenario and write its histories and peaks to HDF5."""
     sc = load_scenario(scenario, set_)
     out = output or Path(f"{scenario.stem if scenario else 'quickstart'}.h5")
+    check_output(out, inputs=[p for p in (scenario, record_path(sc)) if p is not None])
     columns = (TextColumn("[progress.description]{task.description}"), BarColumn(),
                TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn(), TimeRemainingColumn())
     with Progress(*columns, console=console, transient=True) as bar:

@@ -17,10 +17,12 @@ from ttbsim.convergence import parse_time_steps
 from ttbsim.errors import TtbsimError
 from ttbsim.indicators.evaluation import evaluations
 from ttbsim.indicators.limits import LIMITS, limits_on
+from ttbsim.io.atomic import check_output
 from ttbsim.sweep.runner import (
     DEFAULT_BATCH_SIZE,
     check_backend,
     estimated_bytes,
+    plan_inputs,
     plan_sweep,
     resolve_time_step,
     run_sweep,
@@ -59,6 +61,7 @@ def sweep_command(
     plan = plan_sweep(sweep, [str(r) for r in records] if records else None, amplitudes, histories, set_,
                       skip_missing, time_step, parse_time_steps(time_steps) if time_steps else None, tolerance)
     out = output or Path(f"{sweep.stem}.h5")
+    check_output(out, inputs=plan_inputs(plan))
     for ref in plan.missing:
         console.print(f"[yellow]skipped[/] {ref.label}: not at '{ref.path}'", highlight=False)
     n_records = len({j.record.label for j in plan.jobs}) - 1  # the baseline has none

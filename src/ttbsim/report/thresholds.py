@@ -58,11 +58,30 @@ def threshold(record: str, amplitudes: list[float], values: list[float], limit: 
     return Threshold(record, limit, "not-reached", pairs[-1][0], tested, excluded)
 
 
+def _covered(t: Threshold) -> str:
+    """The amplitudes a record's result rests on, and the failed ones above them (which it cannot cover)."""
+    text = f"{t.record} (tested {min(t.tested):g}–{max(t.tested):g} g"
+    above = [a for a in t.excluded if a > max(t.tested)]
+    if above:
+        text += f"; the jobs at {', '.join(f'{a:g}' for a in above)} g did not finish"
+    return text + ")"
+
+
 def conclusion(limit: Limit, thresholds: list[Threshold]) -> str:
-    """One sentence per indicator: which records exceed the limit and from which amplitude."""
+    """One sentence per indicator: which records exceed the limit and from which amplitude.
+
+    It rests only on jobs that finished and computed the indicator, and says the amplitudes it covers:
+    a record with no such job (every job failed; a moving-force train has no car body) is named as
+    such, never counted as staying within the limit.
+    """
     reached = [t for t in thresholds if t.kind in ("interpolated", "at-or-below", "without-earthquake")]
     never = [t for t in thresholds if t.kind == "not-reached"]
+    nodata = [t for t in thresholds if t.kind == "no-data"]
     value = limit.shown()
+    if not reached and not never:
+        records = ", ".join(t.record for t in nodata) or "none"
+        return (f"No finished job computed the {limit.label} (records: {records}): nothing can be concluded on "
+                f"the limit {value}.")
     parts = []
     if reached and all(t.kind == "without-earthquake" for t in reached):
         parts.append(f"the {limit.label} exceeds {value} without earthquake, from the track irregularity alone")
@@ -72,9 +91,10 @@ def conclusion(limit: Limit, thresholds: list[Threshold]) -> str:
                 else f"from {first.text()}")
         parts.append(f"the {limit.label} exceeds {value} for {len(reached)} of {len(thresholds)} records, first "
                      f"for {first.record} {when}")
-    else:
-        parts.append(f"the {limit.label} stays within {value} for every record")
-    if never and reached:
-        parts.append("it is not reached by " + ", ".join(f"{t.record} (up to {t.amplitude_g:g} g)" for t in never))
+    if never:
+        lead = "it is not reached by " if reached else f"the {limit.label} stays within {value} for "
+        parts.append(lead + ", ".join(_covered(t) for t in never))
+    if nodata:
+        parts.append("no finished job computed it for " + ", ".join(t.record for t in nodata))
     sentence = "; ".join(parts) + "."
     return sentence[0].upper() + sentence[1:]

@@ -32,7 +32,9 @@ from ttbsim.scenario import builtin
 
 
 class _Component(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # every float of a scenario is finite: inf or nan in a speed, a duration, a modulus or a stiffness
+    # would pass a bound (inf > 0) and fail late or produce garbage
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def _deep_merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:

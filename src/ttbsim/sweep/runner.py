@@ -24,12 +24,12 @@ import h5py
 from ttbsim.convergence import DEFAULT_TIME_STEPS_S, DEFAULT_TOLERANCE, at_time_step, check_candidates, converge
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.ground_motion import read_record
-from ttbsim.io.atomic import write_text
+from ttbsim.io.atomic import check_output, write_text
 from ttbsim.pipeline import TtbsimWarning, batch_signature, prepare, run_batch
 from ttbsim.result import Result
 from ttbsim.scenario.load import load_scenario
 from ttbsim.scenario.schema import Scenario
-from ttbsim.sweep.spec import DECIMATION, RecordRef, load_sweep_spec, parse_amplitudes, resolve_records
+from ttbsim.sweep.spec import DECIMATION, MAX_JOBS, RecordRef, load_sweep_spec, parse_amplitudes, resolve_records
 from ttbsim.sweep.store import JobRow, SweepStore, trim
 
 
@@ -124,6 +124,9 @@ def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | N
         names = "; ".join(f"{r.label} (expected at '{r.path}'{': ' + r.hint if r.hint else ''})" for r in missing)
         raise TtbsimError(f"{len(missing)} record(s) not on disk: {names}; get them from the PEER database as "
                           "records/README.md describes, or pass --skip-missing to run the others")
+    n_jobs = len(amps) * sum(1 for r in refs if r not in missing) + 1
+    if n_jobs > MAX_JOBS:
+        raise TtbsimError(f"the sweep has {n_jobs} jobs, more than {MAX_JOBS}; split it into several sweeps")
     keys = [job_key("x", a) for a in amps]
     if len(set(keys)) != len(keys):
         raise TtbsimError(f"the amplitudes {', '.join(f'{a:g}' for a in amps)} repeat a value; list each once")
@@ -143,6 +146,11 @@ def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | N
     quiet = base.model_copy(update={"earthquake": type(base.earthquake).model_validate(eq)})
     jobs.insert(0, Job(BASELINE_KEY, RecordRef(BASELINE, Path("none"), ""), 0.0, quiet))
     return SweepPlan(jobs, missing, keep, base, str(path), rule)
+
+
+def plan_inputs(plan: SweepPlan) -> list[Path]:
+    """The files a sweep reads: its sweep (or scenario) file and its records (an output must be none)."""
+    return [Path(plan.source), *{j.record.path for j in plan.jobs if j.key != BASELINE_KEY}]
 
 
 def proof_jobs(plan: SweepPlan) -> list[Job]:
@@ -265,6 +273,20 @@ def plan_fingerprint(plan: SweepPlan) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def record_hashes(plan: SweepPlan) -> dict[str, str]:
+    """Record label -> SHA-256 of its file's bytes (the first 16 hex digits), for every record on disk."""
+    out: dict[str, str] = {}
+    for job in plan.jobs:
+        if job.key == BASELINE_KEY or job.record.label in out or not job.record.path.is_file():
+            continue
+        digest = hashlib.sha256()
+        with open(job.record.path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                digest.update(block)
+        out[job.record.label] = digest.hexdigest()[:16]
+    return out
+
+
 def _check_records(jobs: list[Job]) -> dict[str, str]:
     """Read every record once, in the main process: job key -> message for the jobs of bad records."""
     bad: dict[str, str] = {}
@@ -299,12 +321,13 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     check_backend(backend)
     if plan.time_step is not None and plan.time_step_proof is None:
         raise TtbsimError("the sweep's time step is 'auto' but was not resolved; call resolve_time_step first")
-    store.claim(plan_fingerprint(plan))
     done = store.completed()
+    finished = {j.record.label for j in plan.jobs if j.key in done and j.key != BASELINE_KEY}
+    store.claim(plan_fingerprint(plan), record_hashes(plan), finished)
     todo = [j for j in plan.jobs if j.key not in done]
     progress = Progress(total=len(plan.jobs), skipped=len(plan.jobs) - len(todo), done=len(plan.jobs) - len(todo))
-    if todo:
-        prepare(todo[0].scenario)
+    if todo:  # the base scenario's checks, on the job without a record: a bad record fails its own jobs only
+        prepare(next(j for j in plan.jobs if j.key == BASELINE_KEY).scenario)
     unreadable = _check_records(todo)
     for key, message in unreadable.items():
         store.save_failure(key, message)
@@ -344,6 +367,7 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     attrs = {"sweep": plan.source, "scenario": plan.base.model_dump_json(), "histories": plan.histories,
              "missing_records": json.dumps([r.label for r in plan.missing]),
              "plan_fingerprint": plan_fingerprint(plan),
+             "record_hashes": json.dumps(getattr(store, "record_hashes", {})),
              "time_step_s": plan.base.simulation.time_step_s,
              "time_step_proof": json.dumps(plan.time_step_proof) if plan.time_step_proof else "",
              "time_step_proof_key": (plan.time_step_proof or {}).get("key", "")}
@@ -359,6 +383,7 @@ def run_sweep_file(path: str | Path, output: str | Path | None = None, n_jobs: i
     path = Path(path)
     out = Path(output) if output is not None else path.with_suffix(".h5")
     plan = plan_sweep(path, **plan_options)
+    check_output(out, inputs=plan_inputs(plan))
     with SweepStore(out) as store:
         plan = resolve_time_step(plan, store, n_jobs)
         run_sweep(plan, store, n_jobs=n_jobs, backend=backend, scheduler=scheduler, batch_size=batch_size)

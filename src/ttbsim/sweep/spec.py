@@ -34,27 +34,36 @@ from ttbsim.scenario.load import format_validation_error
 DECIMATION = 10
 
 
+#: A sweep of more jobs than this is refused before its plan is built (each job holds a resolved
+#: scenario; 100 000 of them take about a gigabyte, and a day of the paper's 45-s runs is ~20 000).
+MAX_JOBS = 100_000
+
+
 def parse_amplitudes(text: str) -> list[float]:
-    """``"0.1:1.0:0.1"`` → [0.1, 0.2, …, 1.0] (inclusive); ``"0.1,0.2,0.4"`` → [0.1, 0.2, 0.4]."""
+    """``"0.1:1.0:0.1"`` → [0.1, 0.2, …, 1.0] (inclusive, never past STOP); ``"0.1,0.2,0.4"`` → [0.1, 0.2, 0.4]."""
+    bad = (f"amplitudes '{text}' are not START:STOP:STEP (e.g. 0.1:1.0:0.1) or a comma list "
+           "(e.g. 0.1,0.2,0.4) of finite values in g")
     try:
         if ":" in text:
             start, stop, step = (float(x) for x in text.split(":"))
-            if step <= 0 or stop < start:
+            if not all(math.isfinite(x) for x in (start, stop, step)) or step <= 0 or stop < start:
                 raise ValueError
-            n = int(round((stop - start) / step))
+            n = math.floor((stop - start) / step + 1e-9)
+            if n + 1 > MAX_JOBS:
+                raise TtbsimError(f"amplitudes '{text}' give {n + 1} values, more than a sweep may have "
+                                  f"({MAX_JOBS} jobs); use a larger step")
             values = [round(start + i * step, 10) for i in range(n + 1)]
         else:
             values = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
-        raise TtbsimError(f"amplitudes '{text}' are not START:STOP:STEP (e.g. 0.1:1.0:0.1) or a comma list "
-                          "(e.g. 0.1,0.2,0.4) in g") from None
-    if not values or any(v < 0 for v in values):
-        raise TtbsimError(f"amplitudes '{text}' must be one or more non-negative values in g")
+        raise TtbsimError(bad) from None
+    if not values or any(not math.isfinite(v) or v < 0 for v in values):
+        raise TtbsimError(f"amplitudes '{text}' must be one or more finite, non-negative values in g")
     return values
 
 
 class SweepSpec(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     scenario: str
     records: list[str] = Field(min_length=1)

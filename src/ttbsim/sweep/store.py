@@ -28,7 +28,7 @@ import h5py
 from ttbsim import __version__
 from ttbsim.channels import summary_peak_columns, summary_values
 from ttbsim.errors import TtbsimError
-from ttbsim.io.atomic import atomic_path, write_text
+from ttbsim.io.atomic import atomic_path, check_output, write_text
 from ttbsim.io.hdf5 import read_group, write_group, write_result
 from ttbsim.io.sweep import write_summary
 from ttbsim.result import Result
@@ -60,6 +60,9 @@ def _status(group: h5py.Group) -> str | None:
 
 class SweepStore:
     def __init__(self, output: Path) -> None:
+        check_output(output)
+        # the file, not the name: a symlink to an output another sweep writes shares its lock and jobs
+        output = Path(output).resolve()
         self.output = output
         self.jobs_dir = output.with_name(output.name + ".jobs")
         self.lock_path = output.with_name(output.name + ".lock")
@@ -97,20 +100,44 @@ class SweepStore:
             os.close(self._lock_fd)
             self._lock_fd = None
 
-    def claim(self, fingerprint: str) -> None:
-        """Refuse to resume jobs made from another base scenario; record the plan for later runs."""
+    def claim(self, fingerprint: str, records: dict[str, str] | None = None,
+              finished: set[str] | None = None) -> None:
+        """Refuse to resume jobs made from another plan; record the plan for later runs.
+
+        ``fingerprint`` covers what every job depends on (the base scenario, --histories, the ttbsim
+        version); ``records`` maps each record label to a hash of its file's content, so that a record
+        replaced or edited under the same path is refused by name when it has ``finished`` jobs (a record
+        new to the sweep, or one whose jobs all failed without a result and are to be retried, is fine).
+        """
         plan = self.jobs_dir / "plan.json"
-        previous = json.loads(plan.read_text())["fingerprint"] if plan.is_file() else None
+        previous: dict | None = json.loads(plan.read_text()) if plan.is_file() else None
         if previous is None and self.output.is_file():
             try:
                 with h5py.File(self.output, "r") as f:
-                    previous = f.attrs.get("plan_fingerprint")
+                    if "plan_fingerprint" in f.attrs:
+                        previous = {"fingerprint": str(f.attrs["plan_fingerprint"]),
+                                    "records": json.loads(str(f.attrs.get("record_hashes", "{}"))),
+                                    "ttbsim": str(f.attrs.get("ttbsim_version", ""))}
             except OSError:
                 previous = None
-        if previous is not None and previous != fingerprint:
-            raise TtbsimError(f"'{self.output}' holds jobs of another scenario or --histories setting; give another "
-                              "-o, or delete it (and its .jobs folder) to start afresh")
-        plan.write_text(json.dumps({"fingerprint": fingerprint}))
+        records = records or {}
+        if previous is not None:
+            if previous.get("ttbsim", __version__) != __version__:
+                raise TtbsimError(f"'{self.output}' holds jobs made by ttbsim {previous['ttbsim']}, this is "
+                                  f"{__version__}; give another -o, or delete it (and its .jobs folder) to start "
+                                  "afresh")
+            if previous["fingerprint"] != fingerprint:
+                raise TtbsimError(f"'{self.output}' holds jobs of another scenario or --histories setting; give "
+                                  "another -o, or delete it (and its .jobs folder) to start afresh")
+            changed = [label for label, h in records.items()
+                       if label in (finished or set()) and previous.get("records", {}).get(label, h) != h]
+            if changed:
+                raise TtbsimError(f"record '{changed[0]}' is not the file the finished jobs of '{self.output}' were "
+                                  "made from (its content changed); give another -o, or delete the output (and its "
+                                  ".jobs folder) to start afresh")
+        known = {**(previous or {}).get("records", {}), **records}
+        self.record_hashes = known
+        write_text(plan, json.dumps({"fingerprint": fingerprint, "records": known, "ttbsim": __version__}))
 
     # -- jobs -----------------------------------------------------------------------------------
     def _job_file(self, key: str) -> Path:

@@ -1,0 +1,134 @@
+"""Nothing silent, nothing mixed, nothing lost (issue 19): a resume never reuses another record's
+result, a bad first record fails only its jobs, an output never destroys an input or runs beside
+another sweep through a symlink, bad input fails before any computation and leaves nothing behind."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from tests.integration.conftest import write_at2
+from ttbsim.cli.main import app
+from ttbsim.io.sweep import read_sweep
+from ttbsim.sweep.store import SweepStore
+
+runner = CliRunner()
+
+
+def one_sentence(result, *fragments: str) -> str:
+    assert result.exit_code == 1, result.output
+    assert "Traceback" not in result.output + result.stderr
+    text = " ".join(result.stderr.split())
+    assert text.startswith("error:"), text
+    for fragment in fragments:
+        assert fragment in text, text
+    return text
+
+
+def test_a_resume_with_a_record_replaced_under_the_same_path_is_refused(case: Path, tmp_path: Path) -> None:
+    out = tmp_path / "s.h5"
+    assert runner.invoke(app, ["sweep", str(case), "-o", str(out), "--amplitudes", "0.2"]).exit_code == 0
+    write_at2(case.parent / "rec" / "A.AT2", 7)  # another record, same file name
+    again = runner.invoke(app, ["sweep", str(case), "-o", str(out), "--amplitudes", "0.2"])
+    one_sentence(again, "record 'A' is not the file the finished jobs", "content changed")
+    # the finished jobs are untouched
+    assert (read_sweep(out)["status"] == "done").all()
+
+
+def test_a_bad_first_record_fails_its_own_jobs_and_the_others_run(case: Path, tmp_path: Path) -> None:
+    records = case.parent / "rec"
+    (records / "0BAD.AT2").write_text("PEER\nnot a record\n")  # sorts first in the folder
+    out = tmp_path / "s.h5"
+    result = runner.invoke(app, ["sweep", str(case), "-o", str(out), "--amplitudes", "0.2"])
+    assert result.exit_code == 1 and "1 job(s) did not finish" in result.stdout
+    table = read_sweep(out)
+    assert table.loc["0BAD_0.2g", "status"] == "failed"
+    assert (table.drop("0BAD_0.2g")["status"] == "done").all() and len(table) == 4  # baseline, A, B
+
+
+@pytest.mark.parametrize("name, fragment", [("sw.csv", "must end in .h5"), ("sw", "must end in .h5")])
+def test_an_output_that_is_not_hdf5_is_refused_before_running(case: Path, tmp_path: Path, name: str,
+                                                              fragment: str) -> None:
+    out = tmp_path / name
+    one_sentence(runner.invoke(app, ["sweep", str(case), "-o", str(out)]), fragment)
+    assert not out.exists() and list(tmp_path.glob(name + ".*")) == []
+
+
+def test_an_output_that_is_an_input_is_refused(case: Path, tmp_path: Path) -> None:
+    record = case.parent / "rec" / "A.AT2"
+    before = record.read_bytes()
+    hdf5_named = case.parent / "rec" / "A.h5"
+    hdf5_named.write_bytes(before)  # a record that happens to end in .h5 is still an input
+    result = runner.invoke(app, ["sweep", str(case), "-o", str(hdf5_named), "--records", str(hdf5_named),
+                                 "--amplitudes", "0.2"])
+    one_sentence(result, "is an input of this run")
+    assert hdf5_named.read_bytes() == before
+    scenario = tmp_path / "s.h5"
+    scenario.write_text((case.parent / "base.toml").read_text())
+    one_sentence(runner.invoke(app, ["run", str(scenario), "-o", str(scenario)]), "is an input of this run")
+
+
+def test_a_symlink_to_an_output_being_written_shares_its_lock(case: Path, tmp_path: Path) -> None:
+    target = tmp_path / "target.h5"
+    link = tmp_path / "link.h5"
+    link.symlink_to(target)
+    with SweepStore(target):
+        one_sentence(runner.invoke(app, ["sweep", str(case), "-o", str(link)]), "another sweep is writing")
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes anywhere: no read-only folder to test with")
+def test_a_read_only_output_folder_fails_before_the_run_and_leaves_nothing(case: Path, tmp_path: Path) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        one_sentence(runner.invoke(app, ["sweep", str(case), "-o", str(locked / "s.h5")]), "no permission")
+        one_sentence(runner.invoke(app, ["run", "-o", str(locked / "r.h5")]), "no permission")
+        assert list(locked.iterdir()) == []
+    finally:
+        locked.chmod(0o700)
+
+
+def test_an_output_folder_without_write_permission_is_refused(tmp_path: Path, monkeypatch) -> None:
+    # as root the folder above is writable anyway: the check's answer is what os.access says
+    from ttbsim.errors import TtbsimError
+    from ttbsim.io.atomic import check_output
+
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda path, mode: False if Path(path) == tmp_path else real(path, mode))
+    with pytest.raises(TtbsimError, match="no permission to write"):
+        check_output(tmp_path / "s.h5")
+
+
+def test_outputs_under_a_file_or_naming_a_folder_fail_before_running(tmp_path: Path) -> None:
+    plain = tmp_path / "plain.txt"
+    plain.write_text("x")
+    one_sentence(runner.invoke(app, ["run", "-o", str(plain / "r.h5")]), "is a file, not a folder")
+    one_sentence(runner.invoke(app, ["run", "-o", str(tmp_path)]), "is a folder")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plain.txt"]
+
+
+@pytest.mark.parametrize("override", ["train.speed_kmh=inf", "simulation.duration_s=inf",
+                                      "track.fastener.stiffness_n_per_m=inf", "damping.frequencies_hz=[1.0, inf]",
+                                      "vehicles.ICE3-motor.carbody_mass_kg=nan"])
+def test_inf_or_nan_in_a_float_field_is_one_sentence(override: str, tmp_path: Path) -> None:
+    field = override.split("=")[0]
+    one_sentence(runner.invoke(app, ["check", "--set", override]), field, "finite number")
+
+
+@pytest.mark.parametrize("amplitudes, fragment", [("0.1,nan", "finite"), ("0.1:inf:0.1", "finite"),
+                                                  ("0:1000:1e-6", "more than a sweep may have")])
+def test_bad_amplitudes_are_one_sentence(case: Path, tmp_path: Path, amplitudes: str, fragment: str) -> None:
+    one_sentence(runner.invoke(app, ["sweep", str(case), "-o", str(tmp_path / "s.h5"), "--amplitudes", amplitudes]),
+                 fragment)
+    assert list(tmp_path.glob("s.h5*")) == []
+
+
+def test_an_amplitude_range_never_runs_past_stop() -> None:
+    from ttbsim.sweep.spec import parse_amplitudes
+
+    assert parse_amplitudes("0.1:1.0:0.35") == [0.1, 0.45, 0.8]
+    assert parse_amplitudes("0.1:1.0:0.1")[-1] == 1.0
