@@ -585,7 +585,8 @@ def render(res: dict) -> str:
           "| quantity | paper | ttbsim, raw | ttbsim, evaluated | why |", "|---|---|---|---|---|",
           f"| car 1 body displacement | 1.89 to −4.32 mm | {1e3 * nq['carbody_disp_max_m']:.2f} to "
           f"{1e3 * nq['carbody_disp_min_m']:.2f} mm (about the static position, down positive) | | sign convention "
-          "and reference position of the paper unknown; the range, 6.2 mm, is what compares |",
+          "and reference position of the paper unknown: the ranges compare, 6.2 mm against "
+          f"{1e3 * (nq['carbody_disp_max_m'] - nq['carbody_disp_min_m']):.1f} mm |",
           f"| ws 1 wheel–rail force | 121.6 to 196.1 kN | {nq['force_ws1_min_n'] / 1e3:.1f} to "
           f"{nq['force_ws1_max_n'] / 1e3:.1f} kN | {nq['force_ws1_min_evaluated_n'] / 1e3:.1f} to "
           f"{nq['force_ws1_max_evaluated_n'] / 1e3:.1f} kN | the irregularity sample and spectrum: see Sensitivity |",
@@ -627,7 +628,8 @@ def render(res: dict) -> str:
             ("ws 1 LRR, max (evaluated)", "lrr_max_evaluated", "—", "", 1.0),
             ("ws 1 LRR, min (raw)", "lrr_min", "−0.289", "", 1.0))
     for label, key, paper, unit, scale in rows:
-        L.append(f"| {label} | {paper} {unit} | {scale * lo[key]:.3f} {unit} | {scale * co[key]:.3f} {unit} | "
+        shown = paper if paper == "—" or not unit else f"{paper} {unit}"
+        L.append(f"| {label} | {shown} | {scale * lo[key]:.3f} {unit} | {scale * co[key]:.3f} {unit} | "
                  f"{pct(rel(lo[key], co[key]))} |")
     keys = [k for _, k, *_ in rows]
     worst = max(abs(rel(lo[k], co[k])) for k in keys if co[k] != 0)
@@ -666,12 +668,13 @@ def render(res: dict) -> str:
                      f"{k['lrr_ws1_max'][i]:.2f} |")
         diffs = [rel(k["carbody_car1_raw"][amps.index(a)], paper["kobe_carbody_m_s2"][str(a)])
                  for a in (0.1, 0.2, 0.4) if a in amps]
-        L += ["", f"Car-body accelerations are linear in the amplitude, as in the paper, and {pct(min(diffs))} to "
-              f"{pct(max(diffs))} from its values (raw, which is what the paper plots): the paper's car-body "
-              "suspension and the Kobe record's station are not given; ttbsim uses the ICE-3 set of PARAMETERS.md "
-              "§1 and the record of records/manifest.toml (Sensitivity: the suspension's share). The evaluated "
-              "car-body peak (band-pass 0.4–10 Hz) is close to the raw one: the car body's response is below "
-              "10 Hz.", ""]
+        ratios = [k["carbody_car1"][amps.index(a)] / k["carbody_car1_raw"][amps.index(a)]
+                  for a in (0.1, 0.2, 0.4) if a in amps]
+        L += ["", f"Car-body accelerations (raw, which is what the paper plots) are {pct(min(diffs))} to "
+              f"{pct(max(diffs))} from the paper's: the paper's car-body suspension and the Kobe record's station "
+              "are not given; ttbsim uses the ICE-3 set of PARAMETERS.md §1 and the record of "
+              "records/manifest.toml (Sensitivity: the suspension's share). The evaluated car-body peak "
+              f"(band-pass 0.4–10 Hz) is {min(ratios):.2f}–{max(ratios):.2f} of the raw one.", ""]
     base = sw.get("baseline")
     L += ["## Figure 16 and the §4.3 thresholds", "",
           f"`ttbsim sweep configs/paper-sweep.toml -j 2 --skip-missing` ({sw['jobs_done']} jobs done, the "
@@ -704,13 +707,21 @@ def render(res: dict) -> str:
     L += ["", "Not reproduced: " + "; ".join(sw["not_reproduced_how"].values()) + ".", ""]
     reached = {key: pr[key] for key in PAPER_KEYS if key in pr and pr[key]["amplitude_g"]}
     if base is not None and reached:
-        L += [f"Without earthquake the train's LRR is {base['lrr_max'][0]:.3f} evaluated and "
-              f"{base['lrr_max_raw'][0]:.3f} raw: the irregularity alone is far from the 0.6 limit, so the "
-              "thresholds above are the earthquake's. Raw thresholds are lower than evaluated ones by the "
-              "wheelsets' high-frequency unloading, which the 20 Hz evaluation leaves out, as the standards do. "
-              "The paper's thresholds are raw peaks of an unstated irregularity sample: ours come out "
+        ev, raw = base["lrr_max"][0], base["lrr_max_raw"][0]
+        if raw <= LRR_LIMIT.value:
+            verdict = ("the irregularity alone stays below the 0.6 limit either way, so the thresholds are the "
+                       "earthquake's")
+        elif ev <= LRR_LIMIT.value:
+            verdict = ("evaluated, the irregularity alone stays below the 0.6 limit; raw, it already exceeds it, so "
+                       "the raw thresholds read \"exceeded without earthquake\"")
+        else:
+            verdict = "the irregularity alone exceeds the 0.6 limit even evaluated"
+        L += [f"Without earthquake the train's LRR is {ev:.3f} evaluated and {raw:.3f} raw: {verdict}. The raw "
+              "peaks carry the wheelsets' high-frequency unloading, which the 20 Hz evaluation leaves out, as "
+              "the standards do. The paper's thresholds are peaks of an unstated irregularity sample and "
+              "evaluation; ours, evaluated: "
               + ", ".join(f"{PAPER_KEYS[k]} {v['lrr_threshold_train']} (paper {PAPER_LRR_THRESHOLD_G[k]} g)"
-                          for k, v in reached.items()) + " evaluated.", ""]
+                          for k, v in reached.items()) + ".", ""]
     band = res.get("sweep_band")
     if band and band["per_record"]:
         bb = band.get("baseline")
@@ -755,17 +766,31 @@ def render(res: dict) -> str:
     def spread(rows, key, tag="quake"):
         return max(abs(rel(r[tag][key], base_row[tag][key])) for r in rows) if rows else float("nan")
 
+    gap = rel(res["elcentro"]["loop"]["carbody_acc_max"], 1.82) if "elcentro" in res else float("nan")
+    german = next((r for r in irr if r["label"].startswith("irregularity German low 1")), None)
     L += ["", "Reading it: under the earthquake the car-body acceleration moves by up to "
-          f"{100 * spread(suspension, 'carbody_car1_m_s2'):.0f} % with the suspension (secondary damping and "
-          f"stiffness, primary stiffness, ×0.5 and ×2), by at most {100 * spread(other, 'carbody_car1_m_s2'):.1f} % "
-          "with the contact, track and bridge damping, and by up to "
-          f"{100 * spread(irr, 'carbody_car1_m_s2'):.1f} % with the irregularity (sample, spectrum, none). The "
-          "car-body accelerations below the paper's are therefore most likely the suspension of the paper's "
-          "unprinted Table 1: a plausible change of the ICE-3 set moves them by as much as the gap. The "
-          "wheel–rail force range and the LRR — and with them the derailment thresholds — are decided by the "
-          "irregularity's spectrum and band (the German 1–80 m spectrum unloads the wheels even without an "
-          "earthquake, the China 2–200 m spectrum of the CRTS II track does not) and by the fastener stiffness "
-          "(the wheel–rail resonance), far more than by the earthquake.", "",
+          f"{100 * spread(suspension, 'carbody_car1_m_s2'):.0f} % when one suspension value is halved or doubled "
+          f"(secondary damping and stiffness, primary stiffness), by at most "
+          f"{100 * spread(other, 'carbody_car1_m_s2'):.1f} % with the contact law, the track and the bridge damping, "
+          f"and by up to {100 * spread(irr, 'carbody_car1_m_s2'):.1f} % with the irregularity (sample, spectrum, "
+          f"none). Our car-body peak under El Centro is {pct(gap)} from the paper's (the paper's would need "
+          f"{pct(-gap / (1 + gap))} on ours): the suspension — the paper's unprinted Table 1 — is the only input "
+          "that moves it by that order"
+          + (", though no single value halved or doubled closes the gap" if spread(suspension, "carbody_car1_m_s2")
+             < abs(gap / (1 + gap)) else "")
+          + " (PARAMETERS.md §1 gives the ICE-3 set we run, with its sources).", ""]
+    if german is not None:
+        n0, ng = base_row["no_quake"], german["no_quake"]
+        L += [f"The wheel–rail force and the LRR, and with them the derailment thresholds, are the irregularity "
+              f"spectrum's: without earthquake the train's LRR is {ng['lrr_max_raw']:.2f} raw and "
+              f"{ng['lrr_max']:.2f} evaluated on the German low-interference spectrum 1–80 m, against "
+              f"{n0['lrr_max_raw']:.2f} and {n0['lrr_max']:.2f} on TB/T 3352 2–200 m; the 20 Hz evaluation takes "
+              "most of the difference out, the short wavelengths (3–80 m row) the rest of the raw one. The "
+              "contact law, the track stiffnesses and the damping move the evaluated LRR under the earthquake by "
+              f"at most {max(abs(r['quake']['lrr_max'] - base_row['quake']['lrr_max']) for r in other):.3f}, the "
+              f"raw one by {max(abs(r['quake']['lrr_max_raw'] - base_row['quake']['lrr_max_raw']) for r in other):.3f}."
+              , ""]
+    L += [
           "## Figures", "", "Written by the script to `figures/` next to this file:", ""]
     for png in res["figures"]:
         L.append(f"- [{png}](figures/{png})")
