@@ -36,6 +36,8 @@ _API = {
     "run_sweep_file": "ttbsim.sweep.runner",
     "build_report": "ttbsim.report.build",
     "converge": "ttbsim.convergence",
+    "scenario_modes": "ttbsim.modes",
+    "read_record": "ttbsim.excitation.ground_motion",
 }
 
 __all__ = ["__version__", *_API]

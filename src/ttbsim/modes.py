@@ -48,3 +48,10 @@ def natural_modes(tb: TrackBridge, n: int = 10) -> Modes:
     lay = tb.layout
     girder = energy[layer_of_dof == GIRDER].reshape(lay.n_spans, lay.stations_per_span * 2, n).sum(axis=1)
     return Modes(freqs, [LAYER_NAMES[i] for i in np.argmax(share, axis=1)], share, np.argmax(girder, axis=0))
+
+
+def scenario_modes(sc, n: int = 10) -> Modes:
+    """The lowest ``n`` natural modes of a scenario's track–bridge (no train): ``ttbsim modes``."""
+    from ttbsim.model.track_bridge import build_track_bridge
+
+    return natural_modes(build_track_bridge(sc), n)

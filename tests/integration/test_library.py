@@ -21,7 +21,7 @@ def test_the_public_names_are_functions_not_modules() -> None:
     import ttbsim
 
     for name in ("run", "run_batch", "read_result", "write_result", "read_sweep", "run_sweep_file",
-                 "build_report", "converge", "load_scenario"):
+                 "build_report", "converge", "load_scenario", "scenario_modes", "read_record"):
         assert callable(getattr(ttbsim, name)), name
         assert not isinstance(getattr(ttbsim, name), type(ttbsim)), f"ttbsim.{name} is a module"
 

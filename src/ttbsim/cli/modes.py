@@ -9,10 +9,8 @@ import typer
 from rich import box
 from rich.table import Table
 
+from ttbsim import load_scenario, scenario_modes
 from ttbsim.cli.common import console, handle_errors
-from ttbsim.model.track_bridge import build_track_bridge
-from ttbsim.modes import natural_modes
-from ttbsim.scenario.load import load_scenario
 
 
 @handle_errors
@@ -30,7 +28,7 @@ def modes_command(
         other = sc.model_copy(update={"bridge": sc.bridge.model_copy(
             update={"model": "conventional", "n_spans": compare_spans})})
         models.append((f"conventional {compare_spans}", other))
-    results = [(name, natural_modes(build_track_bridge(s), n)) for name, s in models]
+    results = [(name, scenario_modes(s, n)) for name, s in models]
     table = Table(title="natural frequencies of the track–bridge (no train)", box=box.SIMPLE_HEAD)
     table.add_column("mode", justify="right")
     for name, _ in results:

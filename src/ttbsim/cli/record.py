@@ -8,8 +8,8 @@ from typing import Optional
 import typer
 from rich.table import Table
 
+from ttbsim import read_record
 from ttbsim.cli.common import console, handle_errors
-from ttbsim.excitation.ground_motion import read_record
 
 
 @handle_errors
