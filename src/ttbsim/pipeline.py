@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 import warnings
 from collections.abc import Callable
@@ -174,12 +175,57 @@ def prepare(sc: Scenario) -> Prepared:
         _warn(messages, f"irregularity band {irr.min_wavelength_m:g}-{irr.max_wavelength_m:g} m reaches outside "
                         f"{lo:g}-{hi:g} m, the band in which {irr.spectrum} is defined; the profile extrapolates "
                         "the spectrum there (irregularity.min_wavelength_m / max_wavelength_m)")
+    _check_memory(sc, n_steps, len(sc.train.cars), tb.layout.n_spans)
+    _plausibility(sc, messages)
     x_lo = float(train.wheelset_x0_m[-1]) - 1.0
     x_hi = float(train.wheelset_x0_m[0]) + v * sc.simulation.duration_s + 1.0
     profile = build_profile(sc.irregularity, x_lo, x_hi)
     record, eq_start, ground = ground_motion(sc, entry, n_steps)
+    if record is not None and eq_start is not None and eq_start >= sc.simulation.duration_s:
+        _warn(messages, f"the earthquake starts at t = {eq_start:.2f} s (earthquake.start_s), after the run ends at "
+                        f"{sc.simulation.duration_s:g} s (simulation.duration_s): no ground motion is applied")
     return Prepared(sc, tb, train, contact, profile, record, ground, n_steps, entry, window, window_end,
                     eq_start, messages)
+
+
+#: Plausibility bounds, beyond which a scenario runs with a warning: the wheel-rail speed record is
+#: 574.8 km/h (TGV, 2007) and the largest vertical PGAs recorded are of the order of 2-4 g (background
+#: knowledge, to be checked); past these the physics of the model (and its parameters) is untested.
+PLAUSIBLE_SPEED_KMH = 600.0
+PLAUSIBLE_PGA_G = 5.0
+
+
+def _plausibility(sc: Scenario, messages: list[str]) -> None:
+    """Legal input that would silently do nothing, or lies far outside any railway: a warning naming the field."""
+    eq, irr = sc.earthquake, sc.irregularity
+    if eq.record == "none" and eq.amplitude_g > 0:
+        _warn(messages, f"earthquake.amplitude_g = {eq.amplitude_g:g} g scales no record (earthquake.record = "
+                        "\"none\"): the run has no earthquake")
+    if irr.file and irr.spectrum != "file":
+        _warn(messages, f"irregularity.file = '{irr.file}' is not read: irregularity.spectrum is '{irr.spectrum}' "
+                        "(set it to \"file\" to use the file)")
+    if sc.train.speed_kmh > PLAUSIBLE_SPEED_KMH:
+        _warn(messages, f"train.speed_kmh = {sc.train.speed_kmh:g} is beyond {PLAUSIBLE_SPEED_KMH:g} km/h, faster "
+                        "than any wheel-rail train has run; the model and its parameters are untested there")
+    if eq.amplitude_g > PLAUSIBLE_PGA_G:
+        _warn(messages, f"earthquake.amplitude_g = {eq.amplitude_g:g} g is beyond {PLAUSIBLE_PGA_G:g} g, more than "
+                        "any recorded vertical peak ground acceleration")
+
+
+def _check_memory(sc: Scenario, n_steps: int, n_cars: int, n_spans: int) -> None:
+    """Refuse, before allocating, a run whose histories (and ground motion) would not fit in memory."""
+    n_rows = n_steps // sc.simulation.output_every + 1
+    columns = 2 + n_cars * (1 + 2 * 4) + 2 * n_spans  # ground, time, car bodies, 2 per wheelset, 2 per span
+    need = 8.0 * (n_rows * columns + 3 * (n_steps + 1))  # + the ground acceleration and its batch copies
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):  # not POSIX: no bound known
+        return
+    if need > 0.5 * total:
+        raise TtbsimError(f"simulation.duration_s = {sc.simulation.duration_s:g} s at time_step_s = "
+                          f"{sc.simulation.time_step_s:g} s ({n_steps} steps) needs about {need / 2**30:.1f} GiB for "
+                          f"its histories, more than half of this machine's {total / 2**30:.0f} GiB; shorten the run, "
+                          "or raise simulation.output_every")
 
 
 ENGINES = ("compiled", "reference")

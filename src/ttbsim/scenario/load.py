@@ -126,6 +126,21 @@ def scenario_from_dict(
         raise TtbsimError(format_validation_error(exc, source)) from None
 
 
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """A TOML file's table; one sentence for a file that is not UTF-8 text (a binary, an .h5) or not TOML."""
+    try:
+        text = Path(path).read_text("utf-8")
+    except UnicodeDecodeError:
+        raise TtbsimError(f"'{path}' is not a text file (not UTF-8: a binary or HDF5 file?); give the {what} as a "
+                          ".toml file") from None
+    except OSError as exc:
+        raise TtbsimError(f"'{path}' cannot be read ({exc.strerror}); give the {what} as a .toml file") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise TtbsimError(f"{path}: not valid TOML ({exc}); fix the syntax at that line") from None
+
+
 def load_scenario(path: str | Path | None = None, overrides: Iterable[str] = ()) -> Scenario:
     """Read a scenario file (or the built-in quickstart when ``path`` is None) and validate it."""
     if path is None:
@@ -134,7 +149,7 @@ def load_scenario(path: str | Path | None = None, overrides: Iterable[str] = ())
         p = Path(path)
         if not p.is_file():
             raise TtbsimError(f"scenario file '{path}' does not exist; give the path of a .toml file")
-        text, source, base = p.read_text("utf-8"), str(path), p.resolve().parent
+        return scenario_from_dict(read_toml(p, "scenario"), str(path), overrides, p.resolve().parent)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

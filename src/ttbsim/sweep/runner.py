@@ -13,7 +13,6 @@ import functools
 import hashlib
 import json
 import math
-import tomllib
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -27,7 +26,7 @@ from ttbsim.excitation.ground_motion import read_record
 from ttbsim.io.atomic import check_output, write_text
 from ttbsim.pipeline import TtbsimWarning, batch_signature, prepare, run_batch
 from ttbsim.result import Result
-from ttbsim.scenario.load import load_scenario
+from ttbsim.scenario.load import load_scenario, read_toml
 from ttbsim.scenario.schema import Scenario
 from ttbsim.sweep.spec import DECIMATION, MAX_JOBS, RecordRef, load_sweep_spec, parse_amplitudes, resolve_records
 from ttbsim.sweep.store import JobRow, SweepStore, trim
@@ -80,10 +79,7 @@ def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | N
     """
     if not path.is_file():
         raise TtbsimError(f"sweep file '{path}' does not exist; give a sweep or scenario .toml file")
-    try:
-        is_sweep = isinstance(tomllib.loads(path.read_text("utf-8")).get("scenario"), str)
-    except tomllib.TOMLDecodeError as exc:
-        raise TtbsimError(f"{path}: not valid TOML ({exc}); fix the syntax at that line") from None
+    is_sweep = isinstance(read_toml(path, "sweep or scenario").get("scenario"), str)
     base_dir = path.resolve().parent
     if is_sweep:
         spec = load_sweep_spec(path)

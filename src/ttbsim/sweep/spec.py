@@ -19,7 +19,6 @@ file name in ``records_dir``), a file path, or a folder (every ``.AT2`` in it).
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -28,7 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.manifest import load_manifest
-from ttbsim.scenario.load import format_validation_error
+from ttbsim.scenario.load import format_validation_error, read_toml
 
 #: Histories kept per job: as recorded, every DECIMATION-th recorded row, or peaks only.
 DECIMATION = 10
@@ -141,10 +140,7 @@ def resolve_records(entries: list[str], base: Path, records_dir: Path | None) ->
 
 
 def load_sweep_spec(path: Path) -> SweepSpec:
-    try:
-        data = tomllib.loads(path.read_text("utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise TtbsimError(f"{path}: not valid TOML ({exc}); fix the syntax at that line") from None
+    data = read_toml(path, "sweep file")
     try:
         return SweepSpec.model_validate(data)
     except ValidationError as exc:
