@@ -132,3 +132,44 @@ def test_an_amplitude_range_never_runs_past_stop() -> None:
 
     assert parse_amplitudes("0.1:1.0:0.35") == [0.1, 0.45, 0.8]
     assert parse_amplitudes("0.1:1.0:0.1")[-1] == 1.0
+
+
+def test_a_killed_assembly_leaves_no_temporary_after_the_resume(case: Path, tmp_path: Path) -> None:
+    out = tmp_path / "s.h5"
+    stale = [tmp_path / "s.h5.k1ll3d.tmp", tmp_path / "s.csv.k1ll3d.tmp"]
+    for path in stale:
+        path.write_bytes(b"\0" * 4096)  # what a SIGKILL during assembly leaves
+    assert runner.invoke(app, ["sweep", str(case), "-o", str(out), "--amplitudes", "0.2"]).exit_code == 0
+    assert not any(p.exists() for p in stale) and list(tmp_path.glob("*.tmp")) == []
+
+
+@pytest.mark.parametrize("content", [b"\x89HDF\r\n\x1a\n\0\0binary", b"\xff\xfe\0\0"])
+def test_a_binary_file_given_as_a_scenario_or_sweep_is_one_sentence(tmp_path: Path, content: bytes) -> None:
+    path = tmp_path / "x.h5"
+    path.write_bytes(content)
+    one_sentence(runner.invoke(app, ["check", str(path)]), "is not a text file")
+    one_sentence(runner.invoke(app, ["run", str(path), "-o", str(tmp_path / "r.h5")]), "is not a text file")
+    one_sentence(runner.invoke(app, ["sweep", str(path), "-o", str(tmp_path / "s.h5")]), "is not a text file")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.h5"]
+
+
+def test_a_run_too_long_for_memory_is_refused_before_allocating(tmp_path: Path) -> None:
+    # 1e9 s at 2e-4 s: 5e12 steps, far beyond any machine; refused in milliseconds, by check too
+    one_sentence(runner.invoke(app, ["check", "--set", "simulation.duration_s=1e9"]), "GiB for its histories")
+    one_sentence(runner.invoke(app, ["run", "--set", "simulation.duration_s=1e9", "-o", str(tmp_path / "r.h5")]),
+                 "shorten the run")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("overrides, fragment", [
+    (["earthquake.amplitude_g=0.5", 'earthquake.record="none"'], "scales no record"),
+    (['irregularity.file="x.csv"'], "is not read"),
+    (["train.speed_kmh=900"], "faster than any wheel-rail train"),
+    (["earthquake.amplitude_g=6"], "more than any recorded vertical"),
+    (["earthquake.start_s=100"], "after the run ends"),
+])
+def test_legal_input_that_would_do_nothing_or_is_implausible_warns(overrides: list[str], fragment: str) -> None:
+    args = ["check"] + [a for o in overrides for a in ("--set", o)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "warning:" in result.stderr and fragment in " ".join(result.stderr.split())

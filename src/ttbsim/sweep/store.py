@@ -91,7 +91,16 @@ class SweepStore:
         os.write(fd, f"{os.getpid()}\n".encode())
         self._lock_fd = fd
         self.jobs_dir.mkdir(exist_ok=True)
+        self._remove_stale_temporaries()
         return self
+
+    def _remove_stale_temporaries(self) -> None:
+        """Temporary files a killed sweep left (ttbsim.io.atomic names them NAME.*.tmp): the output's, the
+        CSV's and the jobs'. Only the lock's holder writes them, so under the lock none is in use."""
+        stale = [*self.output.parent.glob(self.output.name + ".*.tmp"),
+                 *self.csv_path.parent.glob(self.csv_path.name + ".*.tmp"), *self.jobs_dir.glob("*.tmp")]
+        for path in stale:
+            path.unlink(missing_ok=True)
 
     def __exit__(self, *exc: object) -> None:
         if self._lock_fd is not None:
