@@ -607,8 +607,9 @@ def render(res: dict) -> str:
           f"| 115-span bridge, 45 s | ≥ 14 × the loop | {co['loop_s']:.0f} s |",
           f"| ratio of wall times | ≥ 14 | {co['loop_s'] / lo['loop_s']:.1f} (cost per step {ratio:.1f}; DOF ratio "
           f"{co['dofs'] / lo['dofs']:.1f}) |", "",
-          "Both runs here shared the machine's two cores with other stages of this script, which slows each by "
-          "20–40 %; the README's Performance section has the figures of an idle machine (`scripts/bench.py`). "
+          "Both runs here shared the machine's two cores with other work (other stages of this script, and "
+          "whatever else the machine ran), so these wall times are no performance figures; the README's "
+          "Performance section has those of an idle machine (`scripts/bench.py`). "
           + ("ttbsim's ratio is below the paper's: its cost grows with the DOFs (a banded solve is linear in n), "
              "the paper's grew faster than its DOF ratio (12.4)." if co["loop_s"] / lo["loop_s"] < 14 else ""), "",
           "## Figures 11–13: El Centro 0.4 g, loop against conventional (§4.1)", "",
@@ -703,7 +704,8 @@ def render(res: dict) -> str:
         L += ["", f"At 1.0 g the paper's largest car-body acceleration is Northridge's, 14.0 m/s²; ours is "
               f"{nr['carbody_max_raw'][-1]:.1f} m/s² raw ({pct(rel(nr['carbody_max_raw'][-1], 14.0))}) with the "
               "record of records/manifest.toml (PEER RSN 953, Beverly Hills–Mulholland, UP): the paper does not name "
-              "its Northridge station, and vertical records of one event differ by station far more than that."]
+              "its Northridge station, and records of one event scaled to one PGA still differ in frequency content, "
+              "which decides what the car body's suspension passes."]
     L += ["", "Not reproduced: " + "; ".join(sw["not_reproduced_how"].values()) + ".", ""]
     reached = {key: pr[key] for key in PAPER_KEYS if key in pr and pr[key]["amplitude_g"]}
     if base is not None and reached:
@@ -727,9 +729,10 @@ def render(res: dict) -> str:
         bb = band.get("baseline")
         L += [f"The same sweep on the former default, the German low-interference spectrum {band['band_m'][0]:g}–"
               f"{band['band_m'][1]:g} m (amplitudes 0.2–1.0 g in steps of 0.2, "
-              "`--set irregularity.spectrum=\"german-low\"`): its 1-m wavelengths unload the wheels without any "
-              "earthquake"
-              + (f" (baseline LRR {bb['lrr_max_raw'][0]:.2f} raw, {bb['lrr_max'][0]:.2f} evaluated)" if bb else "")
+              "`--set irregularity.spectrum=\"german-low\"`)"
+              + (f": without earthquake its train LRR is {bb['lrr_max_raw'][0]:.2f} raw and {bb['lrr_max'][0]:.2f} "
+                 "evaluated" + (", the raw value over the 0.6 limit from the irregularity alone"
+                                if bb["lrr_max_raw"][0] > LRR_LIMIT.value else "") if bb else "")
               + ".", "",
               "| record | LRR max (train) at 0.2 / 1.0 g: raw | evaluated | LRR 0.6 threshold: paper | ttbsim "
               "evaluated, train | raw, train |", "|---|---|---|---|---|---|"]
@@ -773,8 +776,8 @@ def render(res: dict) -> str:
           f"(secondary damping and stiffness, primary stiffness), by at most "
           f"{100 * spread(other, 'carbody_car1_m_s2'):.1f} % with the contact law, the track and the bridge damping, "
           f"and by up to {100 * spread(irr, 'carbody_car1_m_s2'):.1f} % with the irregularity (sample, spectrum, "
-          f"none). Our car-body peak under El Centro is {pct(gap)} from the paper's (the paper's would need "
-          f"{pct(-gap / (1 + gap))} on ours): the suspension — the paper's unprinted Table 1 — is the only input "
+          f"none). Our car-body peak under El Centro is {pct(gap)} from the paper's (the paper's is "
+          f"{1 / (1 + gap):.1f} × ours): the suspension — the paper's unprinted Table 1 — is the only input "
           "that moves it by that order"
           + (", though no single value halved or doubled closes the gap" if spread(suspension, "carbody_car1_m_s2")
              < abs(gap / (1 + gap)) else "")
