@@ -138,7 +138,7 @@ class CandidateRun:
     message: str
     values: dict[str, float]    # indicator -> value: a summary column (ttbsim.channels.summary_values),
                                 # "LABEL/column" when the proof has several scenarios
-    wall_time_s: float          # the time loop and its setup, without numba's compile
+    wall_time_s: float          # the run (the batch's, for several scenarios), without numba's compile
     steps: int
     warnings: list[str] = field(default_factory=list)
 
@@ -216,9 +216,10 @@ def run_candidate(scenarios: Sequence[Scenario], labels: Sequence[str], dt: floa
     failed = [(label, r) for label, r in zip(labels or [""], results) if not r.success]
     first = results[0]
     compile_s = float(first.solver.get("compile_s", 0.0))
+    batch_wall = float(first.solver.get("batch_wall_time_s", first.wall_time_s))  # the whole batch's
     message = "; ".join(f"{label + ': ' if label else ''}{r.message}" for label, r in failed)
     return CandidateRun(dt, pairs[0][1], "failed" if failed else "done", message, values,
-                        max(r.wall_time_s for r in results) - compile_s, int(first.solver.get("steps_done", 0)),
+                        batch_wall - compile_s, int(first.solver.get("steps_done", 0)),
                         sorted({str(w.message) for w in caught if issubclass(w.category, TtbsimWarning)}))
 
 

@@ -53,8 +53,9 @@ def peaks_table(result: Result, raw: bool = False) -> Table:
         per = CHANNEL[p.channel].per
         label = p.label if p.evaluated or f"{p.name}_evaluated" not in PEAK else f"{p.label} (raw)"
         shown = f"{value:.0f}" if p.reduction == "lift_off_count" else f"{value * p.display_scale:.3f}"
+        nothing = p.reduction in ("lift_off_count", "lift_off_time") and value == 0  # no wheelset to name
         table.add_row(label, shown, p.display_unit,
-                      f"{per} {i + 1}" if per else "", "; ".join(checks))
+                      f"{per} {i + 1}" if per and not nothing else "", "; ".join(checks))
     return table
 
 
