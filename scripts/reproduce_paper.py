@@ -616,33 +616,35 @@ def render(res: dict) -> str:
           f"Analysis window {lo['window_s'][0]:.2f}–{lo['window_s'][1]:.2f} s (loop) and {co['window_s'][0]:.2f}–"
           f"{co['window_s'][1]:.2f} s (conventional); the earthquake starts when the last wheelset is on the "
           f"bridge, the first second after it is left out, as in the paper; irregularity {el['irregularity']}. "
-          f"Evaluated: car body {lo['carbody_rule']}; force and LRR {lo['force_rule']}.", "",
+          f"Evaluated: car body {lo['carbody_rule']}; force and LRR {lo['force_rule']}. *History*: the extremes "
+          "of the recorded history (every 10th step, 1 kHz), as the paper's Figures 11–13 plot histories; the "
+          "every-step raw peaks are in the sweep tables below.", "",
           "| indicator | paper | loop | conventional | loop vs conventional |", "|---|---|---|---|---|"]
-    rows = (("car 1 body acceleration, max (raw)", "carbody_acc_max", "1.82", "m/s²", 1.0),
-            ("car 1 body acceleration, min (raw)", "carbody_acc_min", "−1.74", "m/s²", 1.0),
+    rows = (("car 1 body acceleration, max (history)", "carbody_acc_max", "1.82", "m/s²", 1.0),
+            ("car 1 body acceleration, min (history)", "carbody_acc_min", "−1.74", "m/s²", 1.0),
             ("car 1 body acceleration, max abs (evaluated)", "carbody_acc_max_abs_evaluated", "—", "m/s²", 1.0),
-            ("ws 1 force, max (raw)", "force_max_n", "202", "kN", 1e-3),
+            ("ws 1 force, max (history)", "force_max_n", "202", "kN", 1e-3),
             ("ws 1 force, max (evaluated)", "force_max_evaluated_n", "—", "kN", 1e-3),
-            ("ws 1 force, min (raw)", "force_min_n", "114", "kN", 1e-3),
+            ("ws 1 force, min (history)", "force_min_n", "114", "kN", 1e-3),
             ("ws 1 force, min (evaluated)", "force_min_evaluated_n", "—", "kN", 1e-3),
-            ("ws 1 LRR, max (raw)", "lrr_max", "0.277", "", 1.0),
+            ("ws 1 LRR, max (history)", "lrr_max", "0.277", "", 1.0),
             ("ws 1 LRR, max (evaluated)", "lrr_max_evaluated", "—", "", 1.0),
-            ("ws 1 LRR, min (raw)", "lrr_min", "−0.289", "", 1.0))
+            ("ws 1 LRR, min (history)", "lrr_min", "−0.289", "", 1.0))
     for label, key, paper, unit, scale in rows:
         shown = paper if paper == "—" or not unit else f"{paper} {unit}"
         L.append(f"| {label} | {shown} | {scale * lo[key]:.3f} {unit} | {scale * co[key]:.3f} {unit} | "
                  f"{pct(rel(lo[key], co[key]))} |")
     keys = [k for _, k, *_ in rows]
     worst = max(abs(rel(lo[k], co[k])) for k in keys if co[k] != 0)
-    L += ["", f"The loop and the 115-span bridge agree to {100 * worst:.2f} % or better on every indicator, raw and "
-          "evaluated (the paper: 0.1 %): the closed loop does what it is for. Against the paper, the car-body "
-          f"acceleration is {pct(rel(lo['carbody_acc_max'], 1.82))} (max) and "
+    L += ["", f"The loop and the 115-span bridge agree to {100 * worst:.2f} % or better on every indicator, "
+          "history and evaluated (the paper: 0.1 %): the closed loop does what it is for. Against the paper, the "
+          f"car-body acceleration is {pct(rel(lo['carbody_acc_max'], 1.82))} (max) and "
           f"{pct(rel(abs(lo['carbody_acc_min']), 1.74))} (min, in magnitude): the record is scaled to the same PGA, "
           "so the difference is in the train's vertical response (PARAMETERS.md §1's ICE-3 suspension, the "
           "paper's Table 1 is not printed; Sensitivity) and in the record itself (PEER RSN 6, El Centro Array #9, "
-          f"UP; the paper does not name its station or component). The raw force range, "
+          f"UP; the paper does not name its station or component). The force range of the history, "
           f"{lo['force_min_n'] / 1e3:.0f}–{lo['force_max_n'] / 1e3:.0f} kN against the paper's 114–202 kN, and the "
-          f"raw LRR, {lo['lrr_max']:.3f} against 0.277, are those of our irregularity sample; evaluated at 20 Hz "
+          f"its LRR, {lo['lrr_max']:.3f} against 0.277, are those of our irregularity sample; evaluated at 20 Hz "
           f"the first wheelset's LRR is {lo['lrr_max_evaluated']:.3f}.", ""]
     sw = res["sweep"]
     pr = sw["per_record"]

@@ -20,7 +20,9 @@ one does not is not a proof.
 
 The output interval is a time, not a number of steps: each candidate records every
 max(1, floor(output_every * dt_0 / dt)) steps (dt_0 the scenario's step), so the recorded rate, the
-evaluated filters' block rate and the Sperling index's series are at least those of the scenario.
+evaluated filters' block rate and the Sperling index's series are at least those of the scenario
+(the same where the step divides the interval; 0.8 ms for 4e-4 s against 1 ms, say, where it does
+not: the boxcar of the block means then differs by about 0.2 % at 53 Hz).
 
 This module holds the rules (numpy only) and :func:`converge`, which runs a scenario through
 ttbsim.pipeline at each candidate.
@@ -183,7 +185,8 @@ class Convergence:
                 "labels": list(self.labels), "agrees": self.passes(),
                 "wall_time_s": [r.wall_time_s for r in self.runs], "status": [r.status for r in self.runs],
                 "values": {k: [r.values.get(k, math.nan) for r in self.runs] for k in self.changes},
-                "changes": self.changes}
+                "changes": self.changes,
+                "worst": [list(self.worst(i)) for i in range(len(self.runs))]}
 
 
 def at_time_step(sc: Scenario, dt: float, duration_s: float | None = None) -> tuple[Scenario, int]:
@@ -238,9 +241,11 @@ def converge(sc: Scenario | Sequence[Scenario], time_steps: Sequence[float] = DE
     from ttbsim.pipeline import prepare
 
     scenarios = [sc] if isinstance(sc, Scenario) else list(sc)
-    if len(scenarios) > 1 and len(labels) != len(scenarios):
+    if labels and len(labels) != len(scenarios):
         raise TtbsimError("converge: give one label per scenario of the proof")
-    labels = tuple(labels) if len(scenarios) > 1 else ()
+    if len(scenarios) > 1 and not labels:
+        raise TtbsimError("converge: several scenarios need one label each")
+    labels = tuple(labels)
     time_steps = tuple(float(t) for t in time_steps)
     check_candidates(time_steps, tolerance)
     if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
@@ -251,9 +256,11 @@ def converge(sc: Scenario | Sequence[Scenario], time_steps: Sequence[float] = DE
             prepare(at_time_step(scenarios[0], dt, duration_s)[0])
     runs = Parallel(n_jobs=min(jobs, len(time_steps)), backend="loky")(
         delayed(run_candidate)(scenarios, labels, dt, duration_s) for dt in time_steps)
-    if runs[0].status != "done":
+    if runs[0].status != "done" and all(math.isnan(x) for x in runs[0].values.values()):
         raise TtbsimError(f"the run at the finest time step, {time_steps[0]:g} s, stopped ({runs[0].message}); "
                           "there is nothing to compare the others with")
+    # a proof job that stops at the finest step drops out of the proof (its indicators are NaN there,
+    # which agreement() leaves out); its message stays in the finest run's
     keys = list(runs[0].values)
     values = {k: [r.values.get(k, math.nan) for r in runs] for k in keys}
     changes, agrees = agreement(time_steps, values, tolerance)

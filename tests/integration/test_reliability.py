@@ -173,3 +173,50 @@ def test_legal_input_that_would_do_nothing_or_is_implausible_warns(overrides: li
     result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     assert "warning:" in result.stderr and fragment in " ".join(result.stderr.split())
+
+
+def _children(pid: int) -> list[tuple[int, str]]:
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(fields[1]) == pid:
+                cmd = (stat.parent / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+                out.append((int(stat.parent.name), cmd))
+        except (OSError, ValueError, IndexError):
+            continue
+    return out
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="finds the workers through /proc")
+def test_a_killed_worker_fails_only_the_jobs_it_held(case: Path, tmp_path: Path) -> None:
+    """SIGKILL one loky worker while it runs a job: that job fails with its sentence, the jobs that had
+    not started run in a new pool, and every other job is done."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "k.h5"
+    sweep = subprocess.Popen([sys.executable, "-m", "ttbsim", "sweep", str(case), "-o", str(out), "-j", "2",
+                              "--batch-size", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    jobs_dir = tmp_path / "k.h5.jobs"
+    killed = None
+    deadline = time.monotonic() + 240
+    while killed is None and time.monotonic() < deadline and sweep.poll() is None:
+        started = list(jobs_dir.glob("*.started")) if jobs_dir.is_dir() else []
+        done = list(jobs_dir.glob("*.h5")) if jobs_dir.is_dir() else []
+        workers = [pid for pid, cmd in _children(sweep.pid) if "loky" in cmd and "resource_tracker" not in cmd]
+        if len(started) > len(done) and workers:  # a worker is inside a job
+            os.kill(workers[0], signal.SIGKILL)
+            killed = workers[0]
+        time.sleep(0.02)
+    stdout, stderr = sweep.communicate(timeout=600)
+    assert killed is not None, "no worker was caught inside a job"
+    assert sweep.returncode == 1, stdout + stderr
+    table = read_sweep(out)
+    failed = table[table["status"] != "done"]
+    assert 1 <= len(failed) <= 2, table[["status", "message"]]  # the killed worker's job (and its neighbour's)
+    assert all("worker process running it died" in m for m in failed["message"])
+    assert (table.drop(failed.index)["status"] == "done").all() and len(table) == 7
+    assert not list(jobs_dir.glob("*.started")) if jobs_dir.is_dir() else True

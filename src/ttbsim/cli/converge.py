@@ -100,6 +100,9 @@ def converge_command(
             console.print(f"{r.time_step_s:g} s stopped: {r.message}", highlight=False)
     write_convergence(out, conv)
     best = conv.recommended_s
+    if best is None:
+        write_convergence(out, conv)
+        raise TtbsimError("no indicator was computed at the finest time step")
     worst = [conv.worst(i) for i in range(len(conv.runs))]
     if best == steps[0]:
         key, change = worst[1]
@@ -123,5 +126,3 @@ def converge_command(
     elif events:
         console.print(f"no wheel lifts off at {steps[0]:g} s", highlight=False)
     console.print(f"wrote {out}", highlight=False)
-    if best is None:
-        raise TtbsimError("no indicator was computed at the finest time step")

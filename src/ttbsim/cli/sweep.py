@@ -92,9 +92,8 @@ def proof_table(proof: dict) -> Table:
     for col in ("time step s", "worst change", "indicator", "agrees", "wall s"):
         table.add_column(col, justify="left" if col == "indicator" else "right")
     for i, dt in enumerate(proof["time_steps_s"]):
-        changes = {k: v[i] for k, v in proof["changes"].items() if v[i] == v[i]}
-        key = max(changes, key=changes.get) if changes and i else ""
-        worst = "reference" if i == 0 else (f"{100 * changes[key]:.2f} %" if key else "—")
+        key, change = proof["worst"][i] if i else ("", 0.0)
+        worst = "reference" if i == 0 else (f"{100 * change:.2f} %" if key and change == change else "—")
         table.add_row(f"{dt:g}", worst, key, "yes" if proof["agrees"][i] else "[red]no[/]",
                       f"{proof['wall_time_s'][i]:.0f}")
     return table

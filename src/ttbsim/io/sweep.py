@@ -34,7 +34,7 @@ TEXT_COLUMNS = ("job", "record", "status", "message")
 def write_summary(out: h5py.File | h5py.Group, columns: dict[str, list]) -> None:
     """The table ``columns`` (name -> one value per job, ``job`` first) as ``summary/`` of ``out``."""
     units = {"amplitude_g": "g", "wall_time_s": "s", **summary_units()}
-    group = out.create_group("summary")
+    group = out.create_group("summary", track_order=True)  # the columns in the table's order
     text = h5py.string_dtype()
     job = group.create_dataset("job", data=np.array(columns["job"], dtype=object), dtype=text)
     job.make_scale("job")

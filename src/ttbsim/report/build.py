@@ -131,7 +131,7 @@ def time_step_proof(data: SweepData) -> dict | None:
 def _time_step_text(data: SweepData) -> str:
     proof = time_step_proof(data)
     if proof is None:
-        return "as the scenario gives it (not proven by `ttbsim converge`)"
+        return "as given (not proven by `ttbsim converge`)"
     return (f"proven by `ttbsim converge` on {', '.join(proof['labels'])} (the highest amplitude of each record): "
             f"the largest of {', '.join(f'{t:g}' for t in proof['time_steps_s'])} s whose indicators all stay "
             f"within {100 * proof['tolerance']:g} % of the finest, the lift-off events the same (table below)")
@@ -148,9 +148,8 @@ def _time_step_rows(data: SweepData) -> list[list[str]]:
         return []
     rows = []
     for i, dt in enumerate(proof["time_steps_s"]):
-        changes = {k: v[i] for k, v in proof["changes"].items() if v[i] == v[i]}
-        key = max(changes, key=changes.get) if changes and i else ""
-        worst = "reference" if i == 0 else (f"{100 * changes[key]:.2f} %" if key else "—")
+        key, change = proof.get("worst", [["", float("nan")]] * len(proof["time_steps_s"]))[i] if i else ("", 0.0)
+        worst = "reference" if i == 0 else (f"{100 * change:.2f} %" if key and change == change else "—")
         mark = " (used)" if dt == proof["recommended_s"] else ""
         rows.append([f"{dt:g} s{mark}", worst, key, "yes" if proof["agrees"][i] else "no",
                      f"{proof['wall_time_s'][i]:.0f} s"])

@@ -176,19 +176,33 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
     """
     if plan.time_step is None:
         return plan
-    jobs = proof_jobs(plan)
+    unreadable = _check_records(plan.jobs)
+    jobs = [j for j in proof_jobs(plan) if j.key not in unreadable]  # a bad record fails its own jobs later
+    if not jobs:
+        raise TtbsimError("--time-step auto has no job to prove the step on: no record of the sweep reads; "
+                          "check the records, or give --time-step in seconds")
     rule = plan.time_step
+    hashes = record_hashes(plan)
     key = hashlib.sha256(json.dumps([plan_fingerprint(plan), [j.key for j in jobs], list(rule.candidates_s),
-                                     rule.tolerance]).encode()).hexdigest()[:16]
+                                     rule.tolerance, [hashes.get(j.record.label, "") for j in jobs]]
+                                    ).encode()).hexdigest()[:16]
     saved = store.jobs_dir / "time-step-proof.json"
-    proof = None
+    proof, previous_key = None, None
     if saved.is_file():  # a sweep under way
         stored = json.loads(saved.read_text())
-        proof = stored["proof"] if stored.get("key") == key else None
+        previous_key = stored.get("key")
+        proof = stored["proof"] if previous_key == key else None
     elif store.output.is_file():  # a sweep assembled (its jobs folder is gone)
-        with h5py.File(store.output, "r") as f:
-            if f.attrs.get("time_step_proof_key", "") == key:
-                proof = json.loads(f.attrs["time_step_proof"])
+        try:
+            with h5py.File(store.output, "r") as f:
+                previous_key = str(f.attrs.get("time_step_proof_key", "")) or None
+                if previous_key == key:
+                    proof = json.loads(f.attrs["time_step_proof"])
+        except OSError:
+            previous_key = None  # not an HDF5 file: claim() refuses it below, after no proof
+    if proof is None and previous_key is not None and store.completed():
+        raise TtbsimError(f"'{store.output}' holds jobs run at a time step proven on other jobs, records, candidates "
+                          "or tolerance; give another -o, or delete it (and its .jobs folder) to prove again")
     if proof is None:
         if on_status:
             on_status(f"proving the time step on {len(jobs)} job(s) at {len(rule.candidates_s)} candidates")
@@ -230,15 +244,21 @@ def make_batches(jobs: list[Job], batch_size: int) -> list[list[Job]]:
     return [group[i:i + batch_size] for group in groups.values() for i in range(0, len(group), batch_size)]
 
 
-def execute_batch(batch: list[tuple[str, Scenario]], histories: str = "full") -> list[tuple[str, str, Result | str]]:
+def execute_batch(batch: list[tuple[str, Scenario]], histories: str = "full",
+                  started_dir: str | None = None) -> list[tuple[str, str, Result | str]]:
     """Run one batch (in a worker); every job comes back as (key, "result", Result) — done, or failed
     on the way with its histories up to the failure — or (key, "error", message) when it produced
     no result (bad input found only here, an unexpected exception).
 
     The results are trimmed to the histories the sweep keeps here, in the worker, so that only what
-    is written travels back to the main process.
+    is written travels back to the main process. With ``started_dir`` it first leaves a marker
+    KEY.started there for each job, so that when a worker dies the main process can tell the jobs
+    it held from those that never started.
     """
     keys = [k for k, _ in batch]
+    if started_dir is not None:
+        for key in keys:
+            Path(started_dir, f"{key}.started").touch()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TtbsimWarning)  # kept in each Result.warnings
         try:
@@ -263,9 +283,19 @@ class Progress:
     skipped: int = 0
 
 
+#: The version of what a job's results hold (peaks and how they are evaluated): bump it when a change
+#: makes results of an earlier version not comparable, so that a resume does not mix them (2: the
+#: lift-off peaks and evaluated peaks refined between samples, 2026-12-17).
+RESULTS_VERSION = 2
+
+#: How many times a sweep starts a new worker pool after a worker died, for the jobs that had not started.
+MAX_POOL_RESTARTS = 3
+
+
 def plan_fingerprint(plan: SweepPlan) -> str:
-    """What finished jobs depend on besides their record and amplitude: a resume must match it."""
-    text = batch_signature(plan.base) + "|histories=" + plan.histories
+    """What finished jobs depend on besides their record and amplitude: a resume must match it (the
+    results' layout version too, which changes with the peaks and their evaluation)."""
+    text = batch_signature(plan.base) + "|histories=" + plan.histories + f"|results={RESULTS_VERSION}"
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -332,11 +362,17 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     if on_progress:
         on_progress(progress)
     batches = make_batches(todo, batch_size)
+    for marker in store.jobs_dir.glob("*.started"):  # an earlier run's
+        marker.unlink(missing_ok=True)
+    run_one = functools.partial(execute_batch, histories=plan.histories, started_dir=str(store.jobs_dir))
     pending = {j.key for j in todo}
-    if batches:
+    attempts = 0
+    while batches:
+        # a worker that dies (out of memory, a signal) fails the jobs it held; the jobs that had not
+        # started go back to the queue, in a new pool (at most MAX_POOL_RESTARTS times)
+        attempts += 1
         payloads = [[(j.key, j.scenario) for j in b] for b in batches]
         try:
-            run_one = functools.partial(execute_batch, histories=plan.histories)
             for outcomes in _map(run_one, payloads, n_jobs, backend, scheduler, joblib):
                 for key, kind, value in outcomes:
                     if kind == "result":
@@ -351,15 +387,25 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
                     pending.discard(key)
                     if on_progress:
                         on_progress(progress)
+            batches = []
         except TtbsimError:
             raise
-        except Exception as exc:  # noqa: BLE001 - a worker killed (out of memory, signal): fail what it held
-            for key in sorted(pending):
-                store.save_failure(key, f"the worker process running it died ({type(exc).__name__}: {exc}); "
-                                        "run the sweep again to retry")
-                progress.failed += 1
+        except Exception as exc:  # noqa: BLE001 - a worker killed: fail what it held, requeue the rest
+            why = f"the worker process running it died ({type(exc).__name__}: {exc}); run the sweep again to retry"
+            left = [b for b in batches if any(j.key in pending for j in b)]
+            held = [b for b in left if any((store.jobs_dir / f"{j.key}.started").is_file() for j in b)]
+            give_up = attempts > MAX_POOL_RESTARTS or not held  # no marker seen: cannot tell, do not loop
+            for b in (left if give_up else held):
+                for j in b:
+                    if j.key in pending:
+                        store.save_failure(j.key, why)
+                        pending.discard(j.key)
+                        progress.failed += 1
+            batches = [] if give_up else [b for b in left if b not in held]
             if on_progress:
                 on_progress(progress)
+    for marker in store.jobs_dir.glob("*.started"):
+        marker.unlink(missing_ok=True)
     attrs = {"sweep": plan.source, "scenario": plan.base.model_dump_json(), "histories": plan.histories,
              "missing_records": json.dumps([r.label for r in plan.missing]),
              "plan_fingerprint": plan_fingerprint(plan),

@@ -54,7 +54,7 @@ def parse_amplitudes(text: str) -> list[float]:
             values = [round(start + i * step, 10) for i in range(n + 1)]
         else:
             values = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
+    except (ValueError, OverflowError):
         raise TtbsimError(bad) from None
     if not values or any(not math.isfinite(v) or v < 0 for v in values):
         raise TtbsimError(f"amplitudes '{text}' must be one or more finite, non-negative values in g")

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import fcntl
+import glob
 import json
 import os
 import shutil
@@ -97,8 +98,9 @@ class SweepStore:
     def _remove_stale_temporaries(self) -> None:
         """Temporary files a killed sweep left (ttbsim.io.atomic names them NAME.*.tmp): the output's, the
         CSV's and the jobs'. Only the lock's holder writes them, so under the lock none is in use."""
-        stale = [*self.output.parent.glob(self.output.name + ".*.tmp"),
-                 *self.csv_path.parent.glob(self.csv_path.name + ".*.tmp"), *self.jobs_dir.glob("*.tmp")]
+        stale = [*self.output.parent.glob(glob.escape(self.output.name) + ".*.tmp"),
+                 *self.csv_path.parent.glob(glob.escape(self.csv_path.name) + ".*.tmp"),
+                 *self.jobs_dir.glob("*.tmp")]
         for path in stale:
             path.unlink(missing_ok=True)
 
