@@ -182,9 +182,8 @@ def prepare(sc: Scenario) -> Prepared:
     x_hi = float(train.wheelset_x0_m[0]) + v * sc.simulation.duration_s + 1.0
     profile = build_profile(sc.irregularity, x_lo, x_hi)
     record, eq_start, ground = ground_motion(sc, entry, n_steps)
-    if record is not None and eq_start is not None and eq_start >= sc.simulation.duration_s:
-        _warn(messages, f"the earthquake starts at t = {eq_start:.2f} s (earthquake.start_s), after the run ends at "
-                        f"{sc.simulation.duration_s:g} s (simulation.duration_s): no ground motion is applied")
+    for text in earthquake_warnings(sc, eq_start):
+        _warn(messages, text)
     return Prepared(sc, tb, train, contact, profile, record, ground, n_steps, entry, window, window_end,
                     eq_start, messages)
 
@@ -196,28 +195,39 @@ PLAUSIBLE_SPEED_KMH = 600.0
 PLAUSIBLE_PGA_G = 5.0
 
 
+def earthquake_warnings(sc: Scenario, eq_start_s: float | None) -> list[str]:
+    """The checks of one job's earthquake (the fields a batch's columns may differ in)."""
+    eq, out = sc.earthquake, []
+    if eq.record == "none" and eq.amplitude_g > 0:
+        out.append(f"earthquake.amplitude_g = {eq.amplitude_g:g} g scales no record (earthquake.record = "
+                   "\"none\"): the run has no earthquake")
+    if eq.amplitude_g > PLAUSIBLE_PGA_G:
+        out.append(f"earthquake.amplitude_g = {eq.amplitude_g:g} g is beyond {PLAUSIBLE_PGA_G:g} g, more than "
+                   "any recorded vertical peak ground acceleration")
+    if eq.record != "none" and eq_start_s is not None and eq_start_s >= sc.simulation.duration_s:
+        out.append(f"the earthquake starts at t = {eq_start_s:.2f} s (earthquake.start_s), after the run ends at "
+                   f"{sc.simulation.duration_s:g} s (simulation.duration_s): no ground motion is applied")
+    return out
+
+
 def _plausibility(sc: Scenario, messages: list[str]) -> None:
     """Legal input that would silently do nothing, or lies far outside any railway: a warning naming the field."""
-    eq, irr = sc.earthquake, sc.irregularity
-    if eq.record == "none" and eq.amplitude_g > 0:
-        _warn(messages, f"earthquake.amplitude_g = {eq.amplitude_g:g} g scales no record (earthquake.record = "
-                        "\"none\"): the run has no earthquake")
+    irr = sc.irregularity
     if irr.file and irr.spectrum != "file":
         _warn(messages, f"irregularity.file = '{irr.file}' is not read: irregularity.spectrum is '{irr.spectrum}' "
                         "(set it to \"file\" to use the file)")
     if sc.train.speed_kmh > PLAUSIBLE_SPEED_KMH:
         _warn(messages, f"train.speed_kmh = {sc.train.speed_kmh:g} is beyond {PLAUSIBLE_SPEED_KMH:g} km/h, faster "
                         "than any wheel-rail train has run; the model and its parameters are untested there")
-    if eq.amplitude_g > PLAUSIBLE_PGA_G:
-        _warn(messages, f"earthquake.amplitude_g = {eq.amplitude_g:g} g is beyond {PLAUSIBLE_PGA_G:g} g, more than "
-                        "any recorded vertical peak ground acceleration")
 
 
-def _check_memory(sc: Scenario, n_steps: int, n_cars: int, n_spans: int) -> None:
-    """Refuse, before allocating, a run whose histories (and ground motion) would not fit in memory."""
+def _check_memory(sc: Scenario, n_steps: int, n_cars: int, n_spans: int, batch: int = 1) -> None:
+    """Refuse, before allocating, a run (or a batch of ``batch`` columns) whose histories, the block sums of
+    the evaluated channels and the ground motion would not fit in memory."""
     n_rows = n_steps // sc.simulation.output_every + 1
     columns = 2 + n_cars * (1 + 2 * 4) + 2 * n_spans  # ground, time, car bodies, 2 per wheelset, 2 per span
-    need = 8.0 * (n_rows * columns + 3 * (n_steps + 1))  # + the ground acceleration and its batch copies
+    evaluated = n_cars + 4 * n_cars + n_spans  # block sums: car bodies, wheel forces, deck accelerations
+    need = 8.0 * batch * (n_rows * (columns + evaluated) + 3 * (n_steps + 1))
     try:
         total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):  # not POSIX: no bound known
@@ -339,6 +349,8 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status) -> l
     if engine not in ENGINES:
         raise TtbsimError(f"engine '{engine}' is not one of {', '.join(ENGINES)}")
     p = prepare(first)
+    if len(scenarios) > 1:
+        _check_memory(first, p.n_steps, len(first.train.cars), p.track_bridge.layout.n_spans, len(scenarios))
     grounds = [(p.record, p.earthquake_start_s, p.ground_m_s2)]
     grounds += [ground_motion(sc, p.entry_time_s, p.n_steps) for sc in scenarios[1:]]
     results: list[Result | None] = [None] * len(scenarios)
@@ -394,5 +406,8 @@ def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histo
         "record": None if record is None else record.source,
     }
     status, message = ("done", "") if failure is None else ("failed", str(failure))
-    return Result(sc, p.dofs, it.recorder.time_s, histories, peaks, wall / nb, solver, list(p.warnings),
+    # the batch's shared warnings, with the first job's earthquake checks replaced by this job's own
+    first = earthquake_warnings(p.scenario, p.earthquake_start_s)
+    own = [w for w in p.warnings if w not in first] + earthquake_warnings(sc, eq_start)
+    return Result(sc, p.dofs, it.recorder.time_s, histories, peaks, wall / nb, solver, own,
                   status, message)

@@ -220,3 +220,24 @@ def test_a_killed_worker_fails_only_the_jobs_it_held(case: Path, tmp_path: Path)
     assert all("worker process running it died" in m for m in failed["message"])
     assert (table.drop(failed.index)["status"] == "done").all() and len(table) == 7
     assert not list(jobs_dir.glob("*.started")) if jobs_dir.is_dir() else True
+
+
+def test_a_batch_gives_each_job_its_own_earthquake_warnings(tmp_path: Path) -> None:
+    import warnings
+
+    from ttbsim import load_scenario, run_batch
+
+    record = write_at2(tmp_path / "R.AT2", 1)
+    base = ["simulation.duration_s=1.2", 'train.cars=["ICE3-motor"]', 'train.start="on-bridge"',
+            "earthquake.start_s=0.0", f"earthquake.record={str(record)!r}".replace("'", '"')]
+    calm, strong = (load_scenario(None, [*base, f"earthquake.amplitude_g={a}"]) for a in (1.0, 6.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        a, b = run_batch([calm, strong])
+    assert not any("beyond 5 g" in w for w in a.warnings)
+    assert any("beyond 5 g" in w for w in b.warnings)
+
+
+def test_proof_options_without_auto_are_one_sentence(case: Path, tmp_path: Path) -> None:
+    one_sentence(runner.invoke(app, ["sweep", str(case), "-o", str(tmp_path / "s.h5"), "--tolerance", "0.01"]),
+                 "choose the proof of --time-step auto")

@@ -58,6 +58,9 @@ def sweep_command(
     if histories not in (None, "full", "decimated", "none"):
         raise TtbsimError(f"--histories '{histories}' is not one of full, decimated, none")
     check_backend(backend)
+    if (time_steps is not None or tolerance is not None) and time_step != "auto":
+        raise TtbsimError("--time-steps and --tolerance choose the proof of --time-step auto; add --time-step auto "
+                          "or leave them out")
     plan = plan_sweep(sweep, [str(r) for r in records] if records else None, amplitudes, histories, set_,
                       skip_missing, time_step, parse_time_steps(time_steps) if time_steps else None, tolerance)
     out = output or Path(f"{sweep.stem}.h5")
