@@ -241,3 +241,39 @@ def test_a_batch_gives_each_job_its_own_earthquake_warnings(tmp_path: Path) -> N
 def test_proof_options_without_auto_are_one_sentence(case: Path, tmp_path: Path) -> None:
     one_sentence(runner.invoke(app, ["sweep", str(case), "-o", str(tmp_path / "s.h5"), "--tolerance", "0.01"]),
                  "choose the proof of --time-step auto")
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="finds the workers through /proc")
+def test_the_workers_die_with_a_killed_sweep(case: Path, tmp_path: Path) -> None:
+    """SIGKILL the sweep itself while its workers run jobs: they exit within seconds instead of finishing
+    jobs nobody will read (and competing with the resumed sweep); the resume then completes."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "k.h5"
+    args = [sys.executable, "-m", "ttbsim", "sweep", str(case), "-o", str(out), "-j", "2", "--batch-size", "1"]
+    sweep = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    jobs_dir = tmp_path / "k.h5.jobs"
+    workers: list[int] = []
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline and sweep.poll() is None:
+        started = {p.name.removesuffix(".started") for p in jobs_dir.glob("*.started")} if jobs_dir.is_dir() else set()
+        done = {p.name.removesuffix(".h5") for p in jobs_dir.glob("*.h5")} if jobs_dir.is_dir() else set()
+        workers = [pid for pid, cmd in _children(sweep.pid) if "loky" in cmd and "resource_tracker" not in cmd]
+        if len(started - done) >= 2 and len(workers) == 2:  # both workers inside a job
+            break
+        time.sleep(0.02)
+    assert len(workers) == 2, "the two workers were not caught inside jobs"
+    sweep.send_signal(signal.SIGKILL)
+    sweep.wait()
+    gone = time.monotonic() + 10
+    while time.monotonic() < gone and any(Path(f"/proc/{pid}").exists() for pid in workers):
+        time.sleep(0.1)
+    alive = [pid for pid in workers if Path(f"/proc/{pid}/stat").exists()
+             and Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"]
+    assert not alive, f"workers {alive} outlived the sweep"
+    again = runner.invoke(app, ["sweep", str(case), "-o", str(out), "-j", "2", "--batch-size", "1"])
+    assert again.exit_code == 0, again.output
+    assert (read_sweep(out)["status"] == "done").all()

@@ -13,6 +13,9 @@ import functools
 import hashlib
 import json
 import math
+import os
+import threading
+import time
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -244,8 +247,28 @@ def make_batches(jobs: list[Job], batch_size: int) -> list[list[Job]]:
     return [group[i:i + batch_size] for group in groups.values() for i in range(0, len(group), batch_size)]
 
 
+_WATCHING: list[int] = []  # the sweep process this worker process watches (at most one)
+
+
+def _die_with(parent_pid: int) -> None:
+    """In a loky worker: exit as soon as the sweep that started it is gone (SIGKILL, SIGTERM, a crash),
+    instead of finishing a job nobody will read and competing with a resumed sweep. The worker is the
+    sweep's child; when the sweep dies the worker is re-parented, which a daemon thread sees within a
+    second."""
+    if _WATCHING or os.getpid() == parent_pid or os.getppid() != parent_pid:
+        return  # already watching, in the sweep's own process (-j 1), or not the sweep's child (dask)
+    _WATCHING.append(parent_pid)
+
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="ttbsim-die-with-sweep", daemon=True).start()
+
+
 def execute_batch(batch: list[tuple[str, Scenario]], histories: str = "full",
-                  started_dir: str | None = None) -> list[tuple[str, str, Result | str]]:
+                  started_dir: str | None = None, parent_pid: int | None = None) -> list[tuple[str, str, Result | str]]:
     """Run one batch (in a worker); every job comes back as (key, "result", Result) — done, or failed
     on the way with its histories up to the failure — or (key, "error", message) when it produced
     no result (bad input found only here, an unexpected exception).
@@ -256,6 +279,8 @@ def execute_batch(batch: list[tuple[str, Scenario]], histories: str = "full",
     it held from those that never started.
     """
     keys = [k for k, _ in batch]
+    if parent_pid is not None:
+        _die_with(parent_pid)
     if started_dir is not None:
         for key in keys:
             Path(started_dir, f"{key}.started").touch()
@@ -364,7 +389,8 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     batches = make_batches(todo, batch_size)
     for marker in store.jobs_dir.glob("*.started"):  # an earlier run's
         marker.unlink(missing_ok=True)
-    run_one = functools.partial(execute_batch, histories=plan.histories, started_dir=str(store.jobs_dir))
+    run_one = functools.partial(execute_batch, histories=plan.histories, started_dir=str(store.jobs_dir),
+                                parent_pid=os.getpid() if backend == "loky" else None)
     pending = {j.key for j in todo}
     attempts = 0
     while batches:
