@@ -82,7 +82,10 @@ def _load_record(sc: Scenario) -> GroundMotion | None:
         return None
     if eq.record == "synthetic":
         return synthetic_record(seed=eq.synthetic_seed)
-    return read_record(eq.record, fmt=eq.format, unit=eq.unit, time_step_s=eq.record_time_step_s)
+    try:
+        return read_record(eq.record, fmt=eq.format, unit=eq.unit, time_step_s=eq.record_time_step_s)
+    except TtbsimError as exc:  # name the field that points to the file
+        raise TtbsimError(f"earthquake.record: {exc}") from None
 
 
 def ground_motion(sc: Scenario, entry_s: float, n_steps: int) -> tuple[GroundMotion | None, float | None, np.ndarray]:

@@ -277,3 +277,16 @@ def test_the_workers_die_with_a_killed_sweep(case: Path, tmp_path: Path) -> None
     again = runner.invoke(app, ["sweep", str(case), "-o", str(out), "-j", "2", "--batch-size", "1"])
     assert again.exit_code == 0, again.output
     assert (read_sweep(out)["status"] == "done").all()
+
+
+def test_an_error_found_after_loading_names_the_file_and_the_field(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.AT2"
+    bad.write_text("PEER\nnot a record\n")
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'[earthquake]\nrecord = "{bad}"\n[train]\nstart = "on-bridge"\n'
+                        '[simulation]\nduration_s = 1.5\n')
+    text = one_sentence(runner.invoke(app, ["run", str(scenario), "-o", str(tmp_path / "r.h5")]),
+                        str(scenario), "earthquake.record", "bad.AT2")
+    assert text.index(str(scenario)) < text.index("earthquake.record")
+    one_sentence(runner.invoke(app, ["check", str(scenario), "--set", "simulation.duration_s=0.5",
+                                     "--set", 'earthquake.record="none"']), str(scenario), "simulation.duration_s")

@@ -8,7 +8,7 @@ from typing import Optional
 
 import typer
 
-from ttbsim.cli.common import console, handle_errors
+from ttbsim.cli.common import console, handle_errors, naming
 from ttbsim.pipeline import prepare
 from ttbsim.scenario.load import load_scenario, resolved_dict
 
@@ -21,7 +21,8 @@ def check_command(
 ) -> None:
     """Validate SCENARIO (records and profile files included) and print it with every default filled in."""
     sc = load_scenario(scenario, set_)
-    prepared = prepare(sc)
+    with naming(scenario):
+        prepared = prepare(sc)
     data = resolved_dict(sc)
     if as_json:
         typer.echo(json.dumps(data, indent=2))

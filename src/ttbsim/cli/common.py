@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import sys
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
 import typer
@@ -41,3 +42,15 @@ def handle_errors(func: F) -> F:
                                       soft_wrap=True)
 
     return wrapper  # type: ignore[return-value]
+
+
+@contextlib.contextmanager
+def naming(path) -> Iterator[None]:
+    """Errors raised inside name the scenario file they come from (the field is in the message)."""
+    try:
+        yield
+    except TtbsimError as exc:
+        text = str(exc)
+        if path is None or str(path) in text:
+            raise
+        raise TtbsimError(f"{path}: {text}") from None

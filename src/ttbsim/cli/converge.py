@@ -12,7 +12,7 @@ from rich import box
 from rich.table import Table
 
 from ttbsim.channels import PEAK, summary_peak_columns
-from ttbsim.cli.common import console, handle_errors
+from ttbsim.cli.common import console, handle_errors, naming
 from ttbsim.cli.run import record_path
 from ttbsim.convergence import DEFAULT_TOLERANCE, Convergence, converge, parse_time_steps
 from ttbsim.errors import TtbsimError
@@ -93,7 +93,8 @@ def converge_command(
                   f"{duration or sc.simulation.duration_s:g} s on {min(jobs, len(steps))} worker"
                   f"{'s' if jobs > 1 else ''}", highlight=False)
     with console.status("integrating"):
-        conv = converge(sc, steps, tolerance, jobs, duration)
+        with naming(scenario):
+            conv = converge(sc, steps, tolerance, jobs, duration)
     console.print(convergence_table(conv))
     for r in conv.runs:
         if r.status != "done":

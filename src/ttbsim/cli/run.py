@@ -12,7 +12,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, Ti
 from rich.table import Table
 
 from ttbsim.channels import PEAKS
-from ttbsim.cli.common import console, handle_errors
+from ttbsim.cli.common import console, handle_errors, naming
 from ttbsim.errors import TtbsimError
 from ttbsim.indicators.limits import LIMITS, limits_on
 from ttbsim.io.atomic import check_output
@@ -92,7 +92,8 @@ def run_command(
         def status(text: str) -> None:
             bar.update(task, description=text)
 
-        result = run(sc, progress=progress, on_status=status)
+        with naming(scenario):
+            result = run(sc, progress=progress, on_status=status)
     write_result(out, result)
     s = result.solver
     if s["compile_s"] > 2.0:
