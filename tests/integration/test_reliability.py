@@ -290,3 +290,25 @@ def test_an_error_found_after_loading_names_the_file_and_the_field(tmp_path: Pat
     assert text.index(str(scenario)) < text.index("earthquake.record")
     one_sentence(runner.invoke(app, ["check", str(scenario), "--set", "simulation.duration_s=0.5",
                                      "--set", 'earthquake.record="none"']), str(scenario), "simulation.duration_s")
+
+
+def test_report_on_a_file_without_what_it_needs_is_one_sentence_and_leaves_nothing(case: Path, tmp_path: Path) -> None:
+    import shutil
+
+    import h5py
+
+    out = tmp_path / "s.h5"
+    assert runner.invoke(app, ["sweep", str(case), "-o", str(out), "--amplitudes", "0.2"]).exit_code == 0
+    for what, damage in (("scenario", lambda f: f.attrs.__delitem__("scenario")),
+                         ("group jobs", lambda f: f.__delitem__("jobs"))):
+        broken = tmp_path / f"broken-{what.split()[-1]}.h5"
+        shutil.copy(out, broken)
+        with h5py.File(broken, "a") as f:
+            damage(f)
+        report = tmp_path / f"report-{what.split()[-1]}"
+        one_sentence(runner.invoke(app, ["report", str(broken), "-o", str(report)]), f"no {what}")
+        assert not report.exists() and not list(tmp_path.glob(report.name + ".*"))
+    # a failure half-way (an unknown history job) leaves no partial CSV or PNG either
+    report = tmp_path / "half"
+    one_sentence(runner.invoke(app, ["report", str(out), "-o", str(report), "--history-job", "nope_0g"]))
+    assert not report.exists() and not list(tmp_path.glob("half.*"))

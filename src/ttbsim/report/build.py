@@ -12,6 +12,9 @@ import csv
 import html
 import json
 import math
+import os
+import shutil
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -68,6 +71,11 @@ def load_sweep(path: Path) -> SweepData:
         rows = [{n: (v.item() if hasattr(v, "item") else v) for n, v in zip(columns, values)}
                 for values in zip(*columns.values())]
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        lacking = [name for name in ("scenario", "ttbsim_version") if name not in attrs]
+        lacking += [f"group {name}" for name in ("jobs",) if name not in f]
+        if lacking:
+            raise TtbsimError(f"'{path}' is not a sweep file ttbsim wrote (no {', '.join(lacking)}); give the .h5 "
+                              "that `ttbsim sweep` wrote")
     data = SweepData(path, rows, json.loads(attrs["scenario"]), attrs)
     try:
         data.scenario_model()
@@ -199,7 +207,26 @@ def build_report(sweep: str | Path, out_dir: str | Path | None = None, limits: l
     if missing:
         raise TtbsimError(f"'{sweep}' has no summary column {', '.join(missing)} (made by ttbsim "
                           f"{data.attrs.get('ttbsim_version', '?')}); run the sweep again with this version")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise TtbsimError(f"-o '{out_dir}' is a file; give a folder for the report")
+    # written into a temporary folder beside it and moved in at the end: a report that fails half-way
+    # leaves nothing behind that looks like one
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=out_dir.name + ".", suffix=".tmp", dir=out_dir.parent))
+    try:
+        written = _build(data, tmp, limits, history_jobs)
+        out_dir.mkdir(exist_ok=True)
+        files = []
+        for path in written:
+            target = out_dir / path.name
+            os.replace(path, target)
+            files.append(target)
+        return files
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _build(data: SweepData, out_dir: Path, limits: list[Limit], history_jobs: list[str] | None) -> list[Path]:
     thresholds = compute_thresholds(data, limits)
     records = data.records()
     colours = record_colours(records)
