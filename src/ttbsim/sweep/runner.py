@@ -174,8 +174,10 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
                       on_status: Callable[[str], None] | None = None) -> SweepPlan:
     """A plan with ``time_step_s = "auto"`` -> the same plan at the proven time step, its proof attached.
 
-    The proof is kept in the output's jobs folder, so a resumed sweep does not repeat it; it is redone
-    when the base scenario, the proof's jobs, the candidates or the tolerance changed.
+    The proof is kept in the output's jobs folder (and file), so a resumed sweep does not repeat it.
+    When the base scenario, the proof's jobs or their records, the candidates or the tolerance changed,
+    it is redone if no job has finished yet, and refused if one has (its jobs ran at the old step).
+    Records that do not read are left out of the proof; their jobs fail on their own later.
     """
     if plan.time_step is None:
         return plan
@@ -213,6 +215,9 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
                         labels=[j.key for j in jobs])
         proof = conv.to_json()
         write_text(saved, json.dumps({"key": key, "proof": proof}))
+    if proof.get("recommended_s") is None:
+        raise TtbsimError("--time-step auto: the proof computed no indicator at the finest candidate; give "
+                          "--time-step in seconds")
     dt = float(proof["recommended_s"])
     retimed = [Job(j.key, j.record, j.amplitude_g, at_time_step(j.scenario, dt)[0]) for j in plan.jobs]
     return SweepPlan(retimed, plan.missing, plan.histories, at_time_step(plan.base, dt)[0], plan.source,
