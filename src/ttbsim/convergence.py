@@ -189,6 +189,17 @@ class Convergence:
                 "worst": [list(self.worst(i)) for i in range(len(self.runs))]}
 
 
+def proof_rows(proof: dict) -> list[tuple[str, str, str, str, str]]:
+    """A proof's table (:meth:`Convergence.to_json`), one row per candidate: time step, its largest
+    change among the indicators held to the tolerance, that indicator, agrees, wall time (s)."""
+    rows = []
+    for i, dt in enumerate(proof["time_steps_s"]):
+        key, change = proof["worst"][i] if i else ("", 0.0)
+        worst = "reference" if i == 0 else (f"{100 * change:.2f} %" if key and change == change else "—")
+        rows.append((f"{dt:g}", worst, key, "yes" if proof["agrees"][i] else "no", f"{proof['wall_time_s'][i]:.0f}"))
+    return rows
+
+
 def at_time_step(sc: Scenario, dt: float, duration_s: float | None = None) -> tuple[Scenario, int]:
     """The scenario at another time step, with the same output interval in time (module docstring)."""
     sim = sc.simulation

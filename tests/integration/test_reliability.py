@@ -312,3 +312,16 @@ def test_report_on_a_file_without_what_it_needs_is_one_sentence_and_leaves_nothi
     report = tmp_path / "half"
     one_sentence(runner.invoke(app, ["report", str(out), "-o", str(report), "--history-job", "nope_0g"]))
     assert not report.exists() and not list(tmp_path.glob("half.*"))
+
+
+def test_readers_name_a_missing_or_non_hdf5_file_in_one_sentence(tmp_path: Path) -> None:
+    from ttbsim import TtbsimError, read_result, read_sweep
+
+    text = tmp_path / "t.h5"
+    text.write_text("not hdf5")
+    for path, fragment in ((tmp_path / "nope.h5", "does not exist"), (text, "is not an HDF5 file")):
+        for reader, command in ((read_result, "ttbsim run"), (read_sweep, "ttbsim sweep")):
+            with pytest.raises(TtbsimError, match=fragment) as err:
+                reader(path)
+            assert command in str(err.value)
+        one_sentence(runner.invoke(app, ["report", str(path), "-o", str(tmp_path / "r")]), fragment)

@@ -13,7 +13,7 @@ from rich.table import Table
 from rich.text import Text
 
 from ttbsim.cli.common import console, handle_errors
-from ttbsim.convergence import parse_time_steps
+from ttbsim.convergence import parse_time_steps, proof_rows
 from ttbsim.errors import TtbsimError
 from ttbsim.indicators.evaluation import evaluations
 from ttbsim.indicators.limits import LIMITS, limits_on
@@ -94,11 +94,8 @@ def proof_table(proof: dict) -> Table:
     table = Table(title=f"time-step proof on {', '.join(proof['labels']) or 'the base scenario'}", box=box.SIMPLE_HEAD)
     for col in ("time step s", "worst change", "indicator", "agrees", "wall s"):
         table.add_column(col, justify="left" if col == "indicator" else "right")
-    for i, dt in enumerate(proof["time_steps_s"]):
-        key, change = proof["worst"][i] if i else ("", 0.0)
-        worst = "reference" if i == 0 else (f"{100 * change:.2f} %" if key and change == change else "—")
-        table.add_row(f"{dt:g}", worst, key, "yes" if proof["agrees"][i] else "[red]no[/]",
-                      f"{proof['wall_time_s'][i]:.0f}")
+    for dt, worst, key, agrees, wall in proof_rows(proof):
+        table.add_row(dt, worst, key, agrees if agrees == "yes" else f"[red]{agrees}[/]", wall)
     return table
 
 

@@ -139,17 +139,26 @@ def read_group(group: h5py.Group) -> Result:
                   json.loads(attrs.get("warnings", "[]")), status, str(attrs.get("message", "")))
 
 
+def open_hdf5(path: str | Path, command: str) -> h5py.File:
+    """An HDF5 file ttbsim wrote, open for reading; one sentence naming ``command`` (``ttbsim run``,
+    ``ttbsim sweep``) when the path is no file or no HDF5 file."""
+    from ttbsim.errors import TtbsimError
+
+    path = Path(path)
+    if not path.is_file():
+        raise TtbsimError(f"'{path}' does not exist; give the .h5 that `{command}` wrote")
+    try:
+        return h5py.File(path, "r")
+    except OSError:
+        raise TtbsimError(f"'{path}' is not an HDF5 file ttbsim can read; give the .h5 that `{command}` "
+                          "wrote") from None
+
+
 def read_result(path: str | Path) -> Result:
     """Read a run's HDF5 file back (the inverse of :func:`write_result`); one sentence if it is none."""
     from ttbsim.errors import TtbsimError
 
-    path = Path(path)
-    try:
-        f = h5py.File(path, "r")
-    except (OSError, FileNotFoundError):
-        raise TtbsimError(f"'{path}' is not an HDF5 file ttbsim can read; give the .h5 that `ttbsim run` "
-                          "wrote") from None
-    with f:
+    with open_hdf5(path, "ttbsim run") as f:
         if "scenario" not in f.attrs or "time" not in f:
             raise TtbsimError(f"'{path}' holds no ttbsim run (no scenario or time); give the .h5 that `ttbsim run` "
                               "wrote, or a sweep's jobs/KEY group through read_group")

@@ -69,13 +69,9 @@ def read_summary(f: h5py.File) -> dict[str, np.ndarray]:
 def read_sweep(path: str | Path) -> Any:
     """A sweep's summary, one row per job: a pandas DataFrame indexed by job when pandas is installed,
     else a dict of numpy arrays (column -> values, ``job`` among them). One sentence if it is none."""
-    path = Path(path)
-    try:
-        f = h5py.File(path, "r")
-    except (OSError, FileNotFoundError):
-        raise TtbsimError(f"'{path}' is not an HDF5 file ttbsim can read; give the .h5 that `ttbsim sweep` "
-                          "wrote") from None
-    with f:
+    from ttbsim.io.hdf5 import open_hdf5
+
+    with open_hdf5(path, "ttbsim sweep") as f:
         if "summary" not in f or not f.attrs.get("complete", False):
             raise TtbsimError(f"'{path}' has no complete sweep summary; run `ttbsim sweep` to the end first")
         columns = read_summary(f)

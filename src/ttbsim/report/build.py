@@ -25,11 +25,13 @@ from pydantic import ValidationError
 
 from ttbsim import __version__
 from ttbsim.channels import CHANNEL
+from ttbsim.convergence import proof_rows
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.spectra import SPECTRA
 from ttbsim.indicators.evaluation import evaluations
 from ttbsim.indicators.limits import Limit
 from ttbsim.io.atomic import atomic_path, write_text
+from ttbsim.io.hdf5 import open_hdf5
 from ttbsim.io.sweep import read_summary
 from ttbsim.report.figures import histories_figure, peaks_figure, record_colours
 from ttbsim.report.thresholds import Threshold, conclusion, threshold
@@ -58,13 +60,7 @@ class SweepData:
 
 def load_sweep(path: Path) -> SweepData:
     """A sweep file as the report needs it: the summary rows (ttbsim.io.sweep), the scenario, the attributes."""
-    if not path.is_file():
-        raise TtbsimError(f"sweep file '{path}' does not exist; give the .h5 that `ttbsim sweep` wrote")
-    try:
-        f = h5py.File(path, "r")
-    except OSError:
-        raise TtbsimError(f"'{path}' is not an HDF5 file; give the .h5 that `ttbsim sweep` wrote") from None
-    with f:
+    with open_hdf5(path, "ttbsim sweep") as f:
         if "summary" not in f or not f.attrs.get("complete", False):
             raise TtbsimError(f"'{path}' has no complete sweep summary; run `ttbsim sweep` to the end first")
         columns = read_summary(f)
@@ -150,18 +146,12 @@ def _sentence(text: str) -> str:
 
 
 def _time_step_rows(data: SweepData) -> list[list[str]]:
-    """One row per candidate of the proof: time step, worst change, its indicator, agrees, wall time."""
+    """One row per candidate of the proof (ttbsim.convergence.proof_rows), the step used marked."""
     proof = time_step_proof(data)
     if proof is None:
         return []
-    rows = []
-    for i, dt in enumerate(proof["time_steps_s"]):
-        key, change = proof.get("worst", [["", float("nan")]] * len(proof["time_steps_s"]))[i] if i else ("", 0.0)
-        worst = "reference" if i == 0 else (f"{100 * change:.2f} %" if key and change == change else "—")
-        mark = " (used)" if dt == proof["recommended_s"] else ""
-        rows.append([f"{dt:g} s{mark}", worst, key, "yes" if proof["agrees"][i] else "no",
-                     f"{proof['wall_time_s'][i]:.0f} s"])
-    return rows
+    return [[f"{dt} s" + (" (used)" if float(dt) == proof["recommended_s"] else ""), worst, key, agrees, f"{wall} s"]
+            for dt, worst, key, agrees, wall in proof_rows(proof)]
 
 
 def _histories(data: SweepData, keys: list[str]) -> tuple[list, float]:
