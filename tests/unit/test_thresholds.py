@@ -64,6 +64,7 @@ def test_a_conclusion_rests_only_on_finished_jobs_that_computed_the_indicator() 
                threshold("Trinidad", [], [], LRR)]
     text = conclusion(LRR, nothing)
     assert text.startswith("No finished job computed") and "stays within" not in text and "Kobe, Trinidad" in text
+    assert "nothing can be concluded on the limit 0.6" in text
     # the highest amplitudes diverged: the conclusion says up to where it holds, and what did not finish
     partial = threshold("Kobe", [0.2, 0.4, 0.6, 0.8], [0.2, 0.3, math.nan, math.nan], LRR, excluded=[0.6, 0.8])
     text = conclusion(LRR, [partial])
