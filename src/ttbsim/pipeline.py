@@ -98,12 +98,26 @@ def ground_motion(sc: Scenario, entry_s: float, n_steps: int) -> tuple[GroundMot
     return record, start, scaled_acceleration(record, sc.earthquake.amplitude_g, start, times)
 
 
+#: What the columns of one batch may differ in (everything else they share: the train at one speed on
+#: one track–bridge at one time step sees the same contact positions at every step).
+BATCH_FIELDS = ("earthquake.record", "earthquake.amplitude_g", "irregularity.seed")
+
+
 def batch_signature(sc: Scenario) -> str:
-    """The scenario without the earthquake's record and amplitude: equal signatures can share a batch."""
+    """The scenario without the fields of BATCH_FIELDS: equal signatures can share a batch."""
     data = sc.model_dump(mode="json")
-    data["earthquake"] = {k: v for k, v in data["earthquake"].items() if k not in ("record", "amplitude_g")}
+    for field in BATCH_FIELDS:
+        group, name = field.split(".")
+        data[group] = {k: v for k, v in data[group].items() if k != name}
     data.pop("title", None)
     return json.dumps(data, sort_keys=True)
+
+
+def profile_for(sc: Scenario, train: Train) -> Profile:
+    """The irregularity profile of ``sc`` over every x its wheels reach during the run."""
+    x_lo = float(train.wheelset_x0_m[-1]) - 1.0
+    x_hi = float(train.wheelset_x0_m[0]) + sc.speed_m_s * sc.simulation.duration_s + 1.0
+    return build_profile(sc.irregularity, x_lo, x_hi)
 
 
 def _warn(messages: list[str], text: str) -> None:
@@ -181,9 +195,7 @@ def prepare(sc: Scenario) -> Prepared:
                         "the spectrum there (irregularity.min_wavelength_m / max_wavelength_m)")
     _check_memory(sc, n_steps, len(sc.train.cars), tb.layout.n_spans)
     _plausibility(sc, messages)
-    x_lo = float(train.wheelset_x0_m[-1]) - 1.0
-    x_hi = float(train.wheelset_x0_m[0]) + v * sc.simulation.duration_s + 1.0
-    profile = build_profile(sc.irregularity, x_lo, x_hi)
+    profile = profile_for(sc, train)
     record, eq_start, ground = ground_motion(sc, entry, n_steps)
     for text in earthquake_warnings(sc, eq_start):
         _warn(messages, text)
@@ -245,12 +257,14 @@ def _check_memory(sc: Scenario, n_steps: int, n_cars: int, n_spans: int, batch: 
 ENGINES = ("compiled", "reference")
 
 
-def build_system(p: Prepared, compliance_memory_bytes: float = 512e6) -> CoupledSystem:
-    """The coupled system of a prepared scenario (matrices factored, static state solved)."""
+def build_system(p: Prepared, compliance_memory_bytes: float = 512e6,
+                 profiles: list[Profile] | None = None) -> CoupledSystem:
+    """The coupled system of a prepared scenario (matrices factored, static state solved), with the
+    prepared profile for every column or ``profiles``, one per batch column."""
     sc = p.scenario
     sim = sc.simulation
     c = NewmarkCoefficients(sim.time_step_s, sim.newmark_gamma, sim.newmark_beta)
-    return CoupledSystem(p.track_bridge, p.train, p.contact, p.profile, sc.speed_m_s, c,
+    return CoupledSystem(p.track_bridge, p.train, p.contact, profiles or p.profile, sc.speed_m_s, c,
                          sc.contact.newton_tolerance_n, sc.contact.max_iterations, compliance_memory_bytes)
 
 
@@ -285,15 +299,16 @@ class Integration:
 def integrate(p: Prepared, ground_m_s2: np.ndarray, engine: str = "compiled",
               progress: Callable[[int, int], None] | None = None,
               on_status: Callable[[str], None] | None = None,
-              compliance_memory_bytes: float = 512e6) -> Integration:
-    """Integrate a prepared scenario under the ground accelerations (n_steps + 1, B), one column a job.
+              compliance_memory_bytes: float = 512e6, profiles: list[Profile] | None = None) -> Integration:
+    """Integrate a prepared scenario under the ground accelerations (n_steps + 1, B), one column a job,
+    on the prepared irregularity profile or on ``profiles`` (one per column).
 
     ``on_status(text)`` hears of the phases a user waits through (the kernel's first compile).
     ``compliance_memory_bytes`` bounds the rail-compliance cache (tests shrink it to make it evict).
     """
     sim = p.scenario.simulation
     t0 = time.perf_counter()
-    system = build_system(p, compliance_memory_bytes)
+    system = build_system(p, compliance_memory_bytes, profiles)
     eng = make_engine(system, ground_m_s2, engine)
     setup_s = time.perf_counter() - t0
     if eng.first_in_process and on_status is not None:
@@ -320,10 +335,12 @@ def run(sc: Scenario, engine: str = "compiled", progress: Callable[[int, int], N
 
 def run_batch(scenarios: list[Scenario], engine: str = "compiled", progress: Callable[[int, int], None] | None = None,
               on_status: Callable[[str], None] | None = None) -> list[Result]:
-    """Simulate scenarios that differ only in the earthquake's record and amplitude, together.
+    """Simulate scenarios that differ only in the earthquake's record and amplitude and the irregularity's
+    seed (BATCH_FIELDS), together.
 
     They see the same contact positions at every step, so one engine integrates them as columns of
-    one right-hand side; each comes back as the Result it would have alone (bitwise, with the
+    one right-hand side, each column with its own ground motion and its own irregularity at the
+    contacts; each comes back as the Result it would have alone (bitwise, with the
     compiled engine). When a column fails, it comes back failed with its histories up to the failing
     step, and the others are integrated again without it (from the start: a batch column is the
     run alone, so their results are those they would have alone).
@@ -348,7 +365,7 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status) -> l
     first = scenarios[0]
     signature = batch_signature(first)
     if any(batch_signature(sc) != signature for sc in scenarios[1:]):
-        raise TtbsimError("scenarios of one batch may differ only in earthquake.record and earthquake.amplitude_g")
+        raise TtbsimError(f"scenarios of one batch may differ only in {', '.join(BATCH_FIELDS)}")
     if engine not in ENGINES:
         raise TtbsimError(f"engine '{engine}' is not one of {', '.join(ENGINES)}")
     p = prepare(first)
@@ -356,11 +373,16 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status) -> l
         _check_memory(first, p.n_steps, len(first.train.cars), p.track_bridge.layout.n_spans, len(scenarios))
     grounds = [(p.record, p.earthquake_start_s, p.ground_m_s2)]
     grounds += [ground_motion(sc, p.entry_time_s, p.n_steps) for sc in scenarios[1:]]
+    built = {_irregularity_key(first): p.profile}  # one profile per distinct irregularity (seed)
+    for sc in scenarios[1:]:
+        if _irregularity_key(sc) not in built:
+            built[_irregularity_key(sc)] = profile_for(sc, p.train)
+    profiles = [built[_irregularity_key(sc)] for sc in scenarios]
     results: list[Result | None] = [None] * len(scenarios)
     todo = list(range(len(scenarios)))
     while todo:
         ground = np.column_stack([grounds[j][2] for j in todo])
-        it = integrate(p, ground, engine, progress, on_status)
+        it = integrate(p, ground, engine, progress, on_status, profiles=[profiles[j] for j in todo])
         failed = set() if it.failure is None else set(it.failure.columns)
         outcomes = it.recorder.finish()
         wall = time.perf_counter() - start
@@ -368,14 +390,18 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status) -> l
             if it.failure is None or col in failed:
                 histories, peaks = outcomes[col]
                 results[j] = _result(scenarios[j], p, it, col, len(todo), histories, peaks, grounds[j], wall,
-                                     None if it.failure is None else it.failure)
+                                     None if it.failure is None else it.failure, profiles[j])
         todo = [] if it.failure is None else [j for col, j in enumerate(todo) if col not in failed]
         on_status = None
     return [r for r in results if r is not None]
 
 
+def _irregularity_key(sc: Scenario) -> str:
+    return sc.irregularity.model_dump_json()
+
+
 def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histories, peaks, ground,
-            wall: float, failure: SimulationError | None) -> Result:
+            wall: float, failure: SimulationError | None, profile: Profile) -> Result:
     record, eq_start, _ = ground
     sim = sc.simulation
     eng = it.engine
@@ -404,7 +430,7 @@ def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histo
         "window_start_s": p.window_start_s,
         "window_end_s": p.window_end_s,
         "earthquake_start_s": eq_start,
-        "irregularity": p.profile.description,
+        "irregularity": profile.description,
         "evaluation": {key: ev.attrs() for key, ev in evaluations(sc).items()},
         "record": None if record is None else record.source,
     }

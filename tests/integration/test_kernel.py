@@ -186,3 +186,44 @@ def test_compiled_loop_names_the_failing_step_as_the_reference_does() -> None:
         assert it.recorder.steps == 0  # the static state is all there is
     assert messages[0] == messages[1]
     assert "did not converge in 1 Newton iterations at step 1 " in messages[0]
+
+
+def _seeded(seed: int, amplitude_g: float):
+    return scenario(simulation={"duration_s": 0.12}, irregularity={"seed": seed},
+                    earthquake={"amplitude_g": amplitude_g})
+
+
+@pytest.mark.parametrize("engine", ["compiled", "reference"])
+def test_batch_columns_of_other_seeds_are_bitwise_their_single_runs(engine) -> None:
+    """Jobs that differ in the irregularity's seed as well as the amplitude batch together, each column
+    on its own profile (its own r(x) at the contacts and its own static state): each is its run alone,
+    to the bit, in whichever lane group it falls; a seed repeated in the batch shares its profile."""
+    from ttbsim.pipeline import run_batch
+
+    jobs = [(1 + j % 4, 0.1 * (1 + j)) for j in range(10)]  # seeds 1-4, repeated; ten amplitudes
+    together = run_batch([_seeded(s, a) for s, a in jobs], engine)
+    assert len({r.solver["irregularity"] for r in together}) == 4  # four profiles, one per seed
+    forces = [r.histories["train/wheel_rail_force"] for r in together]
+    assert not np.array_equal(forces[0], forces[1])  # other seeds: other forces from the first step on
+    for j in sorted({0, 1, 7, 8, 9}):
+        alone = run_batch([_seeded(*jobs[j])], engine)[0]
+        assert together[j].solver["irregularity"] == alone.solver["irregularity"]
+        assert together[j].solver["newton_iterations_total"] == alone.solver["newton_iterations_total"]
+        for name, values in alone.histories.items():
+            assert np.array_equal(together[j].histories[name], values), (name, jobs[j])
+        for name, values in alone.peaks.items():
+            assert np.array_equal(together[j].peaks[name], values, equal_nan=True), (name, jobs[j])
+
+
+def test_a_seeded_batch_on_the_compiled_loop_reproduces_the_reference() -> None:
+    """The compiled loop reads each column's own irregularity and static state as the reference does."""
+    from ttbsim.pipeline import profile_for
+
+    sc = _seeded(1, 0.4)
+    p = prepare(sc)
+    profiles = [profile_for(_seeded(s, 0.4), p.train) for s in (1, 2, 3)]
+    ground = np.stack([p.ground_m_s2] * 3, axis=1)
+    compiled = integrate(p, ground, "compiled", profiles=profiles).recorder.finish()
+    reference = integrate(p, ground, "reference", profiles=profiles).recorder.finish()
+    assert_same_run(compiled, reference)
+    assert not np.array_equal(compiled[0][0]["train/wheel_rail_force"], compiled[2][0]["train/wheel_rail_force"])

@@ -94,8 +94,11 @@ def test_report_checks_every_limit_of_the_registry_or_those_of_a_limits_file(swe
     out = tmp_path / "all"
     assert runner.invoke(app, ["report", str(sweep_file), "-o", str(out)]).exit_code == 0
     rows = _csv(out / "thresholds.csv")
-    # one row per record and registry limit, each with its source; a figure per limited indicator
-    assert len(rows) == 3 * len(LIMITS)  # records A, B, C (the baseline is none of them)
+    # one row per record and registry limit, each with its source, and one fragility row per limit (one
+    # speed, over every record); a figure per limited indicator
+    fragility = [r for r in rows if r["kind"].startswith("fragility-")]
+    assert len(rows) - len(fragility) == 3 * len(LIMITS)  # records A, B, C (the baseline is none of them)
+    assert len(fragility) == len(LIMITS) and {r["record"] for r in fragility} == {"all"}
     assert {(r["indicator"], float(r["limit"])) for r in rows} == {(lim.key, lim.value) for lim in LIMITS}
     for lim in LIMITS:
         assert (out / f"{lim.indicator.short}.png").is_file(), lim.indicator.short

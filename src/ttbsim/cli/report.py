@@ -8,6 +8,7 @@ from typing import Optional
 import typer
 
 from ttbsim.cli.common import console, handle_errors
+from ttbsim.errors import TtbsimError
 
 
 @handle_errors
@@ -22,13 +23,21 @@ def report_command(
                                                     help="Job whose time histories to plot (repeatable)."),
     raw: bool = typer.Option(False, "--raw", help="Apply the limits to the raw peaks (every step, unfiltered) "
                                                   "instead of the evaluated ones."),
+    at: Optional[str] = typer.Option(None, "--at", help="PGAs in g at which to give the fragility's probability, "
+                                                        "a comma list (default: each tested amplitude)."),
 ) -> None:
-    """Write report.md, report.html, thresholds.csv, peaks.csv and PNG figures."""
+    """Write report.md, report.html, thresholds.csv, fragility.csv, peaks.csv and PNG figures."""
     from ttbsim.indicators.limits import load_limits, on_raw
     from ttbsim.report.build import build_report
 
     out = output or sweep.with_name(sweep.stem + "-report")
     chosen = load_limits(limits, lrr_limit)
-    files = build_report(sweep, out, on_raw(chosen) if raw else chosen, history_job)
+    at_g = None
+    if at is not None:
+        try:
+            at_g = [float(x) for x in at.split(",") if x.strip()]
+        except ValueError:
+            raise TtbsimError(f"--at '{at}' is not a comma list of PGAs in g, e.g. --at 0.2,0.4") from None
+    files = build_report(sweep, out, on_raw(chosen) if raw else chosen, history_job, at_g)
     for f in files:
         console.print(f"wrote {f}", highlight=False)

@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 from typing import Optional
 
+import numpy as np
 import typer
 from rich import box
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
@@ -28,6 +29,7 @@ from ttbsim.sweep.runner import (
     run_sweep,
 )
 from ttbsim.sweep.runner import Progress as SweepProgress
+from ttbsim.sweep.spec import parse_seeds, parse_speeds
 from ttbsim.sweep.store import SweepStore
 
 
@@ -53,23 +55,31 @@ def sweep_command(
                                                   "(default 1e-4,2e-4,4e-4,5e-4,1e-3)."),
     tolerance: Optional[float] = typer.Option(None, "--tolerance",
                                               help="The tolerance of --time-step auto (default 0.005)."),
+    seeds: Optional[str] = typer.Option(None, "--seeds", help="Irregularity seeds, a comma list or FIRST:LAST "
+                                                              "(an axis of the sweep, e.g. 1:10)."),
+    samples: Optional[int] = typer.Option(None, "--samples", min=1,
+                                          help="Irregularity samples: the seeds 1..N (as --seeds 1:N)."),
+    speeds: Optional[str] = typer.Option(None, "--speeds", help="Train speeds in km/h, a comma list (an axis of "
+                                                                "the sweep, e.g. 250,300,350)."),
 ) -> None:
-    """Run every record × amplitude on the base scenario; re-running resumes where it stopped."""
+    """Run every record × amplitude (× seed × speed) on the base scenario; re-running resumes where it stopped."""
     if histories not in (None, "full", "decimated", "none"):
         raise TtbsimError(f"--histories '{histories}' is not one of full, decimated, none")
     check_backend(backend)
     if (time_steps is not None or tolerance is not None) and time_step != "auto":
         raise TtbsimError("--time-steps and --tolerance choose the proof of --time-step auto; add --time-step auto "
                           "or leave them out")
+    if seeds is not None and samples is not None:
+        raise TtbsimError("give --seeds or --samples, not both (--samples N is --seeds 1:N)")
+    seed_list = parse_seeds(seeds) if seeds is not None else (list(range(1, samples + 1)) if samples else None)
     plan = plan_sweep(sweep, [str(r) for r in records] if records else None, amplitudes, histories, set_,
-                      skip_missing, time_step, parse_time_steps(time_steps) if time_steps else None, tolerance)
+                      skip_missing, time_step, parse_time_steps(time_steps) if time_steps else None, tolerance,
+                      seed_list, parse_speeds(speeds) if speeds is not None else None)
     out = output or Path(f"{sweep.stem}.h5")
     check_output(out, inputs=plan_inputs(plan))
     for ref in plan.missing:
         console.print(f"[yellow]skipped[/] {ref.label}: not at '{ref.path}'", highlight=False)
-    n_records = len({j.record.label for j in plan.jobs}) - 1  # the baseline has none
-    console.print(f"{len(plan.jobs)} jobs ({n_records} records × {(len(plan.jobs) - 1) // max(n_records, 1)} "
-                  "amplitudes, and the baseline without earthquake) "
+    console.print(f"{plan.describe()} "
                   f"on {plan.base.bridge.model} {plan.base.bridge.n_spans} spans, "
                   f"{plan.base.simulation.duration_s:g} s; "
                   f"histories {plan.histories}, ≈ {estimated_bytes(plan) / 2**20:.0f} MiB before compression; "
@@ -117,17 +127,11 @@ def _summary(plan, rows, out, store) -> None:
     done = [r for r in rows if r.status == "done"]
     lrr = "; ".join(f"{lim.shown()} {lim.short}" for lim in limits_on("load_reduction_ratio_max_evaluated", LIMITS))
     force_rule = evaluations(plan.base)["force"].text().split(", zero phase")[0]
-    table = Table(title=f"sweep summary (max over the train, evaluated: force and LRR {force_rule}; "
-                        f"LRR limit {lrr})", box=box.SIMPLE_HEAD)
-    for col in ("record", "amplitude g", "car-body m/s^2", "force max kN", "LRR max", "wall s"):
-        table.add_column(col, justify="left" if col == "record" else "right")
-    for r in done:
-        pk = r.peaks
-        table.add_row(r.record, f"{r.amplitude_g:g}", f"{pk['carbody_acceleration_max_evaluated_m_s2']:.2f}",
-                      f"{pk['wheel_rail_force_max_evaluated_n'] / 1e3:.1f}",
-                      f"{pk['load_reduction_ratio_max_evaluated']:.3f}",
-                      "" if math.isnan(r.wall_time_s) else f"{r.wall_time_s:.1f}")
-    console.print(table)
+    title = f"(max over the train, evaluated: force and LRR {force_rule}; LRR limit {lrr})"
+    if len(done) > MAX_TABLE_ROWS:
+        console.print(_aggregate_table(plan, done, title))
+    else:
+        console.print(_job_table(plan, done, title))
     console.print(f"wrote {out} and {store.csv_path}", highlight=False)
     if failed:
         bad = Table(title=f"{len(failed)} job(s) did not finish", box=box.SIMPLE_HEAD)
@@ -137,3 +141,40 @@ def _summary(plan, rows, out, store) -> None:
             bad.add_row(Text(r.key), Text(r.status), Text(r.message))
         console.print(bad)
         raise typer.Exit(code=1)
+
+
+#: Above this many finished jobs the summary is shown per amplitude (and speed), not per job (the CSV has them all).
+MAX_TABLE_ROWS = 60
+
+
+def _job_table(plan, done, title: str) -> Table:
+    table = Table(title=f"sweep summary {title}", box=box.SIMPLE_HEAD)
+    axes = (["seed"] if plan.seeds else []) + (["speed km/h"] if plan.speeds_kmh else [])
+    for col in ("record", "amplitude g", *axes, "car-body m/s^2", "force max kN", "LRR max", "wall s"):
+        table.add_column(col, justify="left" if col == "record" else "right")
+    for r in done:
+        pk = r.peaks
+        extra = ([str(r.seed)] if plan.seeds else []) + ([f"{r.speed_kmh:g}"] if plan.speeds_kmh else [])
+        table.add_row(r.record, f"{r.amplitude_g:g}", *extra, f"{pk['carbody_acceleration_max_evaluated_m_s2']:.2f}",
+                      f"{pk['wheel_rail_force_max_evaluated_n'] / 1e3:.1f}",
+                      f"{pk['load_reduction_ratio_max_evaluated']:.3f}",
+                      "" if math.isnan(r.wall_time_s) else f"{r.wall_time_s:.1f}")
+    return table
+
+
+def _aggregate_table(plan, done, title: str) -> Table:
+    """Per speed and amplitude: how many jobs finished, the LRR's median and largest, how many exceed its limit."""
+    lrr_limit = limits_on("load_reduction_ratio_max_evaluated", LIMITS)[0]
+    table = Table(title=f"sweep summary per amplitude, over records and seeds {title}", box=box.SIMPLE_HEAD)
+    for col in ("speed km/h", "amplitude g", "jobs", "car-body median m/s^2", "LRR median", "LRR max",
+                f"LRR > {lrr_limit.shown()}"):
+        table.add_column(col, justify="right")
+    groups: dict[tuple[float, float], list] = {}
+    for r in done:
+        groups.setdefault((r.speed_kmh, r.amplitude_g), []).append(r)
+    for (speed, amp), rows in sorted(groups.items()):
+        lrr = np.array([r.peaks["load_reduction_ratio_max_evaluated"] for r in rows])
+        car = np.array([r.peaks["carbody_acceleration_max_evaluated_m_s2"] for r in rows])
+        table.add_row(f"{speed:g}", f"{amp:g}", str(len(rows)), f"{np.nanmedian(car):.2f}", f"{np.nanmedian(lrr):.3f}",
+                      f"{np.nanmax(lrr):.3f}", str(int(np.sum(lrr > lrr_limit.value))))
+    return table

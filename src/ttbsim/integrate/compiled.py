@@ -2,7 +2,8 @@
 
 :class:`CompiledEngine` moves the system's matrices and state into the kernel's layout (the
 track–bridge in the solver's ordering, padded to whole lane groups) and, per chunk, computes in
-numpy what depends only on time — wheel positions, shape functions, irregularity, the
+numpy what depends only on time — wheel positions, shape functions, irregularity (each
+column's own profile), the
 rail-compliance slots — before the kernel integrates the chunk. Positions and times are computed
 with the very expressions of ``CoupledSystem.contact_geometry``.
 """
@@ -123,7 +124,8 @@ class CompiledEngine(Engine):
         if sy.sprung:
             w = train.wheelset_dofs
             self.train_args = ks.Train(True, np.ascontiguousarray(sy.mc_v.T), np.ascontiguousarray(sy.kinv_v.T),
-                                       np.ascontiguousarray(sy.kinv_v_w.T), np.ascontiguousarray(sy.u_static_v[w]),
+                                       np.ascontiguousarray(sy.kinv_v_w.T),
+                                       sy.static_columns(sy.u_static_v[w], self.batch_size),
                                        sy.static_load_v.copy(), sy.m_iota_v.copy(), np.ascontiguousarray(sy.h),
                                        np.asarray(w, dtype=np.int64))
             ct = sy.contact
@@ -132,7 +134,7 @@ class CompiledEngine(Engine):
                                    int(sy.max_iterations))
         else:  # moving forces: no train state, no contact law
             z1, z2 = np.zeros(1), np.zeros((1, 1))
-            self.train_args = ks.Train(False, z2, z2, np.zeros((n_w, 1)), np.zeros(n_w), z1, z1,
+            self.train_args = ks.Train(False, z2, z2, np.zeros((n_w, 1)), np.zeros((n_w, 1)), z1, z1,
                                        np.zeros((n_w, n_w)), np.zeros(n_w, dtype=np.int64))
             self.law_args = ks.Law(0, np.ones(n_w), np.ones(n_w), 1.0, 1)
         # recorded columns: track–bridge indices into the solver's ordering
@@ -162,7 +164,7 @@ class CompiledEngine(Engine):
         slots = np.zeros(pos.shape, dtype=np.int64)
         if np.any(on):
             slots[on] = sy.compliance.ensure(pos[on], n0)
-        r = np.ascontiguousarray(sy.profile(x))
+        r = sy.static_columns(sy.irregularity(x), self.batch_size)  # (k, n_w, B)
         local = np.ascontiguousarray(sy.tb.local_flexibility(xi) * on)
         return ks.Geometry(shape, self.dofs_perm[element], slots, pos, on, r, local, sy.compliance.columns)
 

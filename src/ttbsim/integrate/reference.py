@@ -70,7 +70,7 @@ class ReferenceEngine(Engine):
                             - sy.m_iota_v[:, None] * a_g)
             rail = np.sum(shape[:, :, None] * u_b0[dofs], axis=1)
             w = sy.train.wheelset_dofs
-            delta0 = (sy.u_static_v[w][:, None] + u_v0[w]) - rail - r[:, None]
+            delta0 = (sy.u_static_v[w] + u_v0[w]) - rail - r  # (n_w, P) broadcast on (n_w, B)
             flex = sy.h + np.diag(sy.tb.local_flexibility(xi) * on)
             if np.any(on):
                 idx = np.flatnonzero(on)

@@ -24,6 +24,7 @@ A system is usable once constructed: the static state is solved in the construct
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -128,14 +129,19 @@ class CoupledSystem:
 
     ``contact=None`` is the moving-force train (no vehicle DOFs: the axle loads ride on the rail).
     Shared by every column of a batch: jobs that share train, speed, track and time step see the same
-    contact positions, so they share every matrix and the condensed flexibility; only the ground
-    motion differs (an engine's argument).
+    contact positions, so they share every matrix and the condensed flexibility; the ground motion
+    (an engine's argument) and the irregularity differ. ``profile`` is one profile for every column,
+    or one per column (``profiles``, P of them): the static state and r(x) then have P columns, and
+    an engine's batch has P columns too (or any number if P = 1).
     """
 
-    def __init__(self, tb: TrackBridge, train: Train, contact: AxleContact | None, profile: Profile,
-                 speed_m_s: float, coeffs: NewmarkCoefficients, tolerance_n: float = 1e-3,
-                 max_iterations: int = 50, compliance_memory_bytes: float = 512e6) -> None:
-        self.tb, self.train, self.contact, self.profile = tb, train, contact, profile
+    def __init__(self, tb: TrackBridge, train: Train, contact: AxleContact | None,
+                 profile: Profile | Sequence[Profile], speed_m_s: float, coeffs: NewmarkCoefficients,
+                 tolerance_n: float = 1e-3, max_iterations: int = 50, compliance_memory_bytes: float = 512e6) -> None:
+        self.tb, self.train, self.contact = tb, train, contact
+        self.profiles: tuple[Profile, ...] = (profile,) if isinstance(profile, Profile) else tuple(profile)
+        if not self.profiles:
+            raise ValueError("a coupled system needs at least one irregularity profile")
         self.speed = speed_m_s
         self.c = c = coeffs
         self.sprung = contact is not None
@@ -175,12 +181,20 @@ class CoupledSystem:
         self._static()
 
     # -- geometry -------------------------------------------------------------------------------
+    def irregularity(self, x_m: np.ndarray) -> np.ndarray:
+        """r at wheel positions ``x_m`` (any shape) for every profile: shape x_m.shape + (P,).
+
+        A profile shared by several columns (the same object) is evaluated once."""
+        seen: dict[int, np.ndarray] = {}
+        values = [seen.setdefault(id(p), p(x_m)) for p in self.profiles]
+        return np.stack(values, axis=-1)
+
     def contact_geometry(self, t: float):
-        """Shape functions (n_w, 4, zero off the bridge), DOFs, rail positions, on-bridge mask, r, xi."""
+        """Shape functions (n_w, 4, zero off the bridge), DOFs, rail positions, on-bridge mask, r (n_w, P), xi."""
         x = self.train.wheelset_x0_m + self.speed * t
         element, xi, on = self.tb.layout.locate(x)
         shape = self.tb.shape(xi) * on[:, None]
-        return shape, self.element_dofs[element], self.element_rail_pos[element], on, self.profile(x), xi
+        return shape, self.element_dofs[element], self.element_rail_pos[element], on, self.irregularity(x), xi
 
     def rail_load(self, shape: np.ndarray, dofs: np.ndarray, force: np.ndarray) -> np.ndarray:
         """N^T F: nodal forces (n_dofs, B) of axle forces ``force`` (n_w, B)."""
@@ -221,6 +235,9 @@ class CoupledSystem:
         The 10-DOF cars are statically determinate on their wheelsets, so the axle loads are the
         cars' own static reactions whatever the rail does; the rail deflects under them, the
         wheels sit on the deflected, irregular rail with the contact compression of that load.
+        The track–bridge's static state is the same for every profile; the train's (``u_static_v``,
+        ``v_static_v``: (n_v, P)) is each profile's own, computed column by column with the
+        operations of a single profile, so that a batch column is bitwise its run alone.
         """
         tb, train = self.tb, self.train
         loads = train.static_axle_load_n.copy()
@@ -229,26 +246,39 @@ class CoupledSystem:
         if np.any(on):  # the track–bridge starts at rest in its static deflection
             static = BandedCholesky(tb.stiffness.tocsr(), perm=self.solver_b.perm)
             u_b = static.solve(self.rail_load(shape, dofs, loads[:, None]))[:, 0]
-        u_v, v_v = np.zeros(train.n_dofs), np.zeros(train.n_dofs)
+        n_p = len(self.profiles)
+        u_v, v_v = np.zeros((train.n_dofs, n_p)), np.zeros((train.n_dofs, n_p))
         if self.sprung:
             w = train.wheelset_dofs
             local = self.tb.local_flexibility(xi) * on
-            u_w = np.sum(shape * u_b[dofs], axis=1) + local * loads + r + self.contact.static_compression_m(loads)
             free = np.setdiff1d(np.arange(train.n_dofs), w)
             k = train.stiffness
             k_ff = k[np.ix_(free, free)]
-            u_v[w] = u_w
-            u_v[free] = np.linalg.solve(k_ff, self.gravity_v[free] - k[np.ix_(free, w)] @ u_w)
-            # the wheels move along the deflected, irregular rail at v: their vertical velocity is
-            # v d(u_r + r)/dx; the sprung bodies follow them quasi-statically. Without this the run
-            # starts with a velocity jump at every contact (a transient of tens of kN).
             rail_slope = np.sum(self.tb.shape_slope(xi) * on[:, None] * u_b[dofs], axis=1)
-            v_v[w] = self.speed * (rail_slope + self.profile.slope(train.wheelset_x0_m))
-            v_v[free] = -np.linalg.solve(k_ff, k[np.ix_(free, w)] @ v_v[w])
+            for j, profile in enumerate(self.profiles):
+                u_w = np.sum(shape * u_b[dofs], axis=1) + local * loads + r[:, j] + \
+                    self.contact.static_compression_m(loads)
+                u_v[w, j] = u_w
+                u_v[free, j] = np.linalg.solve(k_ff, self.gravity_v[free] - k[np.ix_(free, w)] @ u_w)
+                # the wheels move along the deflected, irregular rail at v: their vertical velocity is
+                # v d(u_r + r)/dx; the sprung bodies follow them quasi-statically. Without this the run
+                # starts with a velocity jump at every contact (a transient of tens of kN).
+                v_w = self.speed * (rail_slope + profile.slope(train.wheelset_x0_m))
+                v_v[w, j] = v_w
+                v_v[free, j] = -np.linalg.solve(k_ff, k[np.ix_(free, w)] @ v_w)
         self.u_static_b = u_b
         self.u_static_v = u_v
         self.v_static_v = v_v
         self.static_axle_load_n = loads
+
+    def static_columns(self, x: np.ndarray, nb: int) -> np.ndarray:
+        """A per-profile array (..., P) as ``nb`` batch columns: P = 1 is repeated, P = nb kept."""
+        n_p = len(self.profiles)
+        if n_p == nb:
+            return np.ascontiguousarray(x)
+        if n_p == 1:
+            return np.ascontiguousarray(np.repeat(x, nb, axis=-1))
+        raise ValueError(f"a system of {n_p} irregularity profiles cannot run a batch of {nb} columns")
 
     def initial_state(self, ground0_m_s2: np.ndarray) -> State:
         """The static state with the ground accelerating at ``ground0_m_s2`` (B,): one column a job.
@@ -263,9 +293,13 @@ class CoupledSystem:
         def cols(v: np.ndarray) -> np.ndarray:
             return np.repeat(v[:, None], nb, axis=1)
 
-        a_v = -train.iota[:, None] * a_g - (train.damping @ self.v_static_v / np.diag(train.mass))[:, None]
+        # C v / diag M column by column (a matrix-vector product per profile, as a single run has)
+        damped = np.stack([train.damping @ self.v_static_v[:, j] / np.diag(train.mass)
+                           for j in range(len(self.profiles))], axis=1)
+        a_v = -train.iota[:, None] * a_g - self.static_columns(damped, nb)
         return State(cols(self.u_static_b), np.zeros((tb.n_dofs, nb)), -tb.iota[:, None] * a_g,
-                     np.zeros((train.n_dofs, nb)), cols(self.v_static_v), a_v, cols(self.static_axle_load_n))
+                     np.zeros((train.n_dofs, nb)), self.static_columns(self.v_static_v, nb), a_v,
+                     cols(self.static_axle_load_n))
 
     def record(self, table: PickTable, state: State, ground_m_s2: np.ndarray) -> np.ndarray:
         """The picked columns of ``state`` (B, n_picks), as the engines record them each step."""

@@ -8,6 +8,8 @@ the dimension ``job``:
     summary/job              (n,) str   the job keys; the dimension scale
     summary/record           (n,) str   record label ("baseline" for the job without earthquake)
     summary/amplitude_g      (n,) f8    g
+    summary/seed             (n,) i8    the irregularity's random seed
+    summary/speed_kmh        (n,) f8    km/h
     summary/status           (n,) str   done | failed | missing
     summary/<peak column>    (n,) f8    ttbsim.channels.summary_peak_columns(), NaN where not computed
     summary/wall_time_s      (n,) f8    s
@@ -29,21 +31,26 @@ from ttbsim.channels import summary_units
 from ttbsim.errors import TtbsimError
 
 TEXT_COLUMNS = ("job", "record", "status", "message")
+INTEGER_COLUMNS = ("seed",)
 
 
 def write_summary(out: h5py.File | h5py.Group, columns: dict[str, list]) -> None:
     """The table ``columns`` (name -> one value per job, ``job`` first) as ``summary/`` of ``out``."""
-    units = {"amplitude_g": "g", "wall_time_s": "s", **summary_units()}
+    units = {"amplitude_g": "g", "wall_time_s": "s", "speed_kmh": "km/h", **summary_units()}
     group = out.create_group("summary", track_order=True)  # the columns in the table's order
     text = h5py.string_dtype()
     job = group.create_dataset("job", data=np.array(columns["job"], dtype=object), dtype=text)
     job.make_scale("job")
-    job.attrs["description"] = "job key: RECORD_AMPLITUDEg, baseline_0g for the job without earthquake"
+    job.attrs["description"] = ("job key: RECORD_AMPLITUDEg (then _seedN, _SPEEDkmh on those axes), baseline_0g… "
+                                "for the jobs without earthquake")
     for name, values in columns.items():
         if name == "job":
             continue
         if name in TEXT_COLUMNS:
             ds = group.create_dataset(name, data=np.array(values, dtype=object), dtype=text)
+        elif name in INTEGER_COLUMNS:
+            ds = group.create_dataset(name, data=np.asarray(values, dtype=np.int64))
+            ds.attrs["units"] = "1"
         else:
             ds = group.create_dataset(name, data=np.asarray(values, dtype=float))
             ds.attrs["units"] = units.get(name, "1")

@@ -2,7 +2,9 @@
 
 Thresholds use the peaks over the whole train (every car, every wheelset) in each job's analysis
 window — the conservative reading for a design review; peaks.csv also has the first car and first
-wheelset that the paper plots.
+wheelset that the paper plots. Thresholds are per record (and irregularity seed and speed, on those
+axes); the fragility (ttbsim.report.fragility) is per limit and speed, over every record and seed.
+When the sweep has several seeds or speeds, the conclusions are the fragility's.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import os
 import shutil
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import h5py
@@ -28,12 +30,14 @@ from ttbsim.channels import CHANNEL
 from ttbsim.convergence import proof_rows
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.spectra import SPECTRA
+from ttbsim.fragility import N_BOOTSTRAP, describe
 from ttbsim.indicators.evaluation import evaluations
 from ttbsim.indicators.limits import Limit
 from ttbsim.io.atomic import atomic_path, write_text
 from ttbsim.io.hdf5 import open_hdf5
 from ttbsim.io.sweep import read_summary
-from ttbsim.report.figures import histories_figure, peaks_figure, record_colours
+from ttbsim.report.figures import fragility_figure, histories_figure, peaks_figure, record_colours, speed_figure
+from ttbsim.report.fragility import FragilityResult, compute_fragilities, counts_text, probability_text, sentence
 from ttbsim.report.thresholds import Threshold, conclusion, threshold
 from ttbsim.scenario.schema import Scenario
 from ttbsim.sweep.runner import BASELINE
@@ -50,9 +54,25 @@ class SweepData:
         """The records of the sweep (the no-earthquake baseline is none of them)."""
         return list(dict.fromkeys(str(r["record"]) for r in self.rows if r["record"] != BASELINE))
 
-    def baseline(self) -> dict[str, object] | None:
-        """The no-earthquake job's summary row, if the sweep has one."""
-        return next((r for r in self.rows if r["record"] == BASELINE), None)
+    def seeds(self) -> list[int]:
+        return sorted({int(r["seed"]) for r in self.rows})
+
+    def speeds(self) -> list[float]:
+        return sorted({float(r["speed_kmh"]) for r in self.rows})
+
+    @property
+    def multi(self) -> bool:
+        """True if the sweep has several irregularity seeds or speeds."""
+        return len(self.seeds()) > 1 or len(self.speeds()) > 1
+
+    def baselines(self) -> list[dict[str, object]]:
+        """The no-earthquake jobs' summary rows (one per seed and speed)."""
+        return [r for r in self.rows if r["record"] == BASELINE]
+
+    def baseline(self, seed: int | None = None, speed_kmh: float | None = None) -> dict[str, object] | None:
+        """The no-earthquake job's summary row (of a seed and speed), if the sweep has one."""
+        return next((r for r in self.baselines() if (seed is None or int(r["seed"]) == seed)
+                     and (speed_kmh is None or float(r["speed_kmh"]) == speed_kmh)), None)
 
     def scenario_model(self) -> Scenario:
         return Scenario.model_validate(self.scenario)
@@ -78,23 +98,63 @@ def load_sweep(path: Path) -> SweepData:
     except ValidationError:
         raise TtbsimError(f"'{path}' was made by ttbsim {attrs.get('ttbsim_version', '?')}, whose scenario this "
                           f"version ({__version__}) cannot read; run the sweep again with this version") from None
+    for r in rows:  # sweeps made before the seed and speed axes: every job at the base scenario's
+        r.setdefault("seed", int(data.scenario["irregularity"]["seed"]))
+        r.setdefault("speed_kmh", float(data.scenario["train"]["speed_kmh"]))
     return data
 
 
 def compute_thresholds(data: SweepData, limits: list[Limit]) -> list[Threshold]:
-    """Per record and limit; the baseline, when it finished, is every record's point at 0 g."""
+    """Per record, seed, speed and limit; the baseline of the seed and speed, when it finished, is the
+    record's point at 0 g."""
     out = []
-    base = data.baseline()
-    for record in data.records():
-        rows = [r for r in data.rows if r["record"] == record]
-        if base is not None and any(r["status"] == "done" for r in rows):
-            rows = [base, *rows]  # the 0-g point of a record with results of its own (excluded if it failed)
-        done = [r for r in rows if r["status"] == "done"]
-        excluded = [float(r["amplitude_g"]) for r in rows if r["status"] != "done"]
-        for lim in limits:
-            out.append(threshold(record, [float(r["amplitude_g"]) for r in done],
-                                 [float(r[lim.key]) for r in done], lim, excluded))
+    for speed in data.speeds():
+        for seed in data.seeds():
+            base = data.baseline(seed, speed)
+            for record in data.records():
+                rows = [r for r in data.rows if r["record"] == record and int(r["seed"]) == seed
+                        and float(r["speed_kmh"]) == speed]
+                if not rows:
+                    continue
+                if base is not None and any(r["status"] == "done" for r in rows):
+                    rows = [base, *rows]  # the 0-g point of a record with results of its own (excluded if it failed)
+                done = [r for r in rows if r["status"] == "done"]
+                excluded = [float(r["amplitude_g"]) for r in rows if r["status"] != "done"]
+                for lim in limits:
+                    out.append(replace(threshold(record, [float(r["amplitude_g"]) for r in done],
+                                                 [float(r[lim.key]) for r in done], lim, excluded),
+                                       seed=seed, speed_kmh=speed))
     return out
+
+
+def threshold_cell(ts: list[Threshold]) -> str:
+    """A record's threshold for a table: as it is for one seed; over several, the spread of the seeds."""
+    if len(ts) == 1:
+        return ts[0].text()
+    found = sorted(t.amplitude_g for t in ts if t.kind == "interpolated")
+    parts = []
+    if found:
+        median = float(np.median(found))
+        parts.append(f"{median:.2f} g median of {len(found)} seeds ({found[0]:.2f}–{found[-1]:.2f} g)")
+    for kind, what in (("at-or-below", "≤ the lowest amplitude"), ("without-earthquake", "exceeded without "
+                       "earthquake"), ("not-reached", "not reached"), ("no-data", "no completed job")):
+        n = sum(1 for t in ts if t.kind == kind)
+        if n:
+            parts.append(f"{what}: {n} seed{'s' if n > 1 else ''}")
+    return "; ".join(parts)
+
+
+def threshold_rows(data: SweepData, limits: list[Limit], thresholds: list[Threshold]) -> list[list[str]]:
+    """The thresholds table: a row per record (and speed when there are several), a cell per limit."""
+    rows = []
+    speeds = data.speeds()
+    for speed in speeds:
+        for record in data.records():
+            cells = [threshold_cell([t for t in thresholds if t.record == record and t.limit is lim
+                                     and t.speed_kmh == speed]) for lim in limits]
+            label = record if len(speeds) == 1 else f"{record}, {speed:g} km/h"
+            rows.append([label, *cells])
+    return rows
 
 
 def _write_csv(path: Path, header: list[str], rows: list[list[object]]) -> None:
@@ -110,12 +170,16 @@ def _scenario_lines(data: SweepData) -> list[tuple[str, str]]:
     spectrum = SPECTRA.get(irr["spectrum"])
     profile = irr["spectrum"] if spectrum is None else (
         f"{spectrum.label}, {irr['min_wavelength_m']:g}–{irr['max_wavelength_m']:g} m, seed {irr['seed']}")
+    if len(data.seeds()) > 1 and spectrum is not None:
+        profile = f"{spectrum.label}, {irr['min_wavelength_m']:g}–{irr['max_wavelength_m']:g} m, the seeds below"
     cars = sc["train"]["cars"]
+    speeds = data.speeds()
+    speed = f"{speeds[0]:g} km/h" if len(speeds) == 1 else "the speeds below"
     return [
         ("bridge", f"{sc['bridge']['model']}, {sc['bridge']['n_spans']} spans of "
                    f"{sc['bridge']['elements_per_span'] * sc['track']['element_length_m']:g} m"),
         ("train", f"{len(cars)} cars ({', '.join(dict.fromkeys(cars))}), {sc['train']['model']}, "
-                  f"{sc['train']['speed_kmh']:g} km/h, start {sc['train']['start']}"),
+                  f"{speed}, start {sc['train']['start']}"),
         ("irregularity", profile),
         ("contact", f"{sc['contact']['model']}, {sc['contact']['tread']} tread"),
         ("time", f"{sc['simulation']['duration_s']:g} s at dt = {sc['simulation']['time_step_s']:g} s, "
@@ -184,9 +248,12 @@ def default_history_jobs(data: SweepData) -> list[str]:
 
 
 def build_report(sweep: str | Path, out_dir: str | Path | None = None, limits: list[Limit] | None = None,
-                 history_jobs: list[str] | None = None) -> list[Path]:
+                 history_jobs: list[str] | None = None, at_g: list[float] | None = None,
+                 n_bootstrap: int = N_BOOTSTRAP) -> list[Path]:
     """The report of a sweep file into ``out_dir`` (default SWEEP-report): report.md, report.html,
-    thresholds.csv, peaks.csv and the figures; ``limits`` default to ttbsim.indicators.limits.LIMITS."""
+    thresholds.csv, fragility.csv, peaks.csv and the figures; ``limits`` default to
+    ttbsim.indicators.limits.LIMITS; the fragility's probabilities are given at ``at_g`` (default: each
+    tested amplitude), its intervals from ``n_bootstrap`` resamples of the records."""
     from ttbsim.indicators.limits import LIMITS
 
     sweep = Path(sweep)
@@ -199,12 +266,14 @@ def build_report(sweep: str | Path, out_dir: str | Path | None = None, limits: l
                           f"{data.attrs.get('ttbsim_version', '?')}); run the sweep again with this version")
     if out_dir.exists() and not out_dir.is_dir():
         raise TtbsimError(f"-o '{out_dir}' is a file; give a folder for the report")
+    if at_g is not None and (not at_g or any(not (math.isfinite(a) and a > 0) for a in at_g)):
+        raise TtbsimError("--at needs one or more finite PGAs > 0 in g, e.g. --at 0.2,0.4")
     # written into a temporary folder beside it and moved in at the end: a report that fails half-way
     # leaves nothing behind that looks like one
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=out_dir.name + ".", suffix=".tmp", dir=out_dir.parent))
     try:
-        written = _build(data, tmp, limits, history_jobs)
+        written = _build(data, tmp, limits, history_jobs, at_g, n_bootstrap)
         out_dir.mkdir(exist_ok=True)
         files = []
         for path in written:
@@ -216,42 +285,52 @@ def build_report(sweep: str | Path, out_dir: str | Path | None = None, limits: l
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _build(data: SweepData, out_dir: Path, limits: list[Limit], history_jobs: list[str] | None) -> list[Path]:
+def _build(data: SweepData, out_dir: Path, limits: list[Limit], history_jobs: list[str] | None,
+           at_g: list[float] | None, n_bootstrap: int) -> list[Path]:
     thresholds = compute_thresholds(data, limits)
+    fragilities = compute_fragilities(data.rows, limits, data.speeds(), BASELINE, at_g, n_bootstrap)
     records = data.records()
     colours = record_colours(records)
     files: list[Path] = []
     # CSVs
-    peak_cols = [c for c in data.rows[0] if c not in ("job", "record", "amplitude_g", "status", "message")]
-    _write_csv(out_dir / "peaks.csv", ["job", "record", "amplitude_g", "status", *peak_cols, "message"],
-               [[r["job"], r["record"], r["amplitude_g"], r["status"],
+    fixed = ("job", "record", "amplitude_g", "seed", "speed_kmh", "status", "message")
+    peak_cols = [c for c in data.rows[0] if c not in fixed]
+    _write_csv(out_dir / "peaks.csv", ["job", "record", "amplitude_g", "seed", "speed_kmh", "status", *peak_cols,
+                                       "message"],
+               [[r["job"], r["record"], r["amplitude_g"], r["seed"], f"{float(r['speed_kmh']):g}", r["status"],
                  *("" if r["status"] != "done" else f"{float(r[c]):.6g}" for c in peak_cols), r["message"]]
                 for r in data.rows])
-    _write_csv(out_dir / "thresholds.csv",
-               ["record", "indicator", "limit", "unit", "source", "kind", "threshold_g", "tested_g", "excluded_g"],
-               [[t.record, t.limit.key, f"{t.limit.value:g}", t.limit.unit, t.limit.source, t.kind,
-                 "" if math.isnan(t.amplitude_g) else f"{t.amplitude_g:.4f}",
-                 " ".join(f"{a:g}" for a in t.tested), " ".join(f"{a:g}" for a in t.excluded)]
-                for t in thresholds])
-    files += [out_dir / "peaks.csv", out_dir / "thresholds.csv"]
+    _write_csv(out_dir / "thresholds.csv", THRESHOLD_COLUMNS,
+               [_threshold_csv_row(t) for t in thresholds] + [_fragility_csv_row(r) for r in fragilities])
+    _write_csv(out_dir / "fragility.csv",
+               ["indicator", "limit", "unit", "speed_kmh", "pga_g", "probability", "probability_low",
+                "probability_high", "fit"],
+               [[r.limit.key, f"{r.limit.value:g}", r.limit.unit, f"{r.speed_kmh:g}", f"{a:g}", _num(p),
+                 _num(lo), _num(hi), r.fragility.kind]
+                for r in fragilities for a, p, (lo, hi) in zip(r.at_g, r.probability, r.interval)])
+    files += [out_dir / "peaks.csv", out_dir / "thresholds.csv", out_dir / "fragility.csv"]
     # figures
     figures: list[tuple[str, Path]] = []
-    for peak in dict.fromkeys(lim.indicator for lim in limits):  # one figure per limited indicator
+    speeds = data.speeds()
+    for peak in dict.fromkeys(lim.indicator for lim in limits):  # one figure per limited indicator (and speed)
         key = peak.summary
         unit = "" if peak.display_unit == "-" else f", {peak.display_unit}"
         label = f"{peak.label} over the train, {'evaluated' if peak.evaluated else 'raw'}{unit}"
-        curves = {}
-        for record in records:
-            own = [r for r in data.rows if r["record"] == record]
-            base = data.baseline()
-            if base is not None and any(r["status"] == "done" for r in own):
-                own = [base, *own]  # the 0-g point, as in the thresholds
-            rows = sorted(own, key=lambda r: float(r["amplitude_g"]))
-            curves[record] = (np.array([float(r["amplitude_g"]) for r in rows]),
-                              np.array([float(r[key]) if r["status"] == "done" else np.nan for r in rows]))
-        lims = [lim for lim in limits if lim.key == key]
-        figures.append((label, peaks_figure(out_dir / f"{peak.short}.png", curves, lims, label,
-                                            peak.display_scale, colours, f"{label} against amplitude")))
+        for speed in speeds:
+            curves = _peak_curves(data, key, speed)
+            lims = [lim for lim in limits if lim.key == key]
+            at = "" if len(speeds) == 1 else f" at {speed:g} km/h"
+            median = " (median over the irregularity seeds)" if len(data.seeds()) > 1 else ""
+            name = peak.short if len(speeds) == 1 else f"{peak.short}-{speed:g}kmh"
+            figures.append((label + at, peaks_figure(out_dir / f"{name}.png", curves, lims, label, peak.display_scale,
+                                                     colours, f"{label} against amplitude{at}{median}")))
+    for i, lim in enumerate(limits):
+        own = [r for r in fragilities if r.limit is lim]
+        title = f"fragility: P({lim.label} > {lim.shown()}) against PGA"
+        figures.append((title, fragility_figure(out_dir / f"fragility-{i + 1}-{lim.indicator.short}.png", own, title)))
+    if len(speeds) > 1 and any(r.fragility.fitted for r in fragilities):
+        title = "running safety: median PGA of exceeding each limit against speed"
+        figures.append((title, speed_figure(out_dir / "fragility-speeds.png", fragilities, title)))
     jobs = history_jobs if history_jobs is not None else default_history_jobs(data)
     series, window = _histories(data, jobs)
     if series:
@@ -261,11 +340,93 @@ def _build(data: SweepData, out_dir: Path, limits: list[Limit], history_jobs: li
     # text
     failed = [r for r in data.rows if r["status"] != "done"]
     missing = json.loads(str(data.attrs.get("missing_records", "[]")))
-    md = _markdown(data, limits, thresholds, figures, failed, missing)
-    write_text(out_dir / "report.md", md)
-    write_text(out_dir / "report.html", _html(data, limits, thresholds, figures, failed, missing))
+    report = Report(data, limits, thresholds, fragilities, figures, failed, missing, at_g is not None)
+    write_text(out_dir / "report.md", _markdown(report))
+    write_text(out_dir / "report.html", _html(report))
     files += [out_dir / "report.md", out_dir / "report.html"]
     return files
+
+
+@dataclass(frozen=True)
+class Report:
+    """What the report's text is written from."""
+
+    data: SweepData
+    limits: list[Limit]
+    thresholds: list[Threshold]
+    fragilities: list[FragilityResult]
+    figures: list[tuple[str, Path]]
+    failed: list[dict]
+    missing: list[str]
+    explicit_at: bool
+
+    def conclusions(self) -> list[str]:
+        """One sentence per limit (per limit and speed, the fragility's, when there are several seeds or
+        speeds): each rests only on jobs that finished and computed the indicator."""
+        if self.data.multi:
+            return [sentence(r, self.explicit_at) for r in self.fragilities]
+        return [conclusion(lim, [t for t in self.thresholds if t.limit is lim]) for lim in self.limits]
+
+    def fragility_sentences(self) -> list[str]:
+        return [sentence(r, self.explicit_at) for r in self.fragilities]
+
+    def fragility_table(self) -> tuple[list[str], list[list[str]]]:
+        at = self.fragilities[0].at_g if self.fragilities else ()
+        same = all(r.at_g == at for r in self.fragilities)
+        header = ["limit", "speed", "jobs", "fit"] + ([f"P at {a:g} g" for a in at] if same else [])
+        rows = []
+        for r in self.fragilities:
+            row = [f"{r.limit.label} > {r.limit.shown()}", f"{r.speed_kmh:g} km/h", counts_text(r.fragility),
+                   describe(r.fragility)]
+            if same:
+                row += [probability_text(r, i) for i in range(len(at))]
+            rows.append(row)
+        return header, rows
+
+
+def _peak_curves(data: SweepData, key: str, speed: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per record at one speed: the peak against amplitude (the 0-g point the baseline), the median
+    over the seeds where there are several (NaN where no seed's job finished)."""
+    curves = {}
+    for record in data.records():
+        own = [r for r in data.rows if r["record"] == record and float(r["speed_kmh"]) == speed]
+        if any(r["status"] == "done" for r in own):
+            own = [*[b for b in data.baselines() if float(b["speed_kmh"]) == speed], *own]  # the 0-g points
+        amps = sorted({float(r["amplitude_g"]) for r in own})
+        values = []
+        for a in amps:
+            done = [float(r[key]) for r in own if float(r["amplitude_g"]) == a and r["status"] == "done"]
+            done = [v for v in done if not math.isnan(v)]
+            values.append(float(np.median(done)) if done else np.nan)
+        curves[record] = (np.array(amps), np.array(values))
+    return curves
+
+
+THRESHOLD_COLUMNS = ["record", "seed", "speed_kmh", "indicator", "limit", "unit", "source", "kind", "threshold_g",
+                     "tested_g", "excluded_g", "theta_g", "theta_low_g", "theta_high_g", "beta", "beta_low",
+                     "beta_high", "jobs", "exceeding", "not_finished", "floor"]
+
+
+def _num(x: float, digits: int = 4) -> str:
+    return "" if math.isnan(x) else f"{x:.{digits}g}"
+
+
+def _threshold_csv_row(t: Threshold) -> list[object]:
+    return [t.record, t.seed, "" if t.speed_kmh is None else f"{t.speed_kmh:g}", t.limit.key, f"{t.limit.value:g}",
+            t.limit.unit, t.limit.source, t.kind, "" if math.isnan(t.amplitude_g) else f"{t.amplitude_g:.4f}",
+            " ".join(f"{a:g}" for a in t.tested), " ".join(f"{a:g}" for a in t.excluded),
+            "", "", "", "", "", "", "", "", "", ""]
+
+
+def _fragility_csv_row(r: FragilityResult) -> list[object]:
+    """A fragility as a row of thresholds.csv: kind fragility-fit (or -none-exceed, -all-exceed, ...), over
+    every record and seed of its speed."""
+    f = r.fragility
+    return ["all", "all", f"{r.speed_kmh:g}", r.limit.key, f"{r.limit.value:g}", r.limit.unit, r.limit.source,
+            f"fragility-{f.kind}", "", " ".join(f"{a:g}" for a in f.amplitudes_g), "",
+            _num(f.theta_g), _num(f.theta_interval_g[0]), _num(f.theta_interval_g[1]), _num(f.beta),
+            _num(f.beta_interval[0]), _num(f.beta_interval[1]), int(f.trials.sum()), int(f.exceed.sum()),
+            int(f.excluded.sum()), _num(f.floor)]
 
 
 def _header(data: SweepData) -> list[str]:
@@ -290,41 +451,88 @@ def _evaluation_lines(data: SweepData, limits: list[Limit]) -> list[tuple[str, s
 
 
 def _baseline_lines(data: SweepData, limits: list[Limit]) -> list[list[str]]:
-    """Per limit: the no-earthquake job's value and whether the irregularity alone exceeds it."""
-    base = data.baseline()
-    if base is None:
+    """Per limit: the no-earthquake jobs' value and whether the irregularity alone exceeds it (over the
+    seeds and speeds, their range and how many exceed)."""
+    bases = data.baselines()
+    if not bases:
         return []
     rows = []
+    done = [b for b in bases if b["status"] == "done"]
     for lim in limits:
-        if base["status"] != "done":
-            rows.append([f"{lim.label} > {lim.shown()}", "", f"the baseline did not finish: {base['message']}"])
+        head = f"{lim.label} > {lim.shown()}"
+        if not done:
+            rows.append([head, "", f"the baseline did not finish: {bases[0]['message']}"])
             continue
-        value = float(base[lim.key])
-        if math.isnan(value):
-            rows.append([f"{lim.label} > {lim.shown()}", "", "not computed (no such indicator in this sweep, e.g. "
-                                                            "no car body with the moving-force train)"])
+        values = [float(b[lim.key]) for b in done if not math.isnan(float(b[lim.key]))]
+        if not values:
+            rows.append([head, "", "not computed (no such indicator in this sweep, e.g. no car body with the "
+                                   "moving-force train)"])
             continue
         p = lim.indicator
-        shown = f"{value * p.display_scale:.3g} {'' if p.display_unit == '-' else p.display_unit}".strip()
-        verdict = ("exceeded by the irregularity alone" if lim.exceeded_by(value)
-                   else f"within it ({value / lim.value:.0%} of the limit)")
-        rows.append([f"{lim.label} > {lim.shown()}", shown, verdict])
+        unit = "" if p.display_unit == "-" else p.display_unit
+
+        def shown(v: float) -> str:
+            return f"{v * p.display_scale:.3g}"
+
+        if len(values) == 1:
+            value = values[0]
+            verdict = ("exceeded by the irregularity alone" if lim.exceeded_by(value)
+                       else f"within it ({value / lim.value:.0%} of the limit)")
+            rows.append([head, f"{shown(value)} {unit}".strip(), verdict])
+            continue
+        over = sum(lim.exceeded_by(v) for v in values)
+        text = f"{shown(min(values))}–{shown(max(values))} {unit}".strip() + f" over {len(values)} jobs"
+        verdict = (f"exceeded by the irregularity alone in {over} of {len(values)}" if over else
+                   f"within it in all {len(values)} (at most {max(values) / lim.value:.0%} of the limit)")
+        rows.append([head, text, verdict])
+    not_done = len(bases) - len(done)
+    if not_done and done:
+        rows.append(["", "", f"{not_done} of {len(bases)} jobs without earthquake did not finish"])
     return rows
 
 
-def _markdown(data, limits, thresholds, figures, failed, missing) -> str:
+def _scenario_axes(data: SweepData) -> list[tuple[str, str]]:
+    seeds, speeds = data.seeds(), data.speeds()
+    out = []
+    if len(seeds) > 1:
+        out.append(("irregularity samples", f"{len(seeds)} seeds ({_ranges(seeds)}), one profile each"))
+    if len(speeds) > 1:
+        out.append(("speeds", ", ".join(f"{v:g}" for v in speeds) + " km/h"))
+    return out
+
+
+def _ranges(values: list[int]) -> str:
+    """[1, 2, 3, 7] -> '1–3, 7'."""
+    out, start = [], values[0]
+    for prev, cur in zip(values, values[1:] + [None]):
+        if cur is None or cur != prev + 1:
+            out.append(f"{start}" if start == prev else f"{start}–{prev}")
+            start = cur
+    return ", ".join(out)
+
+
+FRAGILITY_METHOD = (
+    "Every finished job at a speed is one trial at its PGA (records × irregularity seeds); the probability "
+    "of exceeding a limit is fitted by P(a) = p0 + (1 − p0) Φ(ln(a/θ)/β) by maximum likelihood on the binomial "
+    "counts per amplitude (Baker 2015, Earthquake Spectra 31(1)), p0 the fraction of the jobs without "
+    "earthquake that already exceed it. The 90 % intervals and bands are percentiles of {n} bootstrap fits, "
+    "resampling records (each with all its jobs), not jobs. Jobs that did not finish are left out and counted.")
+
+
+def _markdown(rp: Report) -> str:
+    data, limits = rp.data, rp.limits
     lines = ["# Derailment and comfort thresholds under vertical earthquakes", "", *_header(data), "",
              "## Scenario", ""]
-    lines += [f"- **{k}**: {v}" for k, v in _scenario_lines(data)]
+    lines += [f"- **{k}**: {v}" for k, v in _scenario_lines(data) + _scenario_axes(data)]
     lines += ["", "## How the indicators are evaluated", ""]
     lines += [f"- **{k}**: {v}" for k, v in _evaluation_lines(data, limits)]
     baseline = _baseline_lines(data, limits)
     if baseline:
-        finished = data.baseline()["status"] == "done"
+        finished = any(b["status"] == "done" for b in data.baselines())
         lines += ["", "## Without earthquake (the baseline)", "",
-                  "The sweep's job without earthquake: what the track irregularity alone does. "
-                  + ("It is every record's point at 0 g in the thresholds." if finished else
-                     "It did not finish, so the thresholds have no point at 0 g."),
+                  "The sweep's jobs without earthquake: what the track irregularity alone does. "
+                  + ("They are each record's point at 0 g in the thresholds, and the floor of the fragility curves."
+                     if finished else "None finished, so the thresholds have no point at 0 g."),
                   "", "| limit | without earthquake | |", "|---|---|---|"]
         lines += ["| " + " | ".join(row) + " |" for row in baseline]
     proof_rows = _time_step_rows(data)
@@ -333,31 +541,47 @@ def _markdown(data, limits, thresholds, figures, failed, missing) -> str:
                   "| time step | largest change | indicator | agrees | wall time |", "|---|---|---|---|---|"]
         lines += ["| " + " | ".join(row) + " |" for row in proof_rows]
     lines += ["", "## Conclusions", ""]
-    for lim in limits:
-        lines.append(f"- {conclusion(lim, [t for t in thresholds if t.limit is lim])}")
+    lines += [f"- {c}" for c in rp.conclusions()]
+    lines += ["", "## Fragility", "", FRAGILITY_METHOD.format(n=_n_bootstrap(rp)), ""]
+    if not data.multi:
+        lines += [f"- {c}" for c in rp.fragility_sentences()] + [""]
+    header, rows = rp.fragility_table()
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
     lines += ["", "## Thresholds", "",
               "Lowest amplitude at which the peak over the whole train exceeds the limit, interpolated "
-              "linearly between the tested amplitudes.", ""]
+              "linearly between the tested amplitudes"
+              + (", for each irregularity seed (the table: their spread)." if len(data.seeds()) > 1 else "."), ""]
     header = ["record", *[f"{lim.label} > {lim.shown()}" for lim in limits]]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for record in data.records():
-        cells = [t.text() for lim in limits for t in thresholds if t.record == record and t.limit is lim]
-        lines.append("| " + " | ".join([record, *cells]) + " |")
+    lines += ["| " + " | ".join(row) + " |" for row in threshold_rows(data, limits, rp.thresholds)]
     lines += ["", "Limits and their sources:", ""]
     lines += [f"- {lim.label} {lim.shown()}: {lim.source}" for lim in limits]
     lines += ["", "## Figures", ""]
-    lines += [f"![{label}]({path.name})" for label, path in figures]
+    lines += [f"![{label}]({path.name})" for label, path in rp.figures]
     lines += ["", "## Failed or missing jobs", ""]
-    if failed or missing:
-        lines += [f"- record not on disk, not run: {m}" for m in missing]
-        lines += [f"- `{r['job']}`: {r['status']} — {r['message']}" for r in failed]
-        lines += ["", "These are left out of the thresholds, not counted as zero."]
+    if rp.failed or rp.missing:
+        lines += [f"- record not on disk, not run: {m}" for m in rp.missing]
+        lines += [f"- `{r['job']}`: {r['status']} — {r['message']}" for r in rp.failed]
+        lines += ["", "These are left out of the thresholds and the fragility, not counted as zero."]
     else:
         lines.append("None: every job of the sweep finished.")
     return "\n".join(lines) + "\n"
 
 
-def _html(data, limits, thresholds, figures, failed, missing) -> str:
+def _n_bootstrap(rp: Report) -> int:
+    return max((r.fragility.n_bootstrap for r in rp.fragilities), default=N_BOOTSTRAP) or N_BOOTSTRAP
+
+
+def _html_table(header: list[str], rows: list[list[str]]) -> str:
+    e = html.escape
+    out = "<table><tr>" + "".join(f"<th>{e(h)}</th>" for h in header) + "</tr>"
+    out += "".join("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>" for row in rows)
+    return out + "</table>"
+
+
+def _html(rp: Report) -> str:
+    data, limits = rp.data, rp.limits
     e = html.escape
     parts = ["<!doctype html><html><head><meta charset='utf-8'><title>ttbsim report</title><style>"
              "body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}"
@@ -365,42 +589,39 @@ def _html(data, limits, thresholds, figures, failed, missing) -> str:
              "img{max-width:100%}</style></head><body>",
              "<h1>Derailment and comfort thresholds under vertical earthquakes</h1>",
              f"<p>{e(_header(data)[0])}</p><h2>Scenario</h2><ul>"]
-    parts += [f"<li><b>{e(k)}</b>: {e(v)}</li>" for k, v in _scenario_lines(data)]
+    parts += [f"<li><b>{e(k)}</b>: {e(v)}</li>" for k, v in _scenario_lines(data) + _scenario_axes(data)]
     parts.append("</ul><h2>How the indicators are evaluated</h2><ul>")
     parts += [f"<li><b>{e(k)}</b>: {e(v)}</li>" for k, v in _evaluation_lines(data, limits)]
     parts.append("</ul>")
     baseline = _baseline_lines(data, limits)
     if baseline:
-        parts.append("<h2>Without earthquake (the baseline)</h2><table><tr><th>limit</th><th>without earthquake"
-                     "</th><th></th></tr>")
-        parts += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>" for row in baseline]
-        parts.append("</table>")
+        parts.append("<h2>Without earthquake (the baseline)</h2>")
+        parts.append(_html_table(["limit", "without earthquake", ""], baseline))
     proof_rows = _time_step_rows(data)
     if proof_rows:
-        parts.append(f"<h2>Time step</h2><p>{e(_sentence(_time_step_text(data)))}.</p><table><tr><th>time step"
-                     "</th><th>largest change</th><th>indicator</th><th>agrees</th><th>wall time</th></tr>")
-        parts += ["<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>" for row in proof_rows]
-        parts.append("</table>")
+        parts.append(f"<h2>Time step</h2><p>{e(_sentence(_time_step_text(data)))}.</p>")
+        parts.append(_html_table(["time step", "largest change", "indicator", "agrees", "wall time"], proof_rows))
     parts.append("<h2>Conclusions</h2><ul>")
-    parts += [f"<li>{e(conclusion(lim, [t for t in thresholds if t.limit is lim]))}</li>" for lim in limits]
-    parts.append("</ul><h2>Thresholds</h2><table><tr><th>record</th>")
-    parts += [f"<th>{e(lim.label)} &gt; {e(lim.shown())}</th>" for lim in limits]
-    parts.append("</tr>")
-    for record in data.records():
-        cells = [t.text() for lim in limits for t in thresholds if t.record == record and t.limit is lim]
-        parts.append("<tr><td>" + "</td><td>".join(e(c) for c in [record, *cells]) + "</td></tr>")
-    parts.append("</table><ul>")
+    parts += [f"<li>{e(c)}</li>" for c in rp.conclusions()]
+    parts.append(f"</ul><h2>Fragility</h2><p>{e(FRAGILITY_METHOD.format(n=_n_bootstrap(rp)))}</p>")
+    if not data.multi:
+        parts.append("<ul>" + "".join(f"<li>{e(c)}</li>" for c in rp.fragility_sentences()) + "</ul>")
+    parts.append(_html_table(*rp.fragility_table()))
+    parts.append("<h2>Thresholds</h2>")
+    parts.append(_html_table(["record", *[f"{lim.label} > {lim.shown()}" for lim in limits]],
+                             threshold_rows(data, limits, rp.thresholds)))
+    parts.append("<ul>")
     parts += [f"<li>{e(lim.label)} {e(lim.shown())}: {e(lim.source)}</li>" for lim in limits]
     parts.append("</ul><h2>Figures</h2>")
-    for label, path in figures:
+    for label, path in rp.figures:
         b64 = base64.b64encode(path.read_bytes()).decode()
         parts.append(f"<figure><img alt='{e(label)}' src='data:image/png;base64,{b64}'>"
                      f"<figcaption>{e(label)}</figcaption></figure>")
     parts.append("<h2>Failed or missing jobs</h2><ul>")
-    parts += [f"<li>record not on disk, not run: {e(m)}</li>" for m in missing]
+    parts += [f"<li>record not on disk, not run: {e(m)}</li>" for m in rp.missing]
     parts += [f"<li><code>{e(str(r['job']))}</code>: {e(str(r['status']))} — {e(str(r['message']))}</li>"
-              for r in failed]
-    if not failed and not missing:
+              for r in rp.failed]
+    if not rp.failed and not rp.missing:
         parts.append("<li>None: every job of the sweep finished.</li>")
     parts.append("</ul></body></html>")
     return "\n".join(parts)

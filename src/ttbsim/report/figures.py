@@ -7,6 +7,7 @@ with Agg.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib as mpl
@@ -101,5 +102,65 @@ def profile_figure(path: Path, x_m: np.ndarray, r_m: np.ndarray, omega: np.ndarr
     bottom.set_ylabel("PSD, mm²/(1/m)")
     bottom.grid(alpha=0.3, which="both")
     bottom.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fragility_figure(path: Path, results: list, title: str) -> Path:
+    """One limit's fragility at each speed: the observed fractions of jobs exceeding (markers; 0 g the
+    jobs without earthquake), the fitted lognormal curve and its 90 % bootstrap band
+    (``results``: ttbsim.report.fragility.FragilityResult of one limit)."""
+    fig = Figure(figsize=(6.4, 4.2), dpi=120)
+    ax = fig.subplots()
+    cycle = mpl.rcParams["axes.prop_cycle"].by_key()["color"]
+    top = max((float(r.fragility.amplitudes_g.max()) for r in results if len(r.fragility.amplitudes_g)), default=1.0)
+    grid = np.linspace(0.0, 1.05 * top, 200)[1:]
+    for i, r in enumerate(results):
+        f, colour = r.fragility, cycle[i % len(cycle)]
+        name = f"{r.speed_kmh:g} km/h"
+        seen = f.trials > 0
+        ax.plot(f.amplitudes_g[seen], f.exceed[seen] / f.trials[seen], "o", color=colour, ms=4,
+                label=f"{name}: observed ({int(f.trials.sum())} jobs)")
+        if f.floor_trials and not math.isnan(f.floor):
+            ax.plot([0.0], [f.floor], "s", color=colour, ms=4, mfc="none")
+        if f.fitted:
+            lo, hi = f.band(grid)
+            ax.fill_between(grid, lo, hi, color=colour, alpha=0.18, lw=0)
+            ax.plot(grid, f.curve(grid), "-", color=colour, lw=1.4,
+                    label=f"{name}: θ = {f.theta_g:.2f} g, β = {f.beta:.2f} (band: 90 %)")
+    ax.set_xlim(-0.02 * top, 1.05 * top)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("peak ground acceleration of the record, g (squares at 0 g: without earthquake)")
+    ax.set_ylabel("probability of exceeding the limit")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def speed_figure(path: Path, results: list, title: str) -> Path:
+    """The running-safety chart: the median PGA theta of each limit against speed, with its 90 %
+    bootstrap interval (limits without a fit at a speed are left out there)."""
+    fig = Figure(figsize=(6.4, 4.2), dpi=120)
+    ax = fig.subplots()
+    by_limit: dict[str, list] = {}
+    for r in results:
+        by_limit.setdefault(f"{r.limit.label} > {r.limit.shown()}", []).append(r)
+    for name, rs in by_limit.items():
+        fitted = sorted((r for r in rs if r.fragility.fitted), key=lambda r: r.speed_kmh)
+        if not fitted:
+            continue
+        v = np.array([r.speed_kmh for r in fitted])
+        theta = np.array([r.fragility.theta_g for r in fitted])
+        lo = np.array([r.fragility.theta_interval_g[0] for r in fitted])
+        hi = np.array([min(r.fragility.theta_interval_g[1], 10 * r.fragility.theta_g) for r in fitted])
+        ax.errorbar(v, theta, yerr=[theta - lo, hi - theta], fmt="o-", capsize=3, ms=4, label=name)
+    ax.set_xlabel("train speed, km/h")
+    ax.set_ylabel("median PGA of exceeding θ, g (bars: 90 %)")
+    ax.set_ylim(bottom=0.0)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     return _save(fig, path)

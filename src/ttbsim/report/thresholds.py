@@ -26,6 +26,8 @@ class Threshold:
     amplitude_g: float      # the threshold, the lowest amplitude (at-or-below) or the highest (not-reached)
     tested: list[float]
     excluded: list[float]   # amplitudes whose job failed or is missing
+    seed: int | None = None         # the irregularity seed of the jobs (the report sets it)
+    speed_kmh: float | None = None  # ... and their speed
 
     def text(self) -> str:
         if self.kind == "interpolated":

@@ -1,14 +1,21 @@
 """Expand a sweep into jobs and run them with joblib (loky by default, dask.distributed on request).
 
-A job is one (record, amplitude) on the base scenario; every sweep adds one job without earthquake,
-the baseline (``baseline_0g``), which shows what the irregularity alone does. Jobs that share everything but the
-earthquake amplitude and record see the same contact positions at every step; they are grouped and
-integrated together as columns of one batch (``ttbsim.pipeline.run_batch``), up to ``batch_size`` a batch.
-Results come back to the main process, which alone writes the output (``SweepStore``).
+A job is one (record, amplitude) on the base scenario, and one irregularity seed and train speed
+where the sweep has those axes (``seeds`` / ``irregularity_samples``, ``speeds_kmh``); every sweep
+adds one job without earthquake per seed and speed, the baseline (``baseline_0g``), which shows what
+the irregularity alone does. Jobs that share everything but the earthquake's record and amplitude
+and the irregularity's seed see the same contact positions at every step (ttbsim.pipeline.BATCH_FIELDS);
+they are grouped and integrated together as columns of one batch (``ttbsim.pipeline.run_batch``),
+up to ``batch_size`` a batch. Results come back to the main process, which alone writes the output
+(``SweepStore``).
+
+Job keys: ``RECORD_AMPLITUDEg``, then ``_seedN`` when the sweep has a seeds axis and ``_SPEEDkmh``
+when it has a speeds axis (``kobe1995_0.3g_seed4_300kmh``); the baseline's record is ``baseline``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import json
@@ -31,7 +38,17 @@ from ttbsim.pipeline import TtbsimWarning, batch_signature, prepare, run_batch
 from ttbsim.result import Result
 from ttbsim.scenario.load import load_scenario, read_toml
 from ttbsim.scenario.schema import Scenario
-from ttbsim.sweep.spec import DECIMATION, MAX_JOBS, RecordRef, load_sweep_spec, parse_amplitudes, resolve_records
+from ttbsim.sweep.spec import (
+    DECIMATION,
+    MAX_JOBS,
+    RecordRef,
+    check_seeds,
+    check_speeds,
+    load_sweep_spec,
+    parse_amplitudes,
+    resolve_records,
+    speed_tag,
+)
 from ttbsim.sweep.store import JobRow, SweepStore, trim
 
 
@@ -41,6 +58,17 @@ class Job:
     record: RecordRef
     amplitude_g: float
     scenario: Scenario
+
+    @property
+    def seed(self) -> int:
+        return self.scenario.irregularity.seed
+
+    @property
+    def speed_kmh(self) -> float:
+        return self.scenario.train.speed_kmh
+
+    def retimed(self, dt: float) -> "Job":
+        return Job(self.key, self.record, self.amplitude_g, at_time_step(self.scenario, dt)[0])
 
 
 @dataclass(frozen=True)
@@ -60,6 +88,28 @@ class SweepPlan:
     source: str
     time_step: TimeStepRule | None = None   # "auto": resolved by resolve_time_step before the jobs run
     time_step_proof: dict | None = None      # ... and its proof, once resolved (Convergence.to_json)
+    seeds: tuple[int, ...] | None = None     # the seeds axis (None: the base scenario's seed only)
+    speeds_kmh: tuple[float, ...] | None = None  # the speeds axis (None: the base scenario's speed only)
+
+    @property
+    def records(self) -> list[str]:
+        """The labels of the records that have jobs, in the sweep's order."""
+        return list(dict.fromkeys(j.record.label for j in self.jobs if j.record.label != BASELINE))
+
+    @property
+    def amplitudes_g(self) -> list[float]:
+        return sorted({j.amplitude_g for j in self.jobs if j.record.label != BASELINE})
+
+    def describe(self) -> str:
+        """``1201 jobs (12 records × 10 amplitudes × 10 seeds, and 10 baselines without earthquake)``."""
+        axes = [f"{len(self.records)} records", f"{len(self.amplitudes_g)} amplitudes"]
+        if self.seeds is not None:
+            axes.append(f"{len(self.seeds)} irregularity seeds")
+        if self.speeds_kmh is not None:
+            axes.append(f"{len(self.speeds_kmh)} speeds")
+        n_base = sum(1 for j in self.jobs if j.record.label == BASELINE)
+        base = "the baseline" if n_base == 1 else f"{n_base} baselines"
+        return f"{len(self.jobs)} jobs ({' × '.join(axes)}, and {base} without earthquake)"
 
 
 #: The no-earthquake job of every sweep: its record label and key.
@@ -67,18 +117,48 @@ BASELINE = "baseline"
 BASELINE_KEY = "baseline_0g"
 
 
-def job_key(label: str, amplitude_g: float) -> str:
-    return f"{label}_{amplitude_g:.6g}g"
+def job_key(label: str, amplitude_g: float, seed: int | None = None, speed_kmh: float | None = None) -> str:
+    """``kobe1995_0.3g``, with ``_seed4`` on a seeds axis and ``_300kmh`` on a speeds axis."""
+    key = f"{label}_{amplitude_g:.6g}g"
+    if seed is not None:
+        key += f"_seed{seed}"
+    if speed_kmh is not None:
+        key += f"_{speed_tag(speed_kmh)}"
+    return key
+
+
+def _variant(base: Scenario, seed: int | None, speed_kmh: float | None) -> Scenario:
+    """The base scenario at one seed and speed of the sweep's axes (None: the base's own)."""
+    update = {}
+    if seed is not None:
+        irr = {**base.irregularity.model_dump(), "seed": seed}
+        update["irregularity"] = type(base.irregularity).model_validate(irr)
+    if speed_kmh is not None:
+        train = {**base.train.model_dump(), "speed_kmh": speed_kmh}
+        update["train"] = type(base.train).model_validate(train)
+    return base.model_copy(update=update) if update else base
+
+
+def _with_earthquake(sc: Scenario, record: str, amplitude_g: float) -> Scenario:
+    eq = {**sc.earthquake.model_dump(), "record": record, "amplitude_g": amplitude_g}
+    return sc.model_copy(update={"earthquake": type(sc.earthquake).model_validate(eq)})
+
+
+#: irregularity.spectrum values whose profile does not depend on the seed
+SEEDLESS_SPECTRA = ("none", "harmonic", "file")
 
 
 def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | None = None,
                histories: str | None = None, overrides: list[str] | None = None,
                skip_missing: bool = False, time_step: str | None = None,
-               candidates_s: tuple[float, ...] | None = None, tolerance: float | None = None) -> SweepPlan:
+               candidates_s: tuple[float, ...] | None = None, tolerance: float | None = None,
+               seeds: list[int] | None = None, speeds_kmh: list[float] | None = None) -> SweepPlan:
     """Read a sweep file (or a scenario plus ``records``/``amplitudes``) into the list of jobs.
 
     ``time_step`` (or the sweep file's ``time_step_s``): a number sets every job's time step (the
-    output interval kept in seconds), ``"auto"`` leaves it to :func:`resolve_time_step`.
+    output interval kept in seconds), ``"auto"`` leaves it to :func:`resolve_time_step`. ``seeds``
+    and ``speeds_kmh`` (or the sweep file's ``seeds``/``irregularity_samples`` and ``speeds_kmh``)
+    add the irregularity-seed and speed axes.
     """
     if not path.is_file():
         raise TtbsimError(f"sweep file '{path}' does not exist; give a sweep or scenario .toml file")
@@ -97,6 +177,8 @@ def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | N
         candidates_s = candidates_s or (tuple(spec.convergence_time_steps_s) if spec.convergence_time_steps_s
                                         else None)
         tolerance = tolerance if tolerance is not None else spec.convergence_tolerance
+        seeds = seeds if seeds is not None else spec.seed_list()
+        speeds_kmh = speeds_kmh if speeds_kmh is not None else spec.speed_list()
     else:
         if not records or not amplitudes:
             raise TtbsimError(f"'{path}' is a scenario, not a sweep file; give --records and --amplitudes "
@@ -118,51 +200,71 @@ def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | N
             raise TtbsimError(f"time step {time_step} must be a positive number of seconds, or 'auto'")
         base = at_time_step(base, dt)[0]
     refs = resolve_records(entries, folder, records_dir)
+    if any(r.label == BASELINE for r in refs):
+        raise TtbsimError(f"a record is named '{BASELINE}', the name of the sweep's job without earthquake; "
+                          "rename the record file")
     missing = [r for r in refs if not r.path.is_file()]
     if missing and not skip_missing:
         names = "; ".join(f"{r.label} (expected at '{r.path}'{': ' + r.hint if r.hint else ''})" for r in missing)
         raise TtbsimError(f"{len(missing)} record(s) not on disk: {names}; get them from the PEER database as "
                           "records/README.md describes, or pass --skip-missing to run the others")
-    n_jobs = len(amps) * sum(1 for r in refs if r not in missing) + 1
+    if seeds is not None:
+        check_seeds(list(seeds), "the seeds")
+        if base.irregularity.spectrum in SEEDLESS_SPECTRA:
+            raise TtbsimError(f"the sweep has irregularity seeds but irregularity.spectrum = "
+                              f"'{base.irregularity.spectrum}' does not depend on the seed (every seed would run "
+                              "the same profile); use a random spectrum, or leave the seeds out")
+    if speeds_kmh is not None:
+        check_speeds(list(speeds_kmh), "the speeds")
+    n_variants = len(seeds or [None]) * len(speeds_kmh or [None])
+    n_jobs = (len(amps) * sum(1 for r in refs if r not in missing) + 1) * n_variants
     if n_jobs > MAX_JOBS:
         raise TtbsimError(f"the sweep has {n_jobs} jobs, more than {MAX_JOBS}; split it into several sweeps")
     keys = [job_key("x", a) for a in amps]
     if len(set(keys)) != len(keys):
         raise TtbsimError(f"the amplitudes {', '.join(f'{a:g}' for a in amps)} repeat a value; list each once")
-    jobs = []
-    for ref in refs:
-        if ref in missing:
-            continue
-        for amp in amps:
-            eq = {**base.earthquake.model_dump(), "record": str(ref.path), "amplitude_g": amp}
-            sc = base.model_copy(update={"earthquake": type(base.earthquake).model_validate(eq)})
-            jobs.append(Job(job_key(ref.label, amp), ref, amp, sc))
-    if not jobs:
+    if not any(r not in missing for r in refs):
         raise TtbsimError("the sweep has no job to run (no record on disk); check --records")
-    # the no-earthquake baseline: what the irregularity alone does, once per base scenario (it
-    # shares the others' batch signature, so it rides in one of their batches)
-    eq = {**base.earthquake.model_dump(), "record": "none", "amplitude_g": 0.0}
-    quiet = base.model_copy(update={"earthquake": type(base.earthquake).model_validate(eq)})
-    jobs.insert(0, Job(BASELINE_KEY, RecordRef(BASELINE, Path("none"), ""), 0.0, quiet))
-    return SweepPlan(jobs, missing, keep, base, str(path), rule)
+    jobs = []
+    # per speed (jobs of one speed batch together), the baselines first: the no-earthquake job of each
+    # seed, what the irregularity alone does (it shares the others' batch signature and rides along)
+    for speed in speeds_kmh or [None]:
+        for seed in seeds or [None]:
+            sc = _with_earthquake(_variant(base, seed, speed), "none", 0.0)
+            jobs.append(Job(job_key(BASELINE, 0.0, seed, speed), RecordRef(BASELINE, Path("none"), ""), 0.0, sc))
+        for ref in refs:
+            if ref in missing:
+                continue
+            for amp in amps:
+                for seed in seeds or [None]:  # the seeds of one record and amplitude side by side in a batch
+                    sc = _with_earthquake(_variant(base, seed, speed), str(ref.path), amp)
+                    jobs.append(Job(job_key(ref.label, amp, seed, speed), ref, amp, sc))
+    return SweepPlan(jobs, missing, keep, base, str(path), rule, seeds=None if seeds is None else tuple(seeds),
+                     speeds_kmh=None if speeds_kmh is None else tuple(speeds_kmh))
 
 
 def plan_inputs(plan: SweepPlan) -> list[Path]:
     """The files a sweep reads: its sweep (or scenario) file and its records (an output must be none)."""
-    return [Path(plan.source), *{j.record.path for j in plan.jobs if j.key != BASELINE_KEY}]
+    return [Path(plan.source), *{j.record.path for j in plan.jobs if j.record.label != BASELINE}]
 
 
 def proof_jobs(plan: SweepPlan) -> list[Job]:
-    """The jobs ``time_step_s = "auto"`` proves its time step on: the highest amplitude of each record.
+    """The jobs ``time_step_s = "auto"`` proves its time step on: the highest amplitude of each record,
+    at the sweep's first irregularity seed and its highest speed.
 
     Why these: the response grows with the amplitude, and the short nonlinear events a coarse step
     can lose (wheel lift-off) appear first at the highest amplitude; the records differ in frequency
-    content, so each gets its own. They share the base scenario, so they run as one batch at each
-    candidate (ttbsim.convergence.converge).
+    content, so each gets its own. The highest speed passes the irregularity's wavelengths at the
+    highest frequencies (v / lambda), the hardest case for a step; the seeds are samples of one
+    spectrum, so one of them stands for all. They share the base scenario, so they run as one batch
+    at each candidate (ttbsim.convergence.converge).
     """
     top: dict[str, Job] = {}
+    seed = plan.seeds[0] if plan.seeds else None
+    fastest = max(plan.speeds_kmh) if plan.speeds_kmh else None
     for job in plan.jobs:
-        if job.key == BASELINE_KEY:
+        if job.record.label == BASELINE or (seed is not None and job.seed != seed) or \
+                (fastest is not None and job.speed_kmh != fastest):
             continue
         best = top.get(job.record.label)
         if best is None or job.amplitude_g > best.amplitude_g:
@@ -219,9 +321,8 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
         raise TtbsimError("--time-step auto: the proof computed no indicator at the finest candidate; give "
                           "--time-step in seconds")
     dt = float(proof["recommended_s"])
-    retimed = [Job(j.key, j.record, j.amplitude_g, at_time_step(j.scenario, dt)[0]) for j in plan.jobs]
-    return SweepPlan(retimed, plan.missing, plan.histories, at_time_step(plan.base, dt)[0], plan.source,
-                     plan.time_step, {**proof, "key": key})
+    return dataclasses.replace(plan, jobs=[j.retimed(dt) for j in plan.jobs], base=at_time_step(plan.base, dt)[0],
+                               time_step_proof={**proof, "key": key})
 
 
 def estimated_bytes(plan: SweepPlan) -> int:
@@ -315,17 +416,24 @@ class Progress:
 
 #: The version of what a job's results hold (peaks and how they are evaluated): bump it when a change
 #: makes results of an earlier version not comparable, so that a resume does not mix them (2: the
-#: lift-off peaks and evaluated peaks refined between samples, 2026-12-17).
-RESULTS_VERSION = 2
+#: lift-off peaks and evaluated peaks refined between samples, 2026-12-17; 3: the seed and speed of each
+#: job in the summary, the seeds and speeds axes, 2026-12-17).
+RESULTS_VERSION = 3
 
 #: How many times a sweep starts a new worker pool after a worker died, for the jobs that had not started.
 MAX_POOL_RESTARTS = 3
 
 
 def plan_fingerprint(plan: SweepPlan) -> str:
-    """What finished jobs depend on besides their record and amplitude: a resume must match it (the
-    results' layout version too, which changes with the peaks and their evaluation)."""
-    text = batch_signature(plan.base) + "|histories=" + plan.histories + f"|results={RESULTS_VERSION}"
+    """What finished jobs depend on besides what their keys name (record, amplitude, and the seed and
+    speed on those axes): a resume must match it (the results' layout version too, which changes with
+    the peaks and their evaluation)."""
+    data = json.loads(batch_signature(plan.base))  # without record, amplitude, seed
+    if plan.seeds is None:
+        data["irregularity"]["seed"] = plan.base.irregularity.seed
+    if plan.speeds_kmh is not None:
+        data["train"].pop("speed_kmh", None)  # each job's key names its speed
+    text = json.dumps(data, sort_keys=True) + "|histories=" + plan.histories + f"|results={RESULTS_VERSION}"
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -333,7 +441,7 @@ def record_hashes(plan: SweepPlan) -> dict[str, str]:
     """Record label -> SHA-256 of its file's bytes (the first 16 hex digits), for every record on disk."""
     out: dict[str, str] = {}
     for job in plan.jobs:
-        if job.key == BASELINE_KEY or job.record.label in out or not job.record.path.is_file():
+        if job.record.label in (BASELINE, *out) or not job.record.path.is_file():
             continue
         digest = hashlib.sha256()
         with open(job.record.path, "rb") as fh:
@@ -348,7 +456,7 @@ def _check_records(jobs: list[Job]) -> dict[str, str]:
     bad: dict[str, str] = {}
     seen: dict[Path, str | None] = {}
     for job in jobs:
-        if job.key == BASELINE_KEY:
+        if job.record.label == BASELINE:
             continue  # no record
         path = job.record.path
         if path not in seen:
@@ -378,12 +486,14 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     if plan.time_step is not None and plan.time_step_proof is None:
         raise TtbsimError("the sweep's time step is 'auto' but was not resolved; call resolve_time_step first")
     done = store.completed()
-    finished = {j.record.label for j in plan.jobs if j.key in done and j.key != BASELINE_KEY}
+    finished = {j.record.label for j in plan.jobs if j.key in done and j.record.label != BASELINE}
     store.claim(plan_fingerprint(plan), record_hashes(plan), finished)
     todo = [j for j in plan.jobs if j.key not in done]
     progress = Progress(total=len(plan.jobs), skipped=len(plan.jobs) - len(todo), done=len(plan.jobs) - len(todo))
-    if todo:  # the base scenario's checks, on the job without a record: a bad record fails its own jobs only
-        prepare(next(j for j in plan.jobs if j.key == BASELINE_KEY).scenario)
+    if todo:  # the base scenario's checks at each speed, on the jobs without a record: a bad record fails its
+        # own jobs only
+        for sc in {batch_signature(j.scenario): j.scenario for j in plan.jobs if j.record.label == BASELINE}.values():
+            prepare(sc)
     unreadable = _check_records(todo)
     for key, message in unreadable.items():
         store.save_failure(key, message)
@@ -444,7 +554,9 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
              "time_step_s": plan.base.simulation.time_step_s,
              "time_step_proof": json.dumps(plan.time_step_proof) if plan.time_step_proof else "",
              "time_step_proof_key": (plan.time_step_proof or {}).get("key", "")}
-    rows = store.assemble([(j.key, j.record.label, j.amplitude_g) for j in plan.jobs], attrs)
+    attrs["seeds"] = json.dumps(list(plan.seeds) if plan.seeds is not None else None)
+    attrs["speeds_kmh"] = json.dumps(list(plan.speeds_kmh) if plan.speeds_kmh is not None else None)
+    rows = store.assemble([(j.key, j.record.label, j.amplitude_g, j.seed, j.speed_kmh) for j in plan.jobs], attrs)
     return rows
 
 
@@ -452,7 +564,7 @@ def run_sweep_file(path: str | Path, output: str | Path | None = None, n_jobs: i
                    scheduler: str | None = None, batch_size: int = DEFAULT_BATCH_SIZE, **plan_options) -> Path:
     """Plan, run (resuming what an earlier run finished) and assemble a sweep: the Python form of
     ``ttbsim sweep``. ``plan_options`` are :func:`plan_sweep`'s (records, amplitudes, histories,
-    overrides, skip_missing, time_step, candidates_s, tolerance). Returns the output file."""
+    overrides, skip_missing, time_step, candidates_s, tolerance, seeds, speeds_kmh). Returns the output file."""
     path = Path(path)
     out = Path(output) if output is not None else path.with_suffix(".h5")
     plan = plan_sweep(path, **plan_options)

@@ -1,4 +1,4 @@
-"""Sweep files: a base scenario × records × amplitudes, validated by pydantic.
+"""Sweep files: a base scenario × records × amplitudes (× irregularity seeds × speeds), validated by pydantic.
 
 A sweep file (TOML):
 
@@ -6,6 +6,8 @@ A sweep file (TOML):
     records_dir = "../../shared/records"  # where record names are looked up (relative to this file)
     records = ["kobe1995", "imperial-valley1979", "NORTHR1994_MUL-UP.AT2"]  # manifest keys, files or dirs
     amplitudes_g = [0.1, 0.2, 0.3]        # or amplitudes = "0.1:1.0:0.1" (start:stop:step, inclusive)
+    irregularity_samples = 10             # seeds 1 .. 10 of the irregularity; or seeds = [1, 2, 7]
+    speeds_kmh = [250, 300, 350]          # train speeds (default: the base scenario's)
     histories = "decimated"               # full | decimated | none
     set = ["simulation.duration_s=45"]    # --set overrides applied to the base scenario
     time_step_s = "auto"                  # or seconds; auto: proven first (ttbsim.convergence), with
@@ -36,6 +38,52 @@ DECIMATION = 10
 #: A sweep of more jobs than this is refused before its plan is built (each job holds a resolved
 #: scenario; 100 000 of them take about a gigabyte, and a day of the paper's 45-s runs is ~20 000).
 MAX_JOBS = 100_000
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"1,2,5"`` -> [1, 2, 5]; ``"1:10"`` -> [1, 2, …, 10] (inclusive): irregularity seeds, each once."""
+    bad = f"seeds '{text}' are not a comma list (e.g. 1,2,5) or a range FIRST:LAST (e.g. 1:10) of integers >= 0"
+    try:
+        if ":" in text:
+            first, last = (int(x) for x in text.split(":"))
+            if last < first or last - first + 1 > MAX_JOBS:
+                raise ValueError
+            values = list(range(first, last + 1))
+        else:
+            values = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise TtbsimError(bad) from None
+    return check_seeds(values, f"seeds '{text}'")
+
+
+def check_seeds(values: list[int], where: str) -> list[int]:
+    if not values or any(v < 0 for v in values):
+        raise TtbsimError(f"{where} must be one or more integers >= 0 (the irregularity's random seed)")
+    if len(set(values)) != len(values):
+        raise TtbsimError(f"{where} repeat a seed; list each once")
+    return values
+
+
+def parse_speeds(text: str) -> list[float]:
+    """``"250,300,350"`` -> [250.0, 300.0, 350.0]: train speeds in km/h, each once, finite and > 0."""
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise TtbsimError(f"speeds '{text}' are not a comma list of km/h (e.g. 250,300,350)") from None
+    return check_speeds(values, f"speeds '{text}'")
+
+
+def check_speeds(values: list[float], where: str) -> list[float]:
+    if not values or any(not (math.isfinite(v) and v > 0) for v in values):
+        raise TtbsimError(f"{where} must be one or more finite speeds > 0 in km/h")
+    if len({speed_tag(v) for v in values}) != len(values):
+        raise TtbsimError(f"{where} repeat a speed; list each once")
+    return values
+
+
+def speed_tag(speed_kmh: float) -> str:
+    """A speed as job keys show it: ``300kmh``, ``297.5kmh``."""
+    return f"{speed_kmh:.6g}kmh"
 
 
 def parse_amplitudes(text: str) -> list[float]:
@@ -76,6 +124,11 @@ class SweepSpec(BaseModel):
     time_step_s: float | Literal["auto"] | None = None
     convergence_time_steps_s: list[float] | None = None
     convergence_tolerance: float | None = None
+    #: the irregularity's seeds (an axis of the sweep): a list, or irregularity_samples = N for 1 .. N
+    seeds: list[int] | None = None
+    irregularity_samples: int | None = Field(default=None, ge=1, le=MAX_JOBS)
+    #: train speeds (an axis of the sweep), km/h; default: the base scenario's speed
+    speeds_kmh: list[float] | None = None
 
     @field_validator("time_step_s")
     @classmethod
@@ -95,10 +148,22 @@ class SweepSpec(BaseModel):
     def _one_amplitude_form(self) -> "SweepSpec":
         if (self.amplitudes_g is None) == (self.amplitudes is None):
             raise ValueError('give exactly one of amplitudes_g = [0.1, 0.2] or amplitudes = "0.1:1.0:0.1"')
+        if self.seeds is not None and self.irregularity_samples is not None:
+            raise ValueError("give at most one of seeds = [1, 2, 3] or irregularity_samples = N")
         return self
 
     def amplitude_list(self) -> list[float]:
         return self.amplitudes_g if self.amplitudes_g is not None else parse_amplitudes(self.amplitudes or "")
+
+    def seed_list(self) -> list[int] | None:
+        """The seeds axis (None: the base scenario's one seed, no axis)."""
+        if self.irregularity_samples is not None:
+            return list(range(1, self.irregularity_samples + 1))
+        return None if self.seeds is None else check_seeds(self.seeds, "seeds")
+
+    def speed_list(self) -> list[float] | None:
+        """The speeds axis, km/h (None: the base scenario's one speed, no axis)."""
+        return None if self.speeds_kmh is None else check_speeds(self.speeds_kmh, "speeds_kmh")
 
 
 @dataclass(frozen=True)

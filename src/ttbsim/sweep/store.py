@@ -44,6 +44,8 @@ class JobRow:
     key: str
     record: str
     amplitude_g: float
+    seed: int
+    speed_kmh: float
     status: str          # "done" | "failed" | "missing"
     message: str
     peaks: dict[str, float]
@@ -188,8 +190,9 @@ class SweepStore:
         return json.loads(path.read_text())["message"] if path.is_file() else None
 
     # -- assembly -------------------------------------------------------------------------------
-    def assemble(self, jobs: list[tuple[str, str, float]], attrs: dict[str, str]) -> list[JobRow]:
-        """Write the single output file (jobs in the given order) and the CSV; returns the rows."""
+    def assemble(self, jobs: list[tuple[str, str, float, int, float]], attrs: dict[str, str]) -> list[JobRow]:
+        """Write the single output file (jobs in the given order: key, record, amplitude g, irregularity
+        seed, speed km/h) and the CSV; returns the rows."""
         previous = self._assembled_keys()
         rows: list[JobRow] = []
         with atomic_path(self.output) as tmp:
@@ -197,7 +200,7 @@ class SweepStore:
                 group = out.create_group("jobs")
                 old = h5py.File(self.output, "r") if previous else None
                 try:
-                    for key, record, amplitude in jobs:
+                    for key, record, amplitude, seed, speed in jobs:
                         source = self._job_file(key)
                         # read back and written again, not h5py's copy: a copy keeps the dimension
                         # scales' object references of the source file, which then point nowhere
@@ -209,7 +212,7 @@ class SweepStore:
                         else:
                             message = self.failure(key)
                             status = "failed" if message is not None else "missing"
-                            rows.append(JobRow(key, record, amplitude, status, message or "not run",
+                            rows.append(JobRow(key, record, amplitude, seed, speed, status, message or "not run",
                                                summary_values({}), float("nan")))
                             continue
                         g = group[key]
@@ -218,10 +221,12 @@ class SweepStore:
                             peaks = summary_values({n: d[()] for n, d in g["peaks"].items()})
                         else:
                             peaks = summary_values({})
-                        rows.append(JobRow(key, record, amplitude, status, str(g.attrs.get("message", "")), peaks,
-                                           float(g.attrs["wall_time_s"])))
+                        rows.append(JobRow(key, record, amplitude, seed, speed, status,
+                                           str(g.attrs.get("message", "")), peaks, float(g.attrs["wall_time_s"])))
                         g.attrs["record"] = record
                         g.attrs["amplitude_g"] = amplitude
+                        g.attrs["seed"] = seed
+                        g.attrs["speed_kmh"] = speed
                 finally:
                     if old is not None:
                         old.close()
@@ -247,12 +252,13 @@ def trim(result: Result, histories: str) -> Result:
 
 
 def summary_columns() -> list[str]:
-    return ["job", "record", "amplitude_g", "status", *SUMMARY_PEAKS, "wall_time_s", "message"]
+    return ["job", "record", "amplitude_g", "seed", "speed_kmh", "status", *SUMMARY_PEAKS, "wall_time_s", "message"]
 
 
 def _write_summary(out: h5py.File, rows: list[JobRow]) -> None:
     columns: dict[str, list] = {"job": [r.key for r in rows], "record": [r.record for r in rows],
-                                "amplitude_g": [r.amplitude_g for r in rows], "status": [r.status for r in rows]}
+                                "amplitude_g": [r.amplitude_g for r in rows], "seed": [r.seed for r in rows],
+                                "speed_kmh": [r.speed_kmh for r in rows], "status": [r.status for r in rows]}
     for column in SUMMARY_PEAKS:
         columns[column] = [r.peaks[column] for r in rows]
     columns["wall_time_s"] = [r.wall_time_s for r in rows]
@@ -265,5 +271,5 @@ def _write_csv(path: Path, rows: list[JobRow]) -> None:
         w = csv.writer(f)
         w.writerow(summary_columns())
         for r in rows:
-            w.writerow([r.key, r.record, f"{r.amplitude_g:g}", r.status,
+            w.writerow([r.key, r.record, f"{r.amplitude_g:g}", r.seed, f"{r.speed_kmh:g}", r.status,
                         *(f"{v:.6g}" for v in r.peaks.values()), f"{r.wall_time_s:.3f}", r.message])

@@ -72,7 +72,7 @@ class Train(NamedTuple):
     mc_t: np.ndarray          # [M C].T, (2 n_v, n_v)
     kinv_t: np.ndarray        # Kv_eff^-1 .T
     kinv_w_t: np.ndarray      # Kv_eff^-1 [:, wheelsets] .T
-    u_static_w: np.ndarray    # static wheelset displacements
+    u_static_w: np.ndarray    # static wheelset displacements (n_w, B): each column's irregularity
     static_load: np.ndarray   # B^T P0
     m_iota: np.ndarray
     h: np.ndarray             # B Kv_eff^-1 B^T
@@ -91,7 +91,8 @@ class Law(NamedTuple):
 
 class Geometry(NamedTuple):
     """Per step of the chunk (k, n_w, ...): shape functions, rail DOFs (permuted), compliance
-    slots and rail positions, on-bridge mask, irregularity, local flexibility; the cached columns."""
+    slots and rail positions, on-bridge mask, irregularity (k, n_w, B: each column's profile),
+    local flexibility; the cached columns."""
 
     shape: np.ndarray
     dofs: np.ndarray
@@ -312,7 +313,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, picks, s
                     rail = 0.0
                     for a in range(4):
                         rail += shape[s, w, a] * u0[u + dofs[s, w, a], b]
-                    delta0[w, b] = (u_vs_w[w] + u_v0[wheel_dofs[w], b]) - rail - r[s, w]
+                    delta0[w, b] = (u_vs_w[w, b] + u_v0[wheel_dofs[w], b]) - rail - r[s, w, b]
             # -- condensed flexibility D = B Kv^-1 B^T + N Kb^-1 N^T + L (shared by the columns)
             for j in range(n_w):
                 for k in range(n_w):

@@ -1,0 +1,261 @@
+"""Fragility curves: the probability that an indicator exceeds its limit, against the vertical PGA.
+
+The model (a lognormal fragility function, the form of the earthquake-derailment literature, e.g.
+Jin et al. 2016, J. Sound Vib. 383; Baker 2015, Earthquake Spectra 31(1)):
+
+    P(exceed | a) = p0 + (1 - p0) Phi(ln(a / theta) / beta),
+
+theta the median PGA (g) and beta the logarithmic standard deviation of the earthquake's part;
+p0 is the floor, the fraction of the no-earthquake jobs (one per irregularity seed) that already
+exceed the limit, known from them and held fixed (p0 = 0 when the irregularity alone never does).
+
+The fit is Baker's (2015) maximum likelihood on binomial counts: at each tested amplitude a_j, n_j
+jobs finished (records × irregularity seeds) and z_j of them exceeded the limit; theta and beta
+maximise
+
+    sum_j  z_j ln P(a_j) + (n_j - z_j) ln(1 - P(a_j))
+
+(scipy.optimize.minimize on ln theta, ln beta; scipy.special.log_ndtr keeps the tails exact).
+
+The confidence comes from a bootstrap over records (Efron's percentile interval): the records are
+drawn with replacement, each bringing all its jobs (every amplitude and seed), and the fit is
+repeated; the 5th and 95th percentiles of theta, beta and of P at each PGA are the 90 % interval.
+Records, not jobs, are resampled because jobs of one record are not independent: its frequency
+content drives all of them, which is most of the scatter a design review asks about.
+
+Where every job or no job exceeds the limit, there is nothing to fit (the likelihood has no
+maximum): the result says so (``kind``) and carries no parameters.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize, special
+
+#: Bounds of the fit, so that a sample with every job below (above) some amplitude and above (below)
+#: the next, which the likelihood would fit by beta -> 0, stays finite: beta in [0.01, 10], theta
+#: within a factor of 100 of the tested range. A fit at a bound is flagged (``Fragility.at_bound``).
+BETA_BOUNDS = (0.01, 10.0)
+THETA_RANGE = 100.0
+
+#: The confidence of the intervals and the number of bootstrap samples.
+CONFIDENCE = 0.90
+N_BOOTSTRAP = 1000
+
+
+def probability(amplitude_g: np.ndarray | float, theta_g: float, beta: float, floor: float = 0.0) -> np.ndarray:
+    """P(exceed | a) of the model (see the module docstring); 0 g gives the floor."""
+    a = np.asarray(amplitude_g, dtype=float)
+    with np.errstate(divide="ignore"):
+        u = (np.log(a) - math.log(theta_g)) / beta
+    return floor + (1.0 - floor) * special.ndtr(u)
+
+
+def negative_log_likelihood(params: np.ndarray, amplitudes_g: np.ndarray, trials: np.ndarray, exceed: np.ndarray,
+                            floor: float = 0.0) -> float:
+    """-ln L of (ln theta, ln beta) on binomial counts (the binomial coefficients left out: constant)."""
+    return _nll_and_gradient(params, amplitudes_g, trials, exceed, floor)[0]
+
+
+_LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
+
+
+def _nll_and_gradient(params: np.ndarray, amplitudes_g: np.ndarray, trials: np.ndarray, exceed: np.ndarray,
+                      floor: float) -> tuple[float, np.ndarray]:
+    """-ln L and its gradient in (ln theta, ln beta): with u = (ln a - ln theta) / beta,
+    d ln P / du = (1 - p0) phi(u) / P and d ln(1 - P) / du = -phi(u) / Phi(-u), all in logarithms."""
+    ln_theta, ln_beta = params
+    beta = math.exp(ln_beta)
+    u = (np.log(amplitudes_g) - ln_theta) / beta
+    log_phi = -0.5 * u * u - _LOG_SQRT_2PI
+    log_tail = special.log_ndtr(-u)                                      # ln Phi(-u)
+    log_below = log_tail + math.log1p(-floor)                            # ln(1 - P)
+    if floor > 0.0:
+        log_above = np.logaddexp(math.log(floor), math.log1p(-floor) + special.log_ndtr(u))
+    else:
+        log_above = special.log_ndtr(u)                                  # ln P
+    below = trials - exceed
+    nll = -float(np.sum(exceed * log_above + below * log_below))
+    d_u = -(exceed * np.exp(math.log1p(-floor) + log_phi - log_above) - below * np.exp(log_phi - log_tail))
+    return nll, np.array([float(np.sum(d_u)) * (-1.0 / beta), float(np.sum(d_u * -u))])
+
+
+def fit_lognormal(amplitudes_g: np.ndarray, trials: np.ndarray, exceed: np.ndarray, floor: float = 0.0,
+                  start: tuple[float, float] | None = None) -> tuple[float, float]:
+    """theta (g) and beta by maximum likelihood on the counts (amplitudes > 0 with trials > 0).
+
+    ``start`` (theta, beta) seeds the optimiser (the bootstrap starts from the full sample's fit);
+    by default theta starts at the amplitude nearest an observed fraction of one half, beta at 0.5.
+    """
+    a = np.asarray(amplitudes_g, dtype=float)
+    n = np.asarray(trials, dtype=float)
+    z = np.asarray(exceed, dtype=float)
+    keep = (n > 0) & (a > 0)
+    a, n, z = a[keep], n[keep], z[keep]
+    if start is None:
+        fraction = (z / n - floor) / max(1.0 - floor, 1e-12)
+        start = (float(a[np.argmin(np.abs(fraction - 0.5))]), 0.5)
+    lo, hi = math.log(a.min() / THETA_RANGE), math.log(a.max() * THETA_RANGE)
+    x0 = np.array([min(max(math.log(start[0]), lo), hi), min(max(math.log(start[1]), math.log(BETA_BOUNDS[0])),
+                                                               math.log(BETA_BOUNDS[1]))])
+    res = optimize.minimize(_nll_and_gradient, x0, args=(a, n, z, floor), jac=True, method="L-BFGS-B",
+                            bounds=[(lo, hi), (math.log(BETA_BOUNDS[0]), math.log(BETA_BOUNDS[1]))],
+                            options={"ftol": 1e-14, "gtol": 1e-10, "maxiter": 500})
+    return float(math.exp(res.x[0])), float(math.exp(res.x[1]))
+
+
+@dataclass(frozen=True)
+class Fragility:
+    """The fragility of one indicator's limit at one speed (see the module docstring).
+
+    ``kind``: "fit"; "none-exceed" or "all-exceed" (no fit: every finished job at every amplitude is
+    below, or above, the limit); "without-earthquake" (every no-earthquake job already exceeds it);
+    "no-data" (no finished job computed the indicator). theta, beta and the intervals are NaN when
+    there is no fit; the counts are always there.
+    """
+
+    kind: str
+    amplitudes_g: np.ndarray        # the tested amplitudes (> 0)
+    trials: np.ndarray              # finished jobs that computed the indicator, per amplitude
+    exceed: np.ndarray              # ... of which exceeded the limit
+    excluded: np.ndarray            # jobs that did not finish, per amplitude (left out, not counted)
+    floor: float                    # p0: the fraction of no-earthquake jobs exceeding (NaN: none finished)
+    floor_trials: int
+    records: tuple[str, ...]
+    theta_g: float = math.nan
+    beta: float = math.nan
+    theta_interval_g: tuple[float, float] = (math.nan, math.nan)
+    beta_interval: tuple[float, float] = (math.nan, math.nan)
+    at_bound: str = ""              # why the fit stopped at a bound of BETA_BOUNDS / THETA_RANGE ("" if it did not)
+    confidence: float = CONFIDENCE
+    n_bootstrap: int = 0
+    bootstrap: np.ndarray | None = None   # (n_bootstrap, 2): theta, beta of each resample (theta inf and beta
+    #                                       NaN: no job of the resample exceeds; theta 0: every job does)
+
+    @property
+    def fitted(self) -> bool:
+        return self.kind == "fit"
+
+    def curve(self, amplitude_g: np.ndarray | float) -> np.ndarray:
+        """The fitted P(exceed | a)."""
+        return probability(amplitude_g, self.theta_g, self.beta, self.floor_or_zero)
+
+    @property
+    def floor_or_zero(self) -> float:
+        return 0.0 if math.isnan(self.floor) else self.floor
+
+    def band(self, amplitude_g: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """The pointwise interval of P(exceed | a) over the bootstrap resamples (percentiles).
+
+        A resample with no exceedance at all counts as P = p0, one with every job exceeding as P = 1
+        at every amplitude: they are what such a set of records shows."""
+        a = np.atleast_1d(np.asarray(amplitude_g, dtype=float))
+        if self.bootstrap is None or not len(self.bootstrap):
+            nan = np.full(a.shape, np.nan)
+            return nan, nan
+        theta, beta = self.bootstrap[:, 0], self.bootstrap[:, 1]
+        p0 = self.floor_or_zero
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = (np.log(a)[None, :] - np.log(theta)[:, None]) / beta[:, None]
+            curves = p0 + (1.0 - p0) * special.ndtr(u)
+        curves = np.where(np.isposinf(theta)[:, None], p0, curves)       # no exceedance in the resample
+        curves = np.where((theta == 0.0)[:, None], 1.0, curves)           # every job exceeding
+        tail = 100 * (1 - self.confidence) / 2
+        return (np.percentile(curves, tail, axis=0, method="inverted_cdf"),
+                np.percentile(curves, 100 - tail, axis=0, method="inverted_cdf"))
+
+
+def _counts(amplitudes: np.ndarray, exceeded: np.ndarray, levels: np.ndarray, mask: np.ndarray) -> tuple:
+    n = np.array([np.sum(mask & (amplitudes == a)) for a in levels], dtype=float)
+    z = np.array([np.sum(mask & (amplitudes == a) & exceeded) for a in levels], dtype=float)
+    return n, z
+
+
+def fragility(records: Sequence[str], amplitudes_g: Sequence[float], values: Sequence[float], limit: float,
+              baseline: Sequence[float] = (), confidence: float = CONFIDENCE, n_bootstrap: int = N_BOOTSTRAP,
+              seed: int = 0, failed_amplitudes_g: Sequence[float] = ()) -> Fragility:
+    """The fragility of ``limit`` from one value per finished job (NaN: the job did not compute it).
+
+    ``records[i]``, ``amplitudes_g[i]`` (> 0), ``values[i]``: a job's record, amplitude and peak, over
+    every irregularity seed; ``baseline``: the peaks of the no-earthquake jobs (the floor p0);
+    ``failed_amplitudes_g``: the amplitudes of jobs that did not finish (counted, left out). A value
+    exceeds the limit when it is strictly above it. The bootstrap is seeded (``seed``): a report is
+    reproducible.
+    """
+    rec = np.asarray(records, dtype=object)
+    amp = np.asarray(amplitudes_g, dtype=float)
+    val = np.asarray(values, dtype=float)
+    base = np.asarray(baseline, dtype=float)
+    base = base[~np.isnan(base)]
+    computed = ~np.isnan(val)
+    exceeded = computed & (val > limit)
+    levels = np.unique(amp)
+    failed = np.asarray(failed_amplitudes_g, dtype=float)
+    excluded = np.array([np.sum(failed == a) for a in levels], dtype=float)
+    n, z = _counts(amp, exceeded, levels, computed)
+    floor = float(np.mean(base > limit)) if len(base) else math.nan
+    labels = tuple(dict.fromkeys(str(r) for r in rec[computed]))
+    common = dict(amplitudes_g=levels, trials=n, exceed=z, excluded=excluded, floor=floor,
+                  floor_trials=len(base), records=labels, confidence=confidence)
+    if n.sum() == 0:
+        return Fragility("no-data", **common)
+    if floor == 1.0:
+        return Fragility("without-earthquake", **common)
+    if z.sum() == 0:
+        return Fragility("none-exceed", **common)
+    if z.sum() == n.sum():
+        return Fragility("all-exceed", **common)
+    p0 = 0.0 if math.isnan(floor) else floor
+    theta, beta = fit_lognormal(levels, n, z, p0)
+    lo_t, hi_t = math.log(levels.min() / THETA_RANGE), math.log(levels.max() * THETA_RANGE)
+    at_bound = ""
+    if abs(math.log(beta) - math.log(BETA_BOUNDS[0])) < 1e-6:
+        at_bound = "β at its lower bound: the jobs pass from none to all exceeding between two amplitudes"
+    elif abs(math.log(theta) - hi_t) < 1e-6 or abs(math.log(beta) - math.log(BETA_BOUNDS[1])) < 1e-6:
+        at_bound = ("at a bound of the fit: the probability hardly grows with the PGA over the tested range, so "
+                    "θ and β are not resolved by it")
+    elif abs(math.log(theta) - lo_t) < 1e-6:
+        at_bound = "θ at its lower bound: the probability is near its top from the lowest amplitude on"
+    # the bootstrap over records: each draw takes len(labels) records with replacement, all their jobs
+    rng = np.random.default_rng(seed)
+    by_record = [(computed & (rec == r)) for r in labels]
+    per_record = np.array([_counts(amp, exceeded, levels, m) for m in by_record])  # (R, 2, levels)
+    draws = np.empty((n_bootstrap, 2))
+    for b in range(n_bootstrap):
+        pick = rng.integers(0, len(labels), len(labels))
+        nb, zb = per_record[pick].sum(axis=0)
+        if zb.sum() == 0:  # no exceedance in these records: theta beyond any PGA, beta undefined
+            draws[b] = (math.inf, math.nan)
+        elif zb.sum() == nb.sum():  # every job exceeding: theta below any PGA
+            draws[b] = (0.0, math.nan)
+        else:
+            draws[b] = fit_lognormal(levels, nb, zb, p0, start=(theta, beta))
+    tail = 100 * (1 - confidence) / 2
+    # the empirical quantiles (no interpolation: a resample without exceedance has theta = inf)
+    t_int = tuple(float(x) for x in np.percentile(draws[:, 0], [tail, 100 - tail], method="inverted_cdf"))
+    betas = draws[:, 1][~np.isnan(draws[:, 1])]  # of the resamples that have a fit
+    b_int = tuple(float(x) for x in np.percentile(betas, [tail, 100 - tail], method="inverted_cdf"))
+    return Fragility("fit", **common, theta_g=theta, beta=beta, theta_interval_g=t_int, beta_interval=b_int,
+                     at_bound=at_bound, n_bootstrap=n_bootstrap, bootstrap=draws)
+
+
+def describe(f: Fragility) -> str:
+    """One phrase for a table: the fit, or why there is none."""
+    if f.kind == "fit":
+        lo, hi = f.theta_interval_g
+        blo, bhi = f.beta_interval
+        bound = f" ({f.at_bound})" if f.at_bound else ""
+        return (f"θ = {f.theta_g:.2f} g ({lo:.2f}–{hi:.2f}), β = {f.beta:.2f} ({blo:.2f}–{bhi:.2f}){bound}")
+    total = int(f.trials.sum())
+    if f.kind == "none-exceed":
+        return f"no fit: none of the {total} finished jobs exceeds the limit up to {f.amplitudes_g.max():g} g"
+    if f.kind == "all-exceed":
+        return f"no fit: all {total} finished jobs exceed the limit, from {f.amplitudes_g.min():g} g on"
+    if f.kind == "without-earthquake":
+        return (f"no fit: every job without earthquake ({f.floor_trials}) already exceeds the limit, the "
+                "irregularity alone")
+    return "no fit: no finished job computed the indicator"

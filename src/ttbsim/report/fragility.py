@@ -1,0 +1,107 @@
+"""The fragility section of a report: per limit and speed, ttbsim.fragility on the sweep's jobs.
+
+Every finished job of a speed (records × amplitudes × irregularity seeds) is one trial at its
+amplitude; the no-earthquake jobs of that speed (one per seed) give the floor; jobs that did not
+finish are counted and left out. The probabilities are given at the PGAs of ``--at`` (default: each
+tested amplitude), with the bootstrap's interval.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ttbsim.fragility import N_BOOTSTRAP, Fragility, describe, fragility
+from ttbsim.indicators.limits import Limit
+
+
+@dataclass(frozen=True)
+class FragilityResult:
+    limit: Limit
+    speed_kmh: float
+    fragility: Fragility
+    at_g: tuple[float, ...]
+    probability: tuple[float, ...]          # P(exceed | a) at each of at_g (NaN: no fit)
+    interval: tuple[tuple[float, float], ...]
+
+    @property
+    def n_seeds(self) -> int:
+        return self.fragility.floor_trials
+
+
+def fragility_rows(rows: list[dict], limit: Limit, speed_kmh: float, baseline_label: str) -> dict:
+    """The trials of one limit at one speed: records, amplitudes, values (NaN where not finished),
+    the baselines' values and the amplitudes of the jobs that did not finish."""
+    own = [r for r in rows if float(r["speed_kmh"]) == speed_kmh]
+    jobs = [r for r in own if r["record"] != baseline_label]
+    done = [r for r in jobs if r["status"] == "done"]
+    return {"records": [str(r["record"]) for r in done],
+            "amplitudes_g": [float(r["amplitude_g"]) for r in done],
+            "values": [float(r[limit.key]) for r in done],
+            "baseline": [float(r[limit.key]) for r in own if r["record"] == baseline_label and r["status"] == "done"],
+            "failed_amplitudes_g": [float(r["amplitude_g"]) for r in jobs if r["status"] != "done"]}
+
+
+def compute_fragilities(rows: list[dict], limits: list[Limit], speeds_kmh: list[float], baseline_label: str,
+                        at_g: list[float] | None = None, n_bootstrap: int = N_BOOTSTRAP) -> list[FragilityResult]:
+    """One result per limit and speed (in that order), the probability at ``at_g`` (default: each tested
+    amplitude)."""
+    out = []
+    for lim in limits:
+        for speed in speeds_kmh:
+            f = fragility(**fragility_rows(rows, lim, speed, baseline_label), limit=lim.value,
+                          n_bootstrap=n_bootstrap)
+            at = tuple(at_g) if at_g else tuple(float(a) for a in f.amplitudes_g)
+            if f.fitted:
+                p = tuple(float(x) for x in f.curve(np.array(at)))
+                lo, hi = f.band(np.array(at))
+                interval = tuple((float(a), float(b)) for a, b in zip(lo, hi))
+            else:
+                p = tuple(math.nan for _ in at)
+                interval = tuple((math.nan, math.nan) for _ in at)
+            out.append(FragilityResult(lim, speed, f, at, p, interval))
+    return out
+
+
+def percent(p: float) -> str:
+    return "—" if math.isnan(p) else f"{100 * p:.0f} %" if p >= 0.01 or p == 0 else f"{100 * p:.1g} %"
+
+
+def probability_text(r: FragilityResult, i: int) -> str:
+    p, (lo, hi) = r.probability[i], r.interval[i]
+    if math.isnan(p):
+        return "—"
+    return f"{percent(p)} ({percent(lo)}–{percent(hi)})"
+
+
+def counts_text(f: Fragility) -> str:
+    text = f"{int(f.exceed.sum())} of {int(f.trials.sum())} exceed"
+    failed = int(f.excluded.sum())
+    if failed:
+        text += f"; {failed} did not finish, left out"
+    return text
+
+
+def sentence(r: FragilityResult, explicit_at: bool) -> str:
+    """The conclusion of one limit at one speed: the fitted median PGA with its interval, or why none."""
+    f, lim = r.fragility, r.limit
+    head = f"At {r.speed_kmh:g} km/h, the {lim.label} > {lim.shown()}"
+    n_rec, seeds = len(f.records), max(f.floor_trials, 1)
+    axes = f"{n_rec} record{'s' if n_rec != 1 else ''} × {seeds} irregularity seed{'s' if seeds != 1 else ''}"
+    basis = f"{int(f.trials.sum())} finished jobs ({axes})"
+    floor = ""
+    if f.floor_trials and f.floor > 0:
+        floor = (f"; without earthquake {round(f.floor * f.floor_trials)} of {f.floor_trials} jobs already exceed "
+                 f"it, the floor of the curve ({percent(f.floor)})")
+    if f.kind == "fit":
+        lo, hi = f.theta_interval_g
+        text = (f"{head}: its probability reaches one half at a PGA of θ = {f.theta_g:.2f} g (90 % interval "
+                f"{lo:.2f}–{hi:.2f} g by bootstrap over the {n_rec} records), β = {f.beta:.2f}, from {basis}")
+        if explicit_at:
+            text += "; P = " + ", ".join(f"{probability_text(r, i)} at {a:g} g" for i, a in enumerate(r.at_g))
+        return text + floor + "."
+    if f.kind == "no-data":
+        return f"{head}: no finished job computed the indicator, so nothing can be concluded."
+    return f"{head}: {describe(f)} ({axes}){floor}."
