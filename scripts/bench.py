@@ -166,6 +166,34 @@ def converged_sweep_case(jobs: int, records: Path, dt: float) -> list[dict[str, 
     return rows
 
 
+def fragility_case(jobs: int, out_dir: Path | None) -> list[dict[str, object]]:
+    """Issue 17: configs/fragility.toml end to end on ``jobs`` workers, the sweep (its time-step proof
+    included) and the report, each timed; the files kept in ``out_dir`` if given."""
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = out_dir or Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        out = folder / "fragility.h5"
+        cmd = [sys.executable, "-m", "ttbsim", "sweep", str(ROOT / "configs" / "fragility.toml"), "-j", str(jobs),
+               "-o", str(out)]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=False, stdout=subprocess.DEVNULL)  # exit 1 if a job failed: counted below
+        sweep_s = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "ttbsim", "report", str(out), "-o", str(folder / "fragility-report"),
+                        "--at", "0.2,0.3,0.4"], check=True, stdout=subprocess.DEVNULL)
+        report_s = time.perf_counter() - t1
+        with h5py.File(out, "r") as f:
+            status = list(read_summary(f)["status"])
+            proof = json.loads(f.attrs["time_step_proof"]) if f.attrs.get("time_step_proof") else {}
+        return [{"case": f"issue 17: configs/fragility.toml end to end (sweep + report), {jobs} workers",
+                 "jobs": len(status), "jobs_done": sum(s == "done" for s in status),
+                 "time_step_s": proof.get("recommended_s"),
+                 "proof_wall_s_per_candidate": [round(w, 1) for w in proof.get("wall_time_s", [])],
+                 "sweep_s": round(sweep_s, 1), "report_s": round(report_s, 1),
+                 "total_min": round((sweep_s + report_s) / 60, 1), "target_min": 20,
+                 "core_s_per_job": round(jobs * sweep_s / max(len(status), 1), 2)}]
+
+
 # runs ttbsim's CLI in the child and prints the child's own peak RSS (VmHWM, reset at exec) at exit;
 # getrusage(RUSAGE_CHILDREN) would report at least the parent's RSS at fork time instead
 _CHILD = ("import atexit, re, runpy, sys\n"
@@ -234,6 +262,10 @@ def main() -> None:
     parser.add_argument("--converged", type=float, default=None, metavar="DT",
                         help="issue 16: the El Centro case and the 63-job sweep at DT, the paper sweep with "
                              "--time-step auto")
+    parser.add_argument("--fragility", action="store_true",
+                        help="issue 17: configs/fragility.toml end to end (sweep + report) on 2 workers")
+    parser.add_argument("--keep", type=Path, default=None, metavar="DIR",
+                        help="keep the --fragility sweep and report in DIR (default: a temporary folder)")
     parser.add_argument("--records", type=Path, default=ROOT.parent / "shared" / "records",
                         help="folder of the PEER records (default ../shared/records)")
     args = parser.parse_args()
@@ -264,6 +296,9 @@ def main() -> None:
     if args.converged is not None:
         print(json.dumps(elcentro_case(record, args.converged)), flush=True)
         for row in converged_sweep_case(2, args.records, args.converged):
+            print(json.dumps(row), flush=True)
+    if args.fragility:
+        for row in fragility_case(2, args.keep):
             print(json.dumps(row), flush=True)
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(json.dumps({"case": "peak memory of this process", "value_mib": round(peak_mib, 1)}), flush=True)

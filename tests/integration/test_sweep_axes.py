@@ -71,7 +71,8 @@ def test_the_axes_make_a_job_per_record_amplitude_seed_and_speed(axes_case: Path
     assert {j.key for j in plan.jobs if j.record.label == "baseline"} == {
         f"baseline_0g_seed{s}_{v}kmh" for s in (3, 5) for v in (250, 300)}
     for j in plan.jobs:  # each job's scenario is its key's
-        assert f"_seed{j.scenario.irregularity.seed}_" in j.key and j.key.endswith(f"_{j.scenario.train.speed_kmh:g}kmh")
+        assert f"_seed{j.scenario.irregularity.seed}_" in j.key
+        assert j.key.endswith(f"_{j.scenario.train.speed_kmh:g}kmh")
     assert plan.describe().startswith("28 jobs (2 records × 3 amplitudes × 2 irregularity seeds × 2 speeds, and 4 ")
     # seeds batch together, speeds do not: one batch per speed holds both seeds
     batches = make_batches(plan.jobs, 16)

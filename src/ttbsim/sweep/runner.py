@@ -338,11 +338,14 @@ def estimated_bytes(plan: SweepPlan) -> int:
     return len(plan.jobs) * n_rows * columns * 8
 
 
-# Jobs integrated together by default: one lane group of the compiled loop (kernel.LANES). A batch
-# of B costs a lane group per 8 columns in the banded substitutions, M p + C q and the contact
-# Newton, so a batch wants whole groups; batches of 8 were the cheapest per job but for 16, and cut
-# a sweep into more pieces for the workers to share (the measurements: docs/kernel.md).
-DEFAULT_BATCH_SIZE = 8
+# Jobs integrated together by default: two lane groups of the compiled loop (kernel.LANES = 8). A batch
+# of B costs a lane group per 8 columns in the banded substitutions, M p + C q and the contact Newton,
+# so a batch wants whole groups. Measured on the 9-span loop, 12 000 steps at 5e-4 s, the compiled
+# loop's time for B columns (AMD EPYC, AVX2 only, 2026-12-17): B = 1 1.7 s, 8 6.0 s, 16 7.3 s, 24 11.2 s,
+# 32 18.6 s, i.e. per job 1.7, 0.75, 0.46, 0.47, 0.58 s: on AVX2 a second lane group nearly fills the
+# vector units' idle cycles of the first. On the AVX-512 host 16 was a little cheaper per job than 8
+# too (docs/kernel.md). Batches of 16 cut a short sweep into fewer pieces for the workers to share.
+DEFAULT_BATCH_SIZE = 16
 
 
 def make_batches(jobs: list[Job], batch_size: int) -> list[list[Job]]:
