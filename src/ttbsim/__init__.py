@@ -6,9 +6,11 @@ The Python API (what the ``ttbsim`` command itself uses)::
     result = run(load_scenario("configs/elcentro-9.toml"))     # a Result: histories, peaks, status
     again = read_result("elcentro-9.h5")                       # the inverse of the HDF5 writer
 
-``run_batch`` integrates scenarios that differ only in the earthquake as columns of one batch;
-``run_sweep_file`` is ``ttbsim sweep`` and ``read_sweep`` its summary as a pandas DataFrame;
-``build_report`` is ``ttbsim report``; ``converge`` is ``ttbsim converge``. The names are loaded on
+``run_batch`` integrates scenarios that differ only in the earthquake and the irregularity's seed as
+columns of one batch; ``run_sweep_file`` is ``ttbsim sweep`` and ``read_sweep`` its summary as a
+pandas DataFrame; ``build_report`` is ``ttbsim report``; ``converge`` is ``ttbsim converge``;
+``fit_fragility`` fits a lognormal fragility curve to per-job peaks (what the report does per limit);
+``calibrate_spans`` is ``ttbsim calibrate-spans``. The names are loaded on
 first use, so ``import ttbsim`` stays light (and ``ttbsim.report`` and ``ttbsim.sweep`` stay the
 packages they are: no function is named after a module).
 """
@@ -36,6 +38,8 @@ _API = {
     "run_sweep_file": "ttbsim.sweep.runner",
     "build_report": "ttbsim.report.build",
     "converge": "ttbsim.convergence",
+    "fit_fragility": "ttbsim.fragility",
+    "calibrate_spans": "ttbsim.calibrate",
     "scenario_modes": "ttbsim.modes",
     "read_record": "ttbsim.excitation.ground_motion",
 }

@@ -16,10 +16,13 @@ exp(-xi w1 t), so after a decay distance v ln(1/tol) / (xi w1) it is below ``tol
 from __future__ import annotations
 
 import math
+import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from ttbsim.errors import TtbsimError
 from ttbsim.result import Result
 from ttbsim.scenario.schema import Scenario
 
@@ -135,3 +138,72 @@ def recommend(comparisons: list[Comparison], tolerance: float) -> Comparison | N
     """The smallest loop, not shorter than the train, whose errors are all within ``tolerance``."""
     valid = [c for c in comparisons if not c.shorter_than_train and c.worst_error <= tolerance]
     return min(valid, key=lambda c: c.n_spans) if valid else None
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What :func:`calibrate_spans` found: the reference run, one comparison per loop, the bound and
+    the recommendation (None: no loop of those tried is within the tolerance)."""
+
+    base: Scenario
+    reference: Result
+    reference_spans: int
+    comparisons: list[Comparison]
+    bound: DecayBound
+    tolerance: float
+    best: Comparison | None
+
+
+def _run_quietly(sc: Scenario) -> Result:
+    from ttbsim.pipeline import TtbsimWarning, run
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TtbsimWarning)  # a short loop is flagged in the comparison instead
+        return run(sc)
+
+
+def calibrate_spans(base: Scenario, spans: Sequence[int] = (5, 7, 9, 11), reference_spans: int | str = "auto",
+                    tolerance: float = 0.01, jobs: int = 2,
+                    on_status: Callable[[str], None] | None = None) -> Calibration:
+    """Closed loops of each span count in ``spans`` and a conventional reference of ``reference_spans``
+    ("auto": the shortest the train does not leave before the end), in ``jobs`` processes: the
+    Python form of ``ttbsim calibrate-spans``. Bad input (and a run that stops: a comparison needs
+    whole runs) raises TtbsimError before or instead of a result."""
+    import joblib
+
+    from ttbsim.pipeline import prepare
+
+    if not 0.0 < tolerance < 1.0:
+        raise TtbsimError(f"--tolerance {tolerance:g} must lie between 0 and 1 (e.g. 0.01 for 1 %)")
+    counts = sorted(set(int(n) for n in spans))
+    if not counts or counts[0] < 1:
+        raise TtbsimError(f"--spans {', '.join(map(str, spans)) or '(none)'} needs positive span counts, "
+                          "e.g. 5,7,9,11")
+    probe = prepare(with_bridge(base, "closed-loop", counts[-1]))
+    wheel_span = float(probe.train.wheelset_x0_m[0] - probe.train.wheelset_x0_m[-1])
+    needed = auto_reference_spans(base, wheel_span)
+    if reference_spans == "auto":
+        n_ref = needed
+    else:
+        try:
+            n_ref = int(reference_spans)
+        except ValueError:
+            raise TtbsimError(f"--reference-spans '{reference_spans}' is not a number or 'auto'") from None
+    if n_ref < needed:
+        raise TtbsimError(f"--reference-spans {n_ref} is too short: the train leaves it before "
+                          f"{base.simulation.duration_s:g} s; use at least {needed} (or auto)")
+    scenarios = [with_bridge(base, "conventional", n_ref)] + [with_bridge(base, "closed-loop", n) for n in counts]
+    prepare(scenarios[0])  # bad input fails here, before any run
+    if on_status is not None:
+        on_status(f"running a {n_ref}-span conventional reference and loops of {', '.join(map(str, counts))} "
+                  f"spans on {jobs} worker{'s' if jobs > 1 else ''} "
+                  f"({base.simulation.duration_s:g} s at {base.simulation.time_step_s:g} s)")
+    results = joblib.Parallel(n_jobs=jobs, backend="loky")(joblib.delayed(_run_quietly)(s) for s in scenarios)
+    for sc, r in zip(scenarios, results):
+        if not r.success:
+            raise TtbsimError(f"the {sc.bridge.model} {sc.bridge.n_spans}-span run stopped: {r.message}")
+    reference, loops = results[0], results[1:]
+    x0 = front_wheelset_x0_m(base, wheel_span)
+    comparisons = [compare(r, reference, x0, probe.train.length_m) for r in loops]
+    return Calibration(base, reference, n_ref, comparisons, decay_bound(base, probe.train.length_m, tolerance),
+                       tolerance, recommend(comparisons, tolerance))

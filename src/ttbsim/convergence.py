@@ -8,7 +8,14 @@ scenario runs at each candidate time step, and every indicator the product repor
 columns of ttbsim.channels.PEAKS: raw and evaluated, the worst of the train or bridge and the first
 car or wheelset) is compared with its value at the finest step:
 
-    change = |x(dt) - x(dt_min)| / |x(dt_min)|      (0 where both are 0; infinite where only x(dt) is not)
+    change = |x(dt) - x(dt_min)| / max(|x(dt_min)|, s)   (0 where both are 0; infinite where only x(dt) is not)
+
+with s = 0 for every indicator but the wheel–rail forces, whose scale s is the static axle load P0
+(the smallest of the train's): the derailment criteria judge a wheel's unloading against its static
+load (the load reduction ratio is (P0 - P_min) / P0), and a minimum force near lift-off, a few kN,
+held to a fraction of itself would be held to a fraction of nothing (the paper sweep's Kobe 1.0 g:
+8.2 kN moving by 100 N, 1.2 % of itself and 0.07 % of P0, while its LRR moved by 0.03 %). Maxima
+are above P0, so for them nothing changes.
 
 A candidate *agrees* when every change is within the tolerance and the wheel lift-off events agree
 too, since a peak can hide a short nonlinear event that a larger step loses: the same number of
@@ -77,20 +84,30 @@ def check_candidates(time_steps: Sequence[float], tolerance: float, what: str = 
         raise TtbsimError(f"the tolerance {tolerance:g} must lie between 0 and 1 (e.g. 0.005 for 0.5 %)")
 
 
-def relative_change(value: float, reference: float) -> float:
-    """|x - x_ref| / |x_ref|: 0 where both are 0, inf where only x is not, NaN where either is NaN."""
+#: The version of the rules above; a sweep's cached proof made under other rules is made again.
+RULES_VERSION = 2  # 2: wheel–rail forces relative to max(|x|, P0), 2026-12-17
+
+
+def relative_change(value: float, reference: float, scale: float = 0.0) -> float:
+    """|x - x_ref| / max(|x_ref|, scale): 0 where both are 0, inf where only x is not, NaN where either is NaN."""
     if math.isnan(value) or math.isnan(reference):
         return math.nan
-    if reference == 0.0:
+    denominator = max(abs(reference), scale)
+    if denominator == 0.0:
         return 0.0 if value == 0.0 else math.inf
-    return abs(value - reference) / abs(reference)
+    return abs(value - reference) / denominator
 
 
-def agreement(time_steps: Sequence[float], values: Mapping[str, Sequence[float]],
-              tolerance: float) -> tuple[dict[str, list[float]], dict[str, list[bool]]]:
+def is_force(column: str) -> bool:
+    """A wheel–rail force column of the summary (in N), whose change is relative to the static axle load."""
+    return column.startswith("wheel_rail_force") and column.endswith("_n")
+
+
+def agreement(time_steps: Sequence[float], values: Mapping[str, Sequence[float]], tolerance: float,
+              force_scale_n: float = 0.0) -> tuple[dict[str, list[float]], dict[str, list[bool]]]:
     """Per indicator, the change of each candidate from the finest and whether it agrees (see the
-    module docstring). Indicators that the finest run did not compute (NaN) are left out; a NaN at a
-    coarser step (a run that failed) does not agree."""
+    module docstring; ``force_scale_n`` the static axle load P0). Indicators that the finest run did
+    not compute (NaN) are left out; a NaN at a coarser step (a run that failed) does not agree."""
     changes: dict[str, list[float]] = {}
     agrees: dict[str, list[bool]] = {}
     dt0 = time_steps[0]
@@ -98,8 +115,8 @@ def agreement(time_steps: Sequence[float], values: Mapping[str, Sequence[float]]
         ref = xs[0]
         if math.isnan(ref):
             continue
-        ch = [relative_change(x, ref) for x in xs]
         prefix, _, column = key.rpartition("/")  # "LABEL/column" for a proof of several scenarios
+        ch = [relative_change(x, ref, force_scale_n if is_force(column) else 0.0) for x in xs]
         count_key = (f"{prefix}/{TIME_COLUMNS[column]}" if prefix and column in TIME_COLUMNS
                      else TIME_COLUMNS.get(column))
         if column in COUNT_COLUMNS:
@@ -114,11 +131,12 @@ def agreement(time_steps: Sequence[float], values: Mapping[str, Sequence[float]]
     return changes, agrees
 
 
-def recommend(time_steps: Sequence[float], values: Mapping[str, Sequence[float]], tolerance: float) -> float | None:
+def recommend(time_steps: Sequence[float], values: Mapping[str, Sequence[float]], tolerance: float,
+              force_scale_n: float = 0.0) -> float | None:
     """The largest candidate that agrees with the finest on every indicator, every finer one agreeing
     too (the finest itself when the next one already disagrees); None when there is no indicator."""
     check_candidates(time_steps, tolerance)
-    _, agrees = agreement(time_steps, values, tolerance)
+    _, agrees = agreement(time_steps, values, tolerance, force_scale_n)
     if not agrees:
         return None
     best = time_steps[0]
@@ -158,6 +176,7 @@ class Convergence:
     shortened: bool             # --duration: the proof covers only the first duration_s of the run
     scenario_json: str
     labels: tuple[str, ...] = ()  # the proof's scenarios when there are several (a sweep's jobs)
+    force_scale_n: float = 0.0    # the static axle load P0 the forces' changes are relative to (at least)
 
     @property
     def time_steps_s(self) -> tuple[float, ...]:
@@ -182,7 +201,8 @@ class Convergence:
         """Everything but the scenario, for a sweep's file and its report."""
         return {"time_steps_s": list(self.time_steps_s), "tolerance": self.tolerance,
                 "recommended_s": self.recommended_s, "duration_s": self.duration_s, "shortened": self.shortened,
-                "labels": list(self.labels), "agrees": self.passes(),
+                "labels": list(self.labels), "agrees": self.passes(), "force_scale_n": self.force_scale_n,
+                "rules_version": RULES_VERSION,
                 "wall_time_s": [r.wall_time_s for r in self.runs], "status": [r.status for r in self.runs],
                 "values": {k: [r.values.get(k, math.nan) for r in self.runs] for k in self.changes},
                 "changes": self.changes,
@@ -264,7 +284,8 @@ def converge(sc: Scenario | Sequence[Scenario], time_steps: Sequence[float] = DE
     for dt in time_steps:  # bad input fails here, for every candidate, before any run
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            prepare(at_time_step(scenarios[0], dt, duration_s)[0])
+            prepared = prepare(at_time_step(scenarios[0], dt, duration_s)[0])
+    force_scale = float(np.min(prepared.train.static_axle_load_n))  # P0, the forces' scale
     runs = Parallel(n_jobs=min(jobs, len(time_steps)), backend="loky")(
         delayed(run_candidate)(scenarios, labels, dt, duration_s) for dt in time_steps)
     if runs[0].status != "done" and all(math.isnan(x) for x in runs[0].values.values()):
@@ -274,12 +295,12 @@ def converge(sc: Scenario | Sequence[Scenario], time_steps: Sequence[float] = DE
     # which agreement() leaves out); its message stays in the finest run's
     keys = list(runs[0].values)
     values = {k: [r.values.get(k, math.nan) for r in runs] for k in keys}
-    changes, agrees = agreement(time_steps, values, tolerance)
-    best = recommend(time_steps, values, tolerance)
+    changes, agrees = agreement(time_steps, values, tolerance, force_scale)
+    best = recommend(time_steps, values, tolerance, force_scale)
     duration = scenarios[0].simulation.duration_s if duration_s is None else duration_s
     return Convergence(tuple(runs), tolerance, changes, agrees, best, duration,
                        duration_s is not None and duration_s < scenarios[0].simulation.duration_s,
-                       scenarios[0].model_dump_json(), labels)
+                       scenarios[0].model_dump_json(), labels, force_scale)
 
 
 def elongation_step_s(omega_rad_s: float, tolerance: float) -> float:

@@ -175,7 +175,7 @@ def _counts(amplitudes: np.ndarray, exceeded: np.ndarray, levels: np.ndarray, ma
     return n, z
 
 
-def fragility(records: Sequence[str], amplitudes_g: Sequence[float], values: Sequence[float], limit: float,
+def fit_fragility(records: Sequence[str], amplitudes_g: Sequence[float], values: Sequence[float], limit: float,
               baseline: Sequence[float] = (), confidence: float = CONFIDENCE, n_bootstrap: int = N_BOOTSTRAP,
               seed: int = 0, failed_amplitudes_g: Sequence[float] = ()) -> Fragility:
     """The fragility of ``limit`` from one value per finished job (NaN: the job did not compute it).

@@ -44,8 +44,7 @@ from ttbsim.scenario.schema import Scenario
 #: on the German low-interference spectrum 1-80 m, where wheels lift off): every indicator stays within
 #: 0.5 % of dt = 1e-4 s up to 5e-4 s (11 steps a period of the 178 Hz mode), not at 1e-3 s (5.6
 #: steps); the README's "Time step" section has the tables. The former 20 (a rule of thumb) warned
-#: at anything above 2.8e-4 s. It is a floor, not a proof (Kobe at 1.0 g needed 4e-4 s to hold a
-#: near-zero minimum force within 0.5 %); a scenario's own proof is ``ttbsim converge``.
+#: at anything above 2.8e-4 s. It is a floor, not a proof; a scenario's own proof is ``ttbsim converge``.
 MIN_STEPS_PER_CONTACT_PERIOD = 10
 
 

@@ -52,8 +52,11 @@ def test_converge_prints_every_indicator_and_recommends_one_of_the_candidates(co
                 continue
             x = f["indicators"][column][()]
             change = f["changes"][column][()]
+            # forces relative to the larger of themselves and the static axle load (ttbsim.convergence)
+            scale = f.attrs["force_scale_n"] if column.startswith("wheel_rail_force") else 0.0
             if x[0] != 0:
-                assert change == pytest.approx(np.abs(x - x[0]) / abs(x[0]), nan_ok=True)
+                assert change == pytest.approx(np.abs(x - x[0]) / max(abs(x[0]), scale), nan_ok=True)
+        assert 1.4e5 < f.attrs["force_scale_n"] < 1.6e5  # the ICE-3's lightest static axle load, N
         assert (f["status"].asstr()[()] == "done").all()
         assert (f["wall_time_s"][()] > 0).all()
         assert json.loads(f.attrs["scenario"])["simulation"]["time_step_s"] == 2e-4

@@ -137,3 +137,44 @@ def test_limits_help_shows_the_table_syntax() -> None:
     result = runner.invoke(app, ["report", "--help"], env={"COLUMNS": "200"})
     assert result.exit_code == 0
     assert "[[limit]]" in result.stdout
+
+
+@pytest.mark.parametrize("at", ["0", "x", "nan", "-0.2,0.4", ","])
+def test_a_bad_at_is_one_sentence_and_leaves_no_report(sweep_file: Path, tmp_path: Path, at: str) -> None:
+    out = tmp_path / "rep"
+    result = runner.invoke(app, ["report", str(sweep_file), "-o", str(out), "--at", at])
+    assert result.exit_code == 1 and "--at" in result.stderr and "Traceback" not in result.stderr, result.stderr
+    assert not out.exists()
+
+
+def test_the_fragility_is_fitted_and_its_probabilities_are_given_at_the_requested_pgas(sweep_file: Path,
+                                                                                      tmp_path: Path) -> None:
+    import numpy as np
+
+    from ttbsim.fragility import fit_fragility
+    from ttbsim.io.sweep import read_sweep
+
+    table = read_sweep(sweep_file)
+    quakes = table[table["record"] != "baseline"]
+    done = quakes[quakes["status"] == "done"]
+    limit = float(np.median(done["load_reduction_ratio_max_evaluated"]))  # some exceed, some do not
+    out = tmp_path / "rep"
+    result = runner.invoke(app, ["report", str(sweep_file), "-o", str(out), "--lrr-limit", f"{limit!r}",
+                                 "--at", "0.25,0.5"])
+    assert result.exit_code == 0, result.stderr
+    rows = [r for r in _csv(out / "fragility.csv") if r["indicator"] == "load_reduction_ratio_max_evaluated"]
+    assert [float(r["pga_g"]) for r in rows] == [0.25, 0.5]
+    # the report's numbers are the fit of the summary's peaks (the same bootstrap seed: the same interval)
+    f = fit_fragility(done["record"], done["amplitude_g"], done["load_reduction_ratio_max_evaluated"], limit,
+                      baseline=table[table["record"] == "baseline"]["load_reduction_ratio_max_evaluated"])
+    assert f.kind == "fit"
+    for r, a in zip(rows, (0.25, 0.5)):
+        assert float(r["probability"]) == pytest.approx(float(f.curve(a)), rel=1e-3)
+        lo, hi = f.band(a)
+        assert float(r["probability_low"]) == pytest.approx(float(lo[0]), rel=1e-3, abs=1e-6)
+        assert float(r["probability_high"]) == pytest.approx(float(hi[0]), rel=1e-3, abs=1e-6)
+    theta = [r for r in _csv(out / "thresholds.csv") if r["kind"] == "fragility-fit"
+             and r["indicator"] == "load_reduction_ratio_max_evaluated"]
+    assert len(theta) == 1 and float(theta[0]["theta_g"]) == pytest.approx(f.theta_g, rel=1e-3)
+    md = (out / "report.md").read_text()
+    assert f"θ = {f.theta_g:.2f} g" in md and "P at 0.25 g" in md

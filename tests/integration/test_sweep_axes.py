@@ -138,3 +138,40 @@ def test_batched_seeds_are_bitwise_their_single_runs_and_a_killed_sweep_resumes(
     md = (report / "report.md").read_text()
     assert "## Fragility" in md and "P at 0.3 g" in md and "θ = " in md  # a fit: some jobs exceed, some do not
     assert (report / "fragility-1-lrr.png").is_file()
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--seeds", "1,1"], "repeat a seed"),
+    (["--seeds", "a"], "are not a comma list"),
+    (["--seeds", "3:1"], "are not a comma list"),
+    (["--seeds", "-1"], "integers >= 0"),
+    (["--seeds", "1", "--samples", "2"], "not both"),
+    (["--speeds", "300,300"], "repeat a speed"),
+    (["--speeds", "inf"], "finite speeds > 0"),
+    (["--speeds", "0"], "finite speeds > 0"),
+    (["--speeds", "fast"], "comma list of km/h"),
+    (["--seeds", "1,2", "--set", 'irregularity.spectrum="none"'], "does not depend on the seed"),
+])
+def test_bad_axes_are_one_sentence_before_anything_runs(axes_case: Path, tmp_path: Path, args, says) -> None:
+    out = tmp_path / "bad.h5"
+    result = runner.invoke(app, ["sweep", str(axes_case), "-o", str(out), *args])
+    assert result.exit_code == 1 and says in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) <= 3
+    assert not out.exists() and not Path(str(out) + ".jobs").exists()
+
+
+def test_a_sweep_file_with_seeds_and_samples_is_refused(axes_case: Path, tmp_path: Path) -> None:
+    text = axes_case.read_text() + "irregularity_samples = 4\n"
+    bad = tmp_path / "both.toml"
+    bad.write_text(text)
+    result = runner.invoke(app, ["sweep", str(bad), "-o", str(tmp_path / "x.h5")])
+    assert result.exit_code == 1 and "at most one of seeds" in result.stderr, result.stderr
+
+
+def test_flags_replace_the_files_axes_and_samples_are_seeds_one_to_n(axes_case: Path) -> None:
+    plan = plan_sweep(axes_case, seeds=[1, 2, 3], speeds_kmh=[320.0])
+    assert plan.seeds == (1, 2, 3) and plan.speeds_kmh == (320.0,)
+    assert {j.seed for j in plan.jobs} == {1, 2, 3} and {j.speed_kmh for j in plan.jobs} == {320.0}
+    samples = tmp = axes_case.with_name("samples.toml")
+    tmp.write_text(axes_case.read_text().replace("seeds = [3, 5]", "irregularity_samples = 3"))
+    assert plan_sweep(samples).seeds == (1, 2, 3)

@@ -92,3 +92,21 @@ def test_the_lift_off_rules_hold_per_scenario_of_a_proof_of_several() -> None:
     assert agrees["kobe/wheel_lift_off_time_s"] == [True, True, True, True, False]
     assert agrees["northr/wheel_lift_off_count"] == [True, True, True, True, False]
     assert recommend(STEPS, values, 0.005) == 5e-4
+
+
+def test_a_force_is_judged_against_the_static_axle_load_when_it_is_smaller() -> None:
+    """A minimum force near lift-off (8 kN) that moves by 1.2 % of itself is 0.07 % of a 143 kN axle
+    load: it agrees with P0 as its scale, and not without it; a move of 1 % of P0 disagrees either way."""
+    steps = (1e-4, 4e-4)
+    near_zero = {"wheel_rail_force_ws1_min_n": [8200.0, 8300.0]}
+    assert recommend(steps, near_zero, 0.005) == 1e-4
+    assert recommend(steps, near_zero, 0.005, force_scale_n=143e3) == 4e-4
+    changes, _ = agreement(steps, near_zero, 0.005, force_scale_n=143e3)
+    assert changes["wheel_rail_force_ws1_min_n"][1] == pytest.approx(100.0 / 143e3)
+    moved = {"wheel_rail_force_ws1_min_n": [8200.0, 8200.0 + 1430.0]}
+    assert recommend(steps, moved, 0.005, force_scale_n=143e3) == 1e-4
+    # a maximum above P0 and any other indicator keep their own scale
+    other = {"wheel_rail_force_max_n": [200e3, 201.2e3], "load_reduction_ratio_max": [0.1, 0.1012]}
+    changes, agrees = agreement(steps, other, 0.005, force_scale_n=143e3)
+    assert changes["wheel_rail_force_max_n"][1] == pytest.approx(0.006)
+    assert changes["load_reduction_ratio_max"][1] == pytest.approx(0.012) and not agrees["load_reduction_ratio_max"][1]

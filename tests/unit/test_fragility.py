@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from ttbsim.fragility import describe, fragility, probability
+from ttbsim.fragility import describe, fit_fragility, probability
 
 AMPS = [0.2, 0.4, 0.6]
 
@@ -23,20 +23,20 @@ def jobs(values_by_amplitude: dict[float, list[float]]):
 
 
 def test_none_or_all_exceeding_is_said_and_not_fitted() -> None:
-    none = fragility(*jobs({a: [0.1, 0.2, 0.3] for a in AMPS}), limit=0.6)
+    none = fit_fragility(*jobs({a: [0.1, 0.2, 0.3] for a in AMPS}), limit=0.6)
     assert none.kind == "none-exceed" and math.isnan(none.theta_g) and none.trials.tolist() == [3, 3, 3]
     assert describe(none) == "no fit: none of the 9 finished jobs exceeds the limit up to 0.6 g"
-    every = fragility(*jobs({a: [0.7, 0.8, 0.9] for a in AMPS}), limit=0.6)
+    every = fit_fragility(*jobs({a: [0.7, 0.8, 0.9] for a in AMPS}), limit=0.6)
     assert every.kind == "all-exceed" and describe(every).startswith("no fit: all 9 finished jobs exceed")
     # the irregularity alone exceeding it in every job without earthquake: no earthquake curve to fit
-    alone = fragility(*jobs({0.2: [0.1, 0.9], 0.4: [0.2, 0.9]}), limit=0.6, baseline=[0.7, 0.8])
+    alone = fit_fragility(*jobs({0.2: [0.1, 0.9], 0.4: [0.2, 0.9]}), limit=0.6, baseline=[0.7, 0.8])
     assert alone.kind == "without-earthquake" and alone.floor == 1.0
-    nothing = fragility(*jobs({0.2: [math.nan], 0.4: [math.nan]}), limit=0.6)
+    nothing = fit_fragility(*jobs({0.2: [math.nan], 0.4: [math.nan]}), limit=0.6)
     assert nothing.kind == "no-data" and nothing.trials.sum() == 0
 
 
 def test_a_value_at_the_limit_does_not_exceed_it_and_failures_are_counted_apart() -> None:
-    f = fragility(*jobs({0.2: [0.6, 0.5], 0.4: [0.61, 0.5]}), limit=0.6, failed_amplitudes_g=[0.4, 0.4])
+    f = fit_fragility(*jobs({0.2: [0.6, 0.5], 0.4: [0.61, 0.5]}), limit=0.6, failed_amplitudes_g=[0.4, 0.4])
     assert f.exceed.tolist() == [0, 1] and f.trials.tolist() == [2, 2] and f.excluded.tolist() == [0, 2]
 
 
@@ -46,14 +46,14 @@ def test_the_floor_is_the_fraction_of_baselines_exceeding_and_the_curve_starts_t
     p = probability(a, 0.3, 0.5, 0.25)
     values = (rng.random(len(a)) < p).astype(float)
     records = [f"r{i % 20}" for i in range(len(a))]
-    f = fragility(records, a, values, limit=0.5, baseline=[1, 0, 0, 0], n_bootstrap=50)
+    f = fit_fragility(records, a, values, limit=0.5, baseline=[1, 0, 0, 0], n_bootstrap=50)
     assert f.kind == "fit" and f.floor == 0.25
     assert f.curve(1e-9) == 0.25  # P(0) = p0
     lo, hi = f.band(np.array([0.1, 0.3, 0.8]))
     fitted = f.curve(np.array([0.1, 0.3, 0.8]))
     assert np.all(lo <= fitted + 1e-12) and np.all(fitted <= hi + 1e-12) and np.all(lo >= 0.25 - 1e-12)
     # the bootstrap is seeded: the same report twice
-    again = fragility(records, a, values, limit=0.5, baseline=[1, 0, 0, 0], n_bootstrap=50)
+    again = fit_fragility(records, a, values, limit=0.5, baseline=[1, 0, 0, 0], n_bootstrap=50)
     assert again.theta_interval_g == f.theta_interval_g
 
 
@@ -62,7 +62,7 @@ def test_the_bootstrap_resamples_records_not_jobs() -> None:
     # when it misses that record, (3/4)^4 = 32 % of resamples; resampling the 12 jobs instead would
     # miss all 3 exceeding ones in only (9/12)^12 = 3 %
     records, amplitudes, values = jobs({a: [0.9, 0.1, 0.1, 0.1] for a in AMPS})
-    f = fragility(records, amplitudes, values, limit=0.6, n_bootstrap=400)
+    f = fit_fragility(records, amplitudes, values, limit=0.6, n_bootstrap=400)
     assert f.kind == "fit" and f.exceed.tolist() == [1, 1, 1]
     without = float(np.mean(np.isposinf(f.bootstrap[:, 0])))
     assert 0.22 < without < 0.42, without  # 400 draws: 0.32 +- 0.023 (1 sd)

@@ -20,7 +20,7 @@ import math
 import numpy as np
 from scipy import optimize, stats
 
-from ttbsim.fragility import fit_lognormal, fragility, probability
+from ttbsim.fragility import fit_fragility, fit_lognormal, probability
 
 THETA_G, BETA = 0.5, 0.4
 AMPLITUDES_G = np.round(0.1 * np.arange(1, 11), 10)
@@ -53,7 +53,7 @@ def test_the_bootstrap_interval_covers_the_true_fragility() -> None:
     rng = np.random.default_rng(20261217)
     theta_in = beta_in = 0
     for rep in range(100):
-        f = fragility(*draw(rng), limit=0.5, n_bootstrap=200, seed=rep)
+        f = fit_fragility(*draw(rng), limit=0.5, n_bootstrap=200, seed=rep)
         assert f.kind == "fit"
         theta_in += f.theta_interval_g[0] <= THETA_G <= f.theta_interval_g[1]
         beta_in += f.beta_interval[0] <= BETA <= f.beta_interval[1]
@@ -64,7 +64,7 @@ def test_the_fit_is_the_maximum_of_the_binomial_likelihood() -> None:
     rng = np.random.default_rng(7)
     for floor in (0.0, 0.1):
         records, amplitudes, values = draw(rng, floor)
-        f = fragility(records, amplitudes, values, limit=0.5, baseline=[1.0] + [0.0] * 9 if floor else (),
+        f = fit_fragility(records, amplitudes, values, limit=0.5, baseline=[1.0] + [0.0] * 9 if floor else (),
                       n_bootstrap=10)
         assert f.floor == floor
         theta, beta = direct_fit(f.amplitudes_g, f.trials, f.exceed, floor)

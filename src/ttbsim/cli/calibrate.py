@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 from typing import Optional
 
@@ -10,17 +9,10 @@ import typer
 from rich import box
 from rich.table import Table
 
-from ttbsim.calibrate import auto_reference_spans, compare, decay_bound, front_wheelset_x0_m, recommend, with_bridge
+from ttbsim.calibrate import calibrate_spans
 from ttbsim.cli.common import console, handle_errors
 from ttbsim.errors import TtbsimError
 from ttbsim.io.calibration import write_calibration
-from ttbsim.pipeline import TtbsimWarning, prepare, run
-
-
-def _run_quietly(sc):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", TtbsimWarning)  # a short loop is flagged in the table instead
-        return run(sc)
 
 
 def _spans(text: str) -> list[int]:
@@ -45,43 +37,16 @@ def calibrate_command(
     set_: list[str] = typer.Option([], "--set", help="Override a field: PATH=VALUE (TOML value), repeatable."),
 ) -> None:
     """Run closed loops of each span count and a long conventional bridge; recommend the smallest loop."""
-    import joblib
-
     from ttbsim.scenario.load import load_scenario
 
     if not 0.0 < tolerance < 1.0:
         raise TtbsimError(f"--tolerance {tolerance:g} must lie between 0 and 1 (e.g. 0.01 for 1 %)")
     base = load_scenario(scenario, set_)
-    counts = _spans(spans)
-    probe = prepare(with_bridge(base, "closed-loop", counts[-1]))
-    wheel_span = float(probe.train.wheelset_x0_m[0] - probe.train.wheelset_x0_m[-1])
-    if reference_spans == "auto":
-        n_ref = auto_reference_spans(base, wheel_span)
-    else:
-        try:
-            n_ref = int(reference_spans)
-        except ValueError:
-            raise TtbsimError(f"--reference-spans '{reference_spans}' is not a number or 'auto'") from None
-    needed = auto_reference_spans(base, wheel_span)
-    if n_ref < needed:
-        raise TtbsimError(f"--reference-spans {n_ref} is too short: the train leaves it before "
-                          f"{base.simulation.duration_s:g} s; use at least {needed} (or auto)")
-    scenarios = [with_bridge(base, "conventional", n_ref)] + [with_bridge(base, "closed-loop", n) for n in counts]
-    prepare(scenarios[0])  # bad input fails here, before any run
-    console.print(f"running a {n_ref}-span conventional reference and loops of {', '.join(map(str, counts))} "
-                  f"spans on {jobs} worker{'s' if jobs > 1 else ''} "
-                  f"({base.simulation.duration_s:g} s at {base.simulation.time_step_s:g} s)",
-                  highlight=False)
     with console.status("integrating"):
-        results = joblib.Parallel(n_jobs=jobs, backend="loky")(joblib.delayed(_run_quietly)(s) for s in scenarios)
-    for sc, r in zip(scenarios, results):
-        if not r.success:  # a comparison needs whole runs
-            raise TtbsimError(f"the {sc.bridge.model} {sc.bridge.n_spans}-span run stopped: {r.message}")
-    reference, loops = results[0], results[1:]
-    x0 = front_wheelset_x0_m(base, wheel_span)
-    comparisons = [compare(r, reference, x0, probe.train.length_m) for r in loops]
-    best = recommend(comparisons, tolerance)
-    bound = decay_bound(base, probe.train.length_m, tolerance)
+        cal = calibrate_spans(base, _spans(spans), reference_spans, tolerance, jobs,
+                              on_status=lambda text: console.print(text, highlight=False))
+    reference, comparisons, bound, best = cal.reference, cal.comparisons, cal.bound, cal.best
+    n_ref = cal.reference_spans
     table = Table(title=f"closed loops vs a {n_ref}-span conventional bridge ({reference.dofs} DOFs, "
                         f"{reference.wall_time_s:.0f} s); damping ratio {base.damping.ratio:g}", box=box.SIMPLE_HEAD)
     for col in ("spans", "DOFs", "wall s", "midspan peak mm", "ref mm", "peak err", "RMS err",

@@ -45,8 +45,10 @@ def _change(change: float, agrees: bool) -> str:
 
 def convergence_table(conv: Convergence) -> Table:
     steps = conv.time_steps_s
+    scale = (f"; forces relative to the larger of themselves and the static axle load "
+             f"{conv.force_scale_n / 1e3:.1f} kN" if conv.force_scale_n > 0 else "")
     table = Table(title=f"indicators at each time step, and below each its change from {steps[0]:g} s "
-                        f"(tolerance {100 * conv.tolerance:g} %)", box=box.SIMPLE_HEAD)
+                        f"(tolerance {100 * conv.tolerance:g} %{scale})", box=box.SIMPLE_HEAD)
     table.add_column("indicator")
     table.add_column("unit")
     for dt in steps:

@@ -23,6 +23,7 @@ from ttbsim.sweep.runner import (
     DEFAULT_BATCH_SIZE,
     check_backend,
     estimated_bytes,
+    make_batches,
     plan_inputs,
     plan_sweep,
     resolve_time_step,
@@ -95,6 +96,11 @@ def sweep_command(
                           f"candidate whose indicators all stay within {100 * plan.time_step.tolerance:g} % of "
                           f"{plan.time_step.candidates_s[0]:g} s on the proof's jobs, lift-off events the same)",
                           highlight=False)
+            estimate = time_estimate_s(plan, store, jobs, batch_size)
+            if estimate is not None:
+                console.print(f"≈ {estimate / 60:.0f} min for the jobs not yet done on {jobs} worker"
+                              f"{'s' if jobs > 1 else ''} (from the proof's batch at that step; a rough guide)",
+                              highlight=False)
         rows = _run(plan, store, jobs, backend, scheduler, batch_size, columns)
     _summary(plan, rows, out, store)
 
@@ -178,3 +184,29 @@ def _aggregate_table(plan, done, title: str) -> Table:
         table.add_row(f"{speed:g}", f"{amp:g}", str(len(rows)), f"{np.nanmedian(car):.2f}", f"{np.nanmedian(lrr):.3f}",
                       f"{np.nanmax(lrr):.3f}", str(int(np.sum(lrr > lrr_limit.value))))
     return table
+
+
+def time_estimate_s(plan, store, jobs: int, batch_size: int) -> float | None:
+    """The sweep's remaining wall time from its time-step proof: the proof ran its jobs (at most a
+    few lane groups) as one batch at the chosen step, and a batch of up to ``batch_size`` costs about
+    as much when both fill the same lane groups; None without a proof."""
+    proof = plan.time_step_proof
+    if not proof or proof.get("recommended_s") is None:
+        return None
+    try:
+        wall = proof["wall_time_s"][proof["time_steps_s"].index(proof["recommended_s"])]
+    except (KeyError, ValueError, IndexError):
+        return None
+    done = store.completed()
+    todo = [j for j in plan.jobs if j.key not in done]
+    batches = make_batches(todo, batch_size)
+    n_proof = max(len(proof.get("labels") or [1]), 1)
+    per_batch = wall * max(kernel_width(min(batch_size, len(todo) or 1)) / kernel_width(n_proof), 1.0)
+    return math.ceil(len(batches) / max(jobs, 1)) * per_batch
+
+
+def kernel_width(nb: int) -> int:
+    """Lane groups' columns of a batch of nb (ttbsim.integrate.kernel.batch_width, without numba)."""
+    from ttbsim.integrate.kernel.common import LANES
+
+    return 1 if nb == 1 else LANES * ((nb + LANES - 1) // LANES)

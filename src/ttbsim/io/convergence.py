@@ -45,7 +45,11 @@ def write_convergence(path: Path, conv: "Convergence") -> Path:
             ch = f.create_dataset(f"changes/{key}", data=np.array(changes, dtype=float))
             ch.attrs["units"] = "1"
             ch.attrs["agrees"] = np.array(conv.agrees[key])
+        if "changes" in f:
+            f["changes"].attrs["description"] = ("|x - x_0| / |x_0| from the finest step x_0; the wheel-rail forces "
+                                                 "/ max(|x_0|, force_scale_n), the static axle load")
         f.attrs.update({"ttbsim_version": __version__, "scenario": conv.scenario_json, "tolerance": conv.tolerance,
                         "duration_s": conv.duration_s, "shortened": conv.shortened,
-                        "recommended_time_step_s": conv.recommended_s or 0.0, "complete": True})
+                        "recommended_time_step_s": conv.recommended_s or 0.0, "force_scale_n": conv.force_scale_n,
+                        "complete": True})
     return path

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ttbsim.fragility import N_BOOTSTRAP, Fragility, describe, fragility
+from ttbsim.fragility import N_BOOTSTRAP, Fragility, describe, fit_fragility
 from ttbsim.indicators.limits import Limit
 
 
@@ -51,7 +51,7 @@ def compute_fragilities(rows: list[dict], limits: list[Limit], speeds_kmh: list[
     out = []
     for lim in limits:
         for speed in speeds_kmh:
-            f = fragility(**fragility_rows(rows, lim, speed, baseline_label), limit=lim.value,
+            f = fit_fragility(**fragility_rows(rows, lim, speed, baseline_label), limit=lim.value,
                           n_bootstrap=n_bootstrap)
             at = tuple(at_g) if at_g else tuple(float(a) for a in f.amplitudes_g)
             if f.fitted:

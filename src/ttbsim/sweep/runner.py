@@ -30,7 +30,14 @@ from pathlib import Path
 
 import h5py
 
-from ttbsim.convergence import DEFAULT_TIME_STEPS_S, DEFAULT_TOLERANCE, at_time_step, check_candidates, converge
+from ttbsim.convergence import (
+    DEFAULT_TIME_STEPS_S,
+    DEFAULT_TOLERANCE,
+    RULES_VERSION,
+    at_time_step,
+    check_candidates,
+    converge,
+)
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.ground_motion import read_record
 from ttbsim.io.atomic import check_output, write_text
@@ -101,7 +108,7 @@ class SweepPlan:
         return sorted({j.amplitude_g for j in self.jobs if j.record.label != BASELINE})
 
     def describe(self) -> str:
-        """``1201 jobs (12 records × 10 amplitudes × 10 seeds, and 10 baselines without earthquake)``."""
+        """``1110 jobs (11 records × 10 amplitudes × 10 irregularity seeds, and 10 baselines without earthquake)``."""
         axes = [f"{len(self.records)} records", f"{len(self.amplitudes_g)} amplitudes"]
         if self.seeds is not None:
             axes.append(f"{len(self.seeds)} irregularity seeds")
@@ -291,8 +298,8 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
     rule = plan.time_step
     hashes = record_hashes(plan)
     key = hashlib.sha256(json.dumps([plan_fingerprint(plan), [j.key for j in jobs], list(rule.candidates_s),
-                                     rule.tolerance, [hashes.get(j.record.label, "") for j in jobs]]
-                                    ).encode()).hexdigest()[:16]
+                                     rule.tolerance, [hashes.get(j.record.label, "") for j in jobs],
+                                     RULES_VERSION]).encode()).hexdigest()[:16]
     saved = store.jobs_dir / "time-step-proof.json"
     proof, previous_key = None, None
     if saved.is_file():  # a sweep under way
