@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -35,15 +39,34 @@ def write_at2(path: Path, seed: int) -> Path:
     return path
 
 
-@pytest.fixture()
-def case(tmp_path: Path) -> Path:
-    (tmp_path / "base.toml").write_text(BASE)
-    records = tmp_path / "rec"
+def write_case(folder: Path, base: str = BASE, extra: str = "") -> Path:
+    """A sweep file in ``folder``: the base scenario, records A and B (rec/), 0.2-0.6 g, full histories,
+    and ``extra`` lines."""
+    (folder / "base.toml").write_text(base)
+    records = folder / "rec"
     records.mkdir()
     write_at2(records / "A.AT2", 1)
     write_at2(records / "B.AT2", 2)
-    sweep = tmp_path / "sweep.toml"
-    sweep.write_text('scenario = "base.toml"\nrecords = ["rec"]\namplitudes = "0.2:0.6:0.2"\nhistories = "full"\n')
+    sweep = folder / "sweep.toml"
+    sweep.write_text('scenario = "base.toml"\nrecords = ["rec"]\namplitudes = "0.2:0.6:0.2"\nhistories = "full"\n'
+                     + extra)
     return sweep
+
+
+def kill_mid_sweep(cmd: list[str], jobs_dir: Path, at_least: int, timeout_s: float = 180.0) -> int:
+    """Start the sweep command ``cmd`` in its own session, SIGKILL it and its workers as soon as
+    ``at_least`` jobs are written to ``jobs_dir``; returns how many were."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and not (jobs_dir.is_dir() and len(list(jobs_dir.glob("*.h5"))) >= at_least):
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the sweep and any worker, at an arbitrary moment
+    proc.wait()
+    return len(list(jobs_dir.glob("*.h5")))
+
+
+@pytest.fixture()
+def case(tmp_path: Path) -> Path:
+    return write_case(tmp_path)
 
 

@@ -2,11 +2,7 @@
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
@@ -14,7 +10,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from tests.integration.conftest import BASE, write_at2
+from tests.integration.conftest import BASE, kill_mid_sweep, write_at2
 from ttbsim.cli.main import app
 from ttbsim.io.sweep import read_summary
 from ttbsim.sweep.runner import plan_sweep, run_sweep
@@ -83,14 +79,7 @@ def test_killed_sweep_resumes_to_the_same_summary(case: Path, tmp_path: Path) ->
     out = tmp_path / "killed.h5"
     cmd = [sys.executable, "-c", "from ttbsim.cli.main import app; app()", "sweep", str(case), "-o", str(out),
            "-j", "1", "--batch-size", "1"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    jobs_dir = Path(str(out) + ".jobs")
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (jobs_dir.is_dir() and len(list(jobs_dir.glob("*.h5"))) >= 2):
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)  # the sweep and any worker, at an arbitrary moment
-    proc.wait()
-    finished = len(list(jobs_dir.glob("*.h5")))
+    finished = kill_mid_sweep(cmd, Path(str(out) + ".jobs"), 2)
     assert 2 <= finished < 6, "the kill must land in the middle of the sweep"
     assert not out.exists()  # nothing that looks complete
     result = runner.invoke(app, ["sweep", str(case), "-o", str(out), "-j", "1", "--batch-size", "1"])

@@ -3,11 +3,7 @@ SIGKILL, the summary's seed and speed columns, the report's fragility."""
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import h5py
@@ -15,7 +11,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from tests.integration.conftest import write_at2
+from tests.integration.conftest import kill_mid_sweep, write_case
 from ttbsim.cli.main import app
 from ttbsim.io.sweep import read_summary
 from ttbsim.sweep.runner import make_batches, plan_sweep, run_sweep
@@ -40,15 +36,7 @@ start_s = 0.0
 
 @pytest.fixture()
 def axes_case(tmp_path: Path) -> Path:
-    (tmp_path / "base.toml").write_text(BASE)
-    records = tmp_path / "rec"
-    records.mkdir()
-    write_at2(records / "A.AT2", 1)
-    write_at2(records / "B.AT2", 2)
-    sweep = tmp_path / "sweep.toml"
-    sweep.write_text('scenario = "base.toml"\nrecords = ["rec"]\namplitudes = "0.2:0.6:0.2"\nhistories = "full"\n'
-                     "seeds = [3, 5]\nspeeds_kmh = [250, 300]\n")
-    return sweep
+    return write_case(tmp_path, BASE, "seeds = [3, 5]\nspeeds_kmh = [250, 300]\n")
 
 
 def _sweep(sweep: Path, out: Path, **kw):
@@ -106,14 +94,7 @@ def test_batched_seeds_are_bitwise_their_single_runs_and_a_killed_sweep_resumes(
     out = tmp_path / "killed.h5"
     cmd = [sys.executable, "-c", "from ttbsim.cli.main import app; app()", "sweep", str(axes_case), "-o", str(out),
            "-j", "1", "--batch-size", "2"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    jobs_dir = Path(str(out) + ".jobs")
-    deadline = time.monotonic() + 180
-    while time.monotonic() < deadline and not (jobs_dir.is_dir() and len(list(jobs_dir.glob("*.h5"))) >= 4):
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    finished = len(list(jobs_dir.glob("*.h5")))
+    finished = kill_mid_sweep(cmd, Path(str(out) + ".jobs"), 4)
     assert 4 <= finished < 26, "the kill must land in the middle of the sweep"
     result = runner.invoke(app, ["sweep", str(axes_case), "-o", str(out), "-j", "1", "--batch-size", "2"])
     assert result.exit_code == 0, result.stderr

@@ -45,7 +45,7 @@ def sweep_command(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="dask scheduler, e.g. tcp://HOST:8786."),
     histories: Optional[str] = typer.Option(None, "--histories", help="full | decimated | none"),
     batch_size: int = typer.Option(DEFAULT_BATCH_SIZE, "--batch-size", min=1,
-                                   help="Jobs integrated together at most (16: two vector lane groups)."),
+                                   help="Jobs integrated together at most (8: one vector lane group)."),
     skip_missing: bool = typer.Option(False, "--skip-missing", help="Run the records that are on disk."),
     set_: list[str] = typer.Option([], "--set", help="Override a field of the base scenario: PATH=VALUE."),
     time_step: Optional[str] = typer.Option(None, "--time-step",

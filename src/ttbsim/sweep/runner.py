@@ -345,14 +345,14 @@ def estimated_bytes(plan: SweepPlan) -> int:
     return len(plan.jobs) * n_rows * columns * 8
 
 
-# Jobs integrated together by default: two lane groups of the compiled loop (kernel.LANES = 8). A batch
+# Jobs integrated together by default: one lane group of the compiled loop (kernel.LANES = 8). A batch
 # of B costs a lane group per 8 columns in the banded substitutions, M p + C q and the contact Newton,
-# so a batch wants whole groups. Measured on the 9-span loop, 12 000 steps at 5e-4 s, the compiled
-# loop's time for B columns (AMD EPYC, AVX2 only, 2026-12-17): B = 1 1.7 s, 8 6.0 s, 16 7.3 s, 24 11.2 s,
-# 32 18.6 s, i.e. per job 1.7, 0.75, 0.46, 0.47, 0.58 s: on AVX2 a second lane group nearly fills the
-# vector units' idle cycles of the first. On the AVX-512 host 16 was a little cheaper per job than 8
-# too (docs/kernel.md). Batches of 16 cut a short sweep into fewer pieces for the workers to share.
-DEFAULT_BATCH_SIZE = 16
+# so a batch wants whole groups. One process alone on the AVX2 host (AMD EPYC, 2026-12-17), the loop's
+# time for 12 000 steps at 5e-4 s: B = 1 1.7 s, 8 6.0 s, 16 7.3 s (0.46 s a job against 0.75), 24 11.2 s,
+# 32 18.6 s; but with two workers side by side, as a sweep runs, 32 jobs of 10 s took 18.6 s in
+# batches of 8 and 19.8 s in batches of 16 (two lane groups' arrays, ~3.5 MB a step, outgrow the 1 MiB
+# L2 of each core: an inference). Eight, which also cuts a sweep into more pieces for the workers.
+DEFAULT_BATCH_SIZE = 8
 
 
 def make_batches(jobs: list[Job], batch_size: int) -> list[list[Job]]:
