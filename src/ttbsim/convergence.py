@@ -38,6 +38,7 @@ ttbsim.pipeline at each candidate.
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -233,11 +234,16 @@ def at_time_step(sc: Scenario, dt: float, duration_s: float | None = None) -> tu
 
 
 def run_candidate(scenarios: Sequence[Scenario], labels: Sequence[str], dt: float,
-                  duration_s: float | None = None) -> CandidateRun:
+                  duration_s: float | None = None, parent_pid: int | None = None) -> CandidateRun:
     """One candidate: the scenarios at ``dt`` as one batch (ttbsim.pipeline.run_batch), reduced to
-    their summary columns (what crosses processes)."""
+    their summary columns (what crosses processes); in a worker of ``parent_pid``, one that exits
+    when that process dies (ttbsim.workers)."""
     from ttbsim.channels import summary_values
     from ttbsim.pipeline import TtbsimWarning, run_batch
+    from ttbsim.workers import die_with
+
+    if parent_pid is not None:
+        die_with(parent_pid)
 
     pairs = [at_time_step(sc, dt, duration_s) for sc in scenarios]
     with warnings.catch_warnings(record=True) as caught:
@@ -287,7 +293,7 @@ def converge(sc: Scenario | Sequence[Scenario], time_steps: Sequence[float] = DE
             prepared = prepare(at_time_step(scenarios[0], dt, duration_s)[0])
     force_scale = float(np.min(prepared.train.static_axle_load_n))  # P0, the forces' scale
     runs = Parallel(n_jobs=min(jobs, len(time_steps)), backend="loky")(
-        delayed(run_candidate)(scenarios, labels, dt, duration_s) for dt in time_steps)
+        delayed(run_candidate)(scenarios, labels, dt, duration_s, os.getpid()) for dt in time_steps)
     if runs[0].status != "done" and all(math.isnan(x) for x in runs[0].values.values()):
         raise TtbsimError(f"the run at the finest time step, {time_steps[0]:g} s, stopped ({runs[0].message}); "
                           "there is nothing to compare the others with")

@@ -279,6 +279,39 @@ def test_the_workers_die_with_a_killed_sweep(case: Path, tmp_path: Path) -> None
     assert (read_sweep(out)["status"] == "done").all()
 
 
+@pytest.mark.skipif(not Path("/proc/self/stat").is_file(), reason="finds the workers through /proc")
+def test_the_workers_of_a_time_step_proof_die_with_it(tmp_path: Path) -> None:
+    """SIGKILL `ttbsim converge` while its two workers integrate their candidates (the proof of
+    `--time-step auto` is the same call): they exit within seconds instead of finishing a run of minutes."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[simulation]\nduration_s = 6.0\n[train]\nstart = "on-bridge"\n'
+                        'cars = ["ICE3-motor", "ICE3-trailer"]\n[earthquake]\nrecord = "synthetic"\nstart_s = 0.0\n')
+    args = [sys.executable, "-m", "ttbsim", "converge", str(scenario), "--time-steps", "1e-4,2e-4", "-j", "2",
+            "-o", str(tmp_path / "c.h5")]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    workers: list[int] = []
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None and len(workers) < 2:
+        workers = [pid for pid, cmd in _children(proc.pid) if "loky" in cmd and "resource_tracker" not in cmd]
+        time.sleep(0.05)
+    assert len(workers) == 2, "the proof's two workers were not seen"
+    time.sleep(5.0)  # both inside their candidate's run (a 6-s run at 1e-4 s takes far longer than this)
+    assert proc.poll() is None, "the proof ended before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    gone = time.monotonic() + 10
+    while time.monotonic() < gone and any(Path(f"/proc/{pid}").exists() for pid in workers):
+        time.sleep(0.1)
+    alive = [pid for pid in workers if Path(f"/proc/{pid}/stat").exists()
+             and Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"]
+    assert not alive, f"workers {alive} outlived the proof"
+
+
 def test_an_error_found_after_loading_names_the_file_and_the_field(tmp_path: Path) -> None:
     bad = tmp_path / "bad.AT2"
     bad.write_text("PEER\nnot a record\n")

@@ -124,13 +124,19 @@ def test_report_checks_every_limit_of_the_registry_or_those_of_a_limits_file(swe
 @pytest.mark.parametrize("text", ['[[limit]]\nkey = "lrr"\nvalue = 0.6\n',
                                   '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = nan\n',
                                   '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = "0.6"\n',
-                                  'limit = 3\n'])
+                                  'limit = 3\n',
+                                  '[[limit]]\nkey = "wheel_rail_force_max"\nvalue = 170\nunit = "kN"\n',
+                                  '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = 0.6\nsourc = "GB"\n',
+                                  '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = -0.6\n',
+                                  '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = 0\n'])
 def test_a_malformed_limits_file_is_one_sentence(sweep_file: Path, tmp_path: Path, text: str) -> None:
     limits = tmp_path / "limits.toml"
     limits.write_text(text)
     result = runner.invoke(app, ["report", str(sweep_file), "-o", str(tmp_path / "r"), "--limits", str(limits)])
     assert result.exit_code == 1 and result.stderr.startswith("error: --limits")
-    assert "Traceback" not in result.stderr
+    assert "Traceback" not in result.stderr and not (tmp_path / "r").exists()
+    if "unit =" in text or "sourc" in text:  # a field the file may not have is named, not dropped
+        assert "unknown field" in result.stderr
 
 
 def test_limits_help_shows_the_table_syntax() -> None:

@@ -88,6 +88,10 @@ def _peak_of(key: object) -> str | None:
     return name if f"{name}_evaluated" not in PEAK else f"{name}_evaluated"
 
 
+#: The fields of a [[limit]] table of a limits file.
+LIMIT_FIELDS = frozenset({"key", "value", "label", "source"})
+
+
 def load_limits(path: Path | None, lrr_limit: float | None = None) -> list[Limit]:
     """The registry, replaced by a TOML file's ``[[limit]]`` tables, the LRR value by ``lrr_limit``.
 
@@ -105,6 +109,10 @@ def load_limits(path: Path | None, lrr_limit: float | None = None) -> list[Limit
             raise TtbsimError(f"--limits '{path}': 'limit' must be an array of tables, written [[limit]]")
         limits = []
         for i, t in enumerate(tables):
+            unknown = sorted(set(t) - LIMIT_FIELDS)
+            if unknown:  # a typo (sourc) or a unit (unit = "kN") must not be dropped in silence
+                raise TtbsimError(f"--limits '{path}', limit {i + 1}: unknown field '{unknown[0]}'; a [[limit]] "
+                                  f"has {', '.join(sorted(LIMIT_FIELDS))} (the value in SI units)")
             peak = _peak_of(t.get("key"))
             value = t.get("value")
             if peak is None or isinstance(value, bool) or not isinstance(value, (int, float)) \
@@ -112,6 +120,9 @@ def load_limits(path: Path | None, lrr_limit: float | None = None) -> list[Limit
                 known = ", ".join(sorted({raw_of(lim.indicator).name for lim in LIMITS}))
                 raise TtbsimError(f"--limits '{path}', limit {i + 1}: needs key (one of {known}) and a finite "
                                   "number as value, in SI units")
+            if value <= 0:
+                raise TtbsimError(f"--limits '{path}', limit {i + 1}: value {value:g} must be > 0 (an upper limit "
+                                  "on a peak, in SI units)")
             base = next((lim for lim in LIMITS if lim.peak == peak), None)
             label = str(t.get("label", base.label if base else PEAK[peak].label))
             source = str(t.get("source", "user-defined"))
@@ -119,8 +130,8 @@ def load_limits(path: Path | None, lrr_limit: float | None = None) -> list[Limit
         if not limits:
             raise TtbsimError(f"--limits '{path}' defines no [[limit]] table")
     if lrr_limit is not None:  # on the LRR whichever peak (evaluated or raw) the limits use
-        if not math.isfinite(lrr_limit):
-            raise TtbsimError(f"--lrr-limit {lrr_limit} is not a finite number; give e.g. 0.6")
+        if not (math.isfinite(lrr_limit) and lrr_limit > 0):
+            raise TtbsimError(f"--lrr-limit {lrr_limit} is not a finite number > 0; give e.g. 0.6")
         text = f"--lrr-limit {lrr_limit:g}"
         limits = [replace(lim, value=lrr_limit, short=text, source=text)
                   if raw_of(lim.indicator).name == "load_reduction_ratio_max" else lim for lim in limits]

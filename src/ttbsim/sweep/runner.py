@@ -21,8 +21,6 @@ import hashlib
 import json
 import math
 import os
-import threading
-import time
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -57,6 +55,7 @@ from ttbsim.sweep.spec import (
     speed_tag,
 )
 from ttbsim.sweep.store import JobRow, SweepStore, trim
+from ttbsim.workers import die_with
 
 
 @dataclass(frozen=True)
@@ -363,26 +362,6 @@ def make_batches(jobs: list[Job], batch_size: int) -> list[list[Job]]:
     return [group[i:i + batch_size] for group in groups.values() for i in range(0, len(group), batch_size)]
 
 
-_WATCHING: list[int] = []  # the sweep process this worker process watches (at most one)
-
-
-def _die_with(parent_pid: int) -> None:
-    """In a loky worker: exit as soon as the sweep that started it is gone (SIGKILL, SIGTERM, a crash),
-    instead of finishing a job nobody will read and competing with a resumed sweep. The worker is the
-    sweep's child; when the sweep dies the worker is re-parented, which a daemon thread sees within a
-    second."""
-    if _WATCHING or os.getpid() == parent_pid or os.getppid() != parent_pid:
-        return  # already watching, in the sweep's own process (-j 1), or not the sweep's child (dask)
-    _WATCHING.append(parent_pid)
-
-    def watch() -> None:
-        while os.getppid() == parent_pid:
-            time.sleep(1.0)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="ttbsim-die-with-sweep", daemon=True).start()
-
-
 def execute_batch(batch: list[tuple[str, Scenario]], histories: str = "full",
                   started_dir: str | None = None, parent_pid: int | None = None) -> list[tuple[str, str, Result | str]]:
     """Run one batch (in a worker); every job comes back as (key, "result", Result) — done, or failed
@@ -396,7 +375,7 @@ def execute_batch(batch: list[tuple[str, Scenario]], histories: str = "full",
     """
     keys = [k for k, _ in batch]
     if parent_pid is not None:
-        _die_with(parent_pid)
+        die_with(parent_pid)
     if started_dir is not None:
         for key in keys:
             Path(started_dir, f"{key}.started").touch()
