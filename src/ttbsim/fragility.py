@@ -17,11 +17,16 @@ maximise
 
 (scipy.optimize.minimize on ln theta, ln beta; scipy.special.log_ndtr keeps the tails exact).
 
-The confidence comes from a bootstrap over records (Efron's percentile interval): the records are
-drawn with replacement, each bringing all its jobs (every amplitude and seed), and the fit is
-repeated; the 5th and 95th percentiles of theta, beta and of P at each PGA are the 90 % interval.
-Records, not jobs, are resampled because jobs of one record are not independent: its frequency
-content drives all of them, which is most of the scatter a design review asks about.
+The confidence comes from a bootstrap over records (scipy.stats.bootstrap): the records are drawn
+with replacement, each bringing all its jobs (every amplitude and seed), and the fit is repeated.
+The 90 % intervals of theta and beta are the bias-corrected and accelerated (BCa) intervals of those
+resamples (Efron & Tibshirani 1993, ch. 14; the acceleration from the leave-one-record-out
+jackknife): the maximum-likelihood beta of a few hundred trials is biased low, and Efron's plain
+percentile interval then held the true beta in 76 of 100 data sets of the validation test, BCa in
+80 (tests/validation/test_fragility.py). The band of the curve is the pointwise 5th and 95th
+percentiles of P over the same resamples. Records, not jobs, are resampled because jobs of one
+record are not independent: its frequency content drives all of them, which is most of the scatter
+a design review asks about.
 
 Where every job or no job exceeds the limit, there is nothing to fit (the likelihood has no
 maximum): the result says so (``kind``) and carries no parameters.
@@ -30,11 +35,12 @@ maximum): the result says so (``kind``) and carries no parameters.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, special
+from scipy import optimize, special, stats
 
 #: Bounds of the fit, so that a sample with every job below (above) some amplitude and above (below)
 #: the next, which the likelihood would fit by beta -> 0, stays finite: beta in [0.01, 10], theta
@@ -220,27 +226,42 @@ def fit_fragility(records: Sequence[str], amplitudes_g: Sequence[float], values:
                     "θ and β are not resolved by it")
     elif abs(math.log(theta) - lo_t) < 1e-6:
         at_bound = "θ at its lower bound: the probability is near its top from the lowest amplitude on"
-    # the bootstrap over records: each draw takes len(labels) records with replacement, all their jobs
-    rng = np.random.default_rng(seed)
+    # the bootstrap over records: each resample takes len(labels) records with replacement, all their jobs
     by_record = [(computed & (rec == r)) for r in labels]
     per_record = np.array([_counts(amp, exceeded, levels, m) for m in by_record])  # (R, 2, levels)
-    draws = np.empty((n_bootstrap, 2))
-    for b in range(n_bootstrap):
-        pick = rng.integers(0, len(labels), len(labels))
-        nb, zb = per_record[pick].sum(axis=0)
+
+    def refit(picked: np.ndarray) -> np.ndarray:
+        nb, zb = per_record[np.asarray(picked, dtype=np.int64)].sum(axis=0)
         if zb.sum() == 0:  # no exceedance in these records: theta beyond any PGA, beta undefined
-            draws[b] = (math.inf, math.nan)
-        elif zb.sum() == nb.sum():  # every job exceeding: theta below any PGA
-            draws[b] = (0.0, math.nan)
-        else:
-            draws[b] = fit_lognormal(levels, nb, zb, p0, start=(theta, beta))
-    tail = 100 * (1 - confidence) / 2
-    # the empirical quantiles (no interpolation: a resample without exceedance has theta = inf)
-    t_int = tuple(float(x) for x in np.percentile(draws[:, 0], [tail, 100 - tail], method="inverted_cdf"))
-    betas = draws[:, 1][~np.isnan(draws[:, 1])]  # of the resamples that have a fit
-    b_int = tuple(float(x) for x in np.percentile(betas, [tail, 100 - tail], method="inverted_cdf"))
+            return np.array([math.inf, math.nan])
+        if zb.sum() == nb.sum():  # every job exceeding: theta below any PGA
+            return np.array([0.0, math.nan])
+        return np.array(fit_lognormal(levels, nb, zb, p0, start=(theta, beta)))
+
+    with warnings.catch_warnings():  # degenerate resamples are handled below, not warned about
+        warnings.simplefilter("ignore")
+        res = stats.bootstrap((np.arange(len(labels)),), refit, n_resamples=n_bootstrap, vectorized=False,
+                              confidence_level=confidence, method="BCa", rng=np.random.default_rng(seed))
+    draws = np.asarray(res.bootstrap_distribution, dtype=float).T  # (n_bootstrap, 2)
+    intervals = []
+    for i in range(2):
+        lo, hi = float(res.confidence_interval.low[i]), float(res.confidence_interval.high[i])
+        if math.isnan(lo) or math.isnan(hi):  # BCa undefined (a resample or a jackknife fit without a fit):
+            lo, hi = _percentile_interval(draws[:, i], confidence)  # the percentile interval of those with one
+        intervals.append((lo, hi))
+    t_int, b_int = intervals
     return Fragility("fit", **common, theta_g=theta, beta=beta, theta_interval_g=t_int, beta_interval=b_int,
                      at_bound=at_bound, n_bootstrap=n_bootstrap, bootstrap=draws)
+
+
+def _percentile_interval(values: np.ndarray, confidence: float) -> tuple[float, float]:
+    """Efron's percentile interval of the non-NaN values (empirical quantiles: theta may be inf)."""
+    kept = values[~np.isnan(values)]
+    if not len(kept):
+        return math.nan, math.nan
+    tail = 100 * (1 - confidence) / 2
+    lo, hi = np.percentile(kept, [tail, 100 - tail], method="inverted_cdf")
+    return float(lo), float(hi)
 
 
 def describe(f: Fragility) -> str:

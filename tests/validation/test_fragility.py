@@ -4,11 +4,11 @@ The oracle: P(exceed | a) = Phi(ln(a / theta) / beta) with theta = 0.5 g, beta =
 amplitudes (0.1-1.0 g) with 30 trials each, each trial index one "record" (it brings one job at every
 amplitude, as a record does in a sweep). Two properties are held:
 
-- coverage: over 100 independent data sets the 90 % bootstrap interval (over records) holds the true
-  theta, and the true beta, in at least 80 of them. The expected count is 90 and its binomial
-  standard deviation 3: 80 is three deviations below, so the test fails a biased interval, not bad
-  luck (p < 0.2 %); the percentile bootstrap of a maximum-likelihood estimate from 300 trials is
-  known to undercover a little, and 80 leaves it room.
+- coverage: over 100 independent data sets the 90 % bootstrap interval (BCa, over records) holds the
+  true theta, and the true beta, in at least 80 of them (the issue's bar). The expected count is 90
+  and its binomial standard deviation 3. Measured with these seeds: theta 86, beta 80; Efron's plain
+  percentile interval held beta in only 76 (the maximum-likelihood beta of 300 trials is biased low,
+  which BCa corrects for and the plain percentile interval does not).
 - the fit is the likelihood's maximum: a direct scipy.optimize fit (Nelder-Mead, no gradient, from
   another start) of the binomial likelihood written here from scipy.stats agrees within 1e-4.
 """
@@ -64,8 +64,9 @@ def test_the_fit_is_the_maximum_of_the_binomial_likelihood() -> None:
     rng = np.random.default_rng(7)
     for floor in (0.0, 0.1):
         records, amplitudes, values = draw(rng, floor)
-        f = fit_fragility(records, amplitudes, values, limit=0.5, baseline=[1.0] + [0.0] * 9 if floor else (),
-                      n_bootstrap=10)
+        # ten jobs without earthquake, one of them exceeding for the floor of 0.1, none for 0
+        baseline = [1.0] + [0.0] * 9 if floor else [0.0] * 10
+        f = fit_fragility(records, amplitudes, values, limit=0.5, baseline=baseline, n_bootstrap=10)
         assert f.floor == floor
         theta, beta = direct_fit(f.amplitudes_g, f.trials, f.exceed, floor)
         assert abs(f.theta_g - theta) < 1e-4 and abs(f.beta - beta) < 1e-4, (f.theta_g, theta, f.beta, beta)

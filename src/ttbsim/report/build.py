@@ -515,8 +515,9 @@ FRAGILITY_METHOD = (
     "Every finished job at a speed is one trial at its PGA (records × irregularity seeds); the probability "
     "of exceeding a limit is fitted by P(a) = p0 + (1 − p0) Φ(ln(a/θ)/β) by maximum likelihood on the binomial "
     "counts per amplitude (Baker 2015, Earthquake Spectra 31(1)), p0 the fraction of the jobs without "
-    "earthquake that already exceed it. The 90 % intervals and bands are percentiles of {n} bootstrap fits, "
-    "resampling records (each with all its jobs), not jobs. Jobs that did not finish are left out and counted.")
+    "earthquake that already exceed it. The 90 % intervals of θ and β are the BCa intervals (scipy.stats.bootstrap) "
+    "of {n} bootstrap fits resampling records (each with all its jobs), not jobs; the band of the curve is the "
+    "pointwise 5–95 % range of the same fits. Jobs that did not finish are left out and counted.")
 
 
 def _markdown(rp: Report) -> str:

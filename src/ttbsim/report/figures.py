@@ -134,7 +134,7 @@ def fragility_figure(path: Path, results: list, title: str) -> Path:
     ax.set_ylabel("probability of exceeding the limit")
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     return _save(fig, path)
 

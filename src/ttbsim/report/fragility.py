@@ -66,7 +66,12 @@ def compute_fragilities(rows: list[dict], limits: list[Limit], speeds_kmh: list[
 
 
 def percent(p: float) -> str:
-    return "—" if math.isnan(p) else f"{100 * p:.0f} %" if p >= 0.01 or p == 0 else f"{100 * p:.1g} %"
+    """A probability for a table: whole percent from 1 %, one digit below, "< 0.01 %" below that."""
+    if math.isnan(p):
+        return "—"
+    if p >= 0.01 or p == 0:
+        return f"{100 * p:.0f} %"
+    return f"{100 * p:.1g} %" if p >= 1e-4 else "< 0.01 %"
 
 
 def probability_text(r: FragilityResult, i: int) -> str:
