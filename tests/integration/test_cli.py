@@ -201,7 +201,7 @@ def test_every_config_validates_and_the_small_ones_run(tmp_path: Path) -> None:
         if "scenario" in data:  # a sweep file: its base scenario and records resolve
             if shared.is_dir():
                 plan = plan_sweep(config, skip_missing=True)
-                assert plan.jobs and all(j.record.path.is_file() for j in plan.jobs if j.key != "baseline_0g")
+                assert plan.jobs and all(j.record.path.is_file() for j in plan.jobs if j.record.label != "baseline")
             continue
         record = data.get("earthquake", {}).get("record", "none")
         if record not in ("none", "synthetic") and not shared.is_dir():

@@ -72,7 +72,7 @@ def test_the_axes_make_a_job_per_record_amplitude_seed_and_speed(axes_case: Path
 def test_batched_seeds_are_bitwise_their_single_runs_and_a_killed_sweep_resumes(axes_case: Path,
                                                                                tmp_path: Path) -> None:
     alone = tmp_path / "alone.h5"
-    rows = _sweep(axes_case, alone, n_jobs=1, batch_size=1)
+    rows = _sweep(axes_case, alone, n_jobs=2, batch_size=1)  # the workers do not change a bit (test_sweep.py)
     assert len(rows) == 28 and all(r.status == "done" for r in rows)
     a = _summary(alone)
     assert sorted(set(a["seed"].tolist())) == [3, 5] and sorted(set(a["speed_kmh"].tolist())) == [250.0, 300.0]
@@ -156,3 +156,18 @@ def test_flags_replace_the_files_axes_and_samples_are_seeds_one_to_n(axes_case: 
     samples = tmp = axes_case.with_name("samples.toml")
     tmp.write_text(axes_case.read_text().replace("seeds = [3, 5]", "irregularity_samples = 3"))
     assert plan_sweep(samples).seeds == (1, 2, 3)
+
+
+def test_the_time_estimate_counts_the_axes_batches(axes_case: Path, tmp_path: Path) -> None:
+    """28 jobs (the axes included) in batches of 8 are 4 batches (one speed's 14 jobs make two); on 2
+    workers that is 2 rounds of the proof's batch at the chosen step (5 s): 10 s."""
+    import dataclasses
+
+    from ttbsim.cli.sweep import time_estimate_s
+
+    plan = dataclasses.replace(plan_sweep(axes_case), time_step_proof={
+        "recommended_s": 4e-4, "time_steps_s": [2e-4, 4e-4], "wall_time_s": [10.0, 5.0], "labels": ["a", "b"]})
+    store = SweepStore(tmp_path / "est.h5")
+    assert time_estimate_s(plan, store, 2, 8) == 10.0
+    assert time_estimate_s(plan, store, 1, 8) == 20.0
+    assert time_estimate_s(dataclasses.replace(plan, time_step_proof=None), store, 2, 8) is None
