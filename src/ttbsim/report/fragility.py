@@ -25,10 +25,7 @@ class FragilityResult:
     at_g: tuple[float, ...]
     probability: tuple[float, ...]          # P(exceed | a) at each of at_g (NaN: no fit)
     interval: tuple[tuple[float, float], ...]
-
-    @property
-    def n_seeds(self) -> int:
-        return self.fragility.floor_trials
+    n_seeds: int = 1                        # irregularity seeds among the speed's jobs
 
 
 def fragility_rows(rows: list[dict], limit: Limit, speed_kmh: float, baseline_label: str) -> dict:
@@ -61,7 +58,8 @@ def compute_fragilities(rows: list[dict], limits: list[Limit], speeds_kmh: list[
             else:
                 p = tuple(math.nan for _ in at)
                 interval = tuple((math.nan, math.nan) for _ in at)
-            out.append(FragilityResult(lim, speed, f, at, p, interval))
+            seeds = {int(r["seed"]) for r in rows if float(r["speed_kmh"]) == speed}
+            out.append(FragilityResult(lim, speed, f, at, p, interval, max(len(seeds), 1)))
     return out
 
 
@@ -93,7 +91,7 @@ def sentence(r: FragilityResult, explicit_at: bool) -> str:
     """The conclusion of one limit at one speed: the fitted median PGA with its interval, or why none."""
     f, lim = r.fragility, r.limit
     head = f"At {r.speed_kmh:g} km/h, the {lim.label} > {lim.shown()}"
-    n_rec, seeds = len(f.records), max(f.floor_trials, 1)
+    n_rec, seeds = len(f.records), r.n_seeds
     axes = f"{n_rec} record{'s' if n_rec != 1 else ''} × {seeds} irregularity seed{'s' if seeds != 1 else ''}"
     basis = f"{int(f.trials.sum())} finished jobs ({axes})"
     floor = ""
