@@ -175,6 +175,20 @@ def test_legal_input_that_would_do_nothing_or_is_implausible_warns(overrides: li
     assert "warning:" in result.stderr and fragment in " ".join(result.stderr.split())
 
 
+def _kill_and_watch(proc, workers: list[int], within_s: float = 10.0) -> list[int]:
+    """SIGKILL ``proc``; the ``workers`` still alive (not zombies) ``within_s`` seconds later."""
+    import signal
+    import time
+
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    gone = time.monotonic() + within_s
+    while time.monotonic() < gone and any(Path(f"/proc/{pid}").exists() for pid in workers):
+        time.sleep(0.1)
+    return [pid for pid in workers if Path(f"/proc/{pid}/stat").exists()
+            and Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"]
+
+
 def _children(pid: int) -> list[tuple[int, str]]:
     out = []
     for stat in Path("/proc").glob("[0-9]*/stat"):
@@ -247,7 +261,6 @@ def test_proof_options_without_auto_are_one_sentence(case: Path, tmp_path: Path)
 def test_the_workers_die_with_a_killed_sweep(case: Path, tmp_path: Path) -> None:
     """SIGKILL the sweep itself while its workers run jobs: they exit within seconds instead of finishing
     jobs nobody will read (and competing with the resumed sweep); the resume then completes."""
-    import signal
     import subprocess
     import sys
     import time
@@ -266,13 +279,7 @@ def test_the_workers_die_with_a_killed_sweep(case: Path, tmp_path: Path) -> None
             break
         time.sleep(0.02)
     assert len(workers) == 2, "the two workers were not caught inside jobs"
-    sweep.send_signal(signal.SIGKILL)
-    sweep.wait()
-    gone = time.monotonic() + 10
-    while time.monotonic() < gone and any(Path(f"/proc/{pid}").exists() for pid in workers):
-        time.sleep(0.1)
-    alive = [pid for pid in workers if Path(f"/proc/{pid}/stat").exists()
-             and Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"]
+    alive = _kill_and_watch(sweep, workers)
     assert not alive, f"workers {alive} outlived the sweep"
     again = runner.invoke(app, ["sweep", str(case), "-o", str(out), "-j", "2", "--batch-size", "1"])
     assert again.exit_code == 0, again.output
@@ -283,7 +290,6 @@ def test_the_workers_die_with_a_killed_sweep(case: Path, tmp_path: Path) -> None
 def test_the_workers_of_a_time_step_proof_die_with_it(tmp_path: Path) -> None:
     """SIGKILL `ttbsim converge` while its two workers integrate their candidates (the proof of
     `--time-step auto` is the same call): they exit within seconds instead of finishing a run of minutes."""
-    import signal
     import subprocess
     import sys
     import time
@@ -302,13 +308,7 @@ def test_the_workers_of_a_time_step_proof_die_with_it(tmp_path: Path) -> None:
     assert len(workers) == 2, "the proof's two workers were not seen"
     time.sleep(5.0)  # both inside their candidate's run (a 6-s run at 1e-4 s takes far longer than this)
     assert proc.poll() is None, "the proof ended before it could be killed"
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    gone = time.monotonic() + 10
-    while time.monotonic() < gone and any(Path(f"/proc/{pid}").exists() for pid in workers):
-        time.sleep(0.1)
-    alive = [pid for pid in workers if Path(f"/proc/{pid}/stat").exists()
-             and Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"]
+    alive = _kill_and_watch(proc, workers)
     assert not alive, f"workers {alive} outlived the proof"
 
 
