@@ -121,22 +121,25 @@ def test_report_checks_every_limit_of_the_registry_or_those_of_a_limits_file(swe
                                                                       "load_reduction_ratio_max"}
 
 
-@pytest.mark.parametrize("text", ['[[limit]]\nkey = "lrr"\nvalue = 0.6\n',
-                                  '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = nan\n',
-                                  '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = "0.6"\n',
-                                  'limit = 3\n',
-                                  '[[limit]]\nkey = "wheel_rail_force_max"\nvalue = 170\nunit = "kN"\n',
-                                  '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = 0.6\nsourc = "GB"\n',
-                                  '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = -0.6\n',
-                                  '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = 0\n'])
-def test_a_malformed_limits_file_is_one_sentence(sweep_file: Path, tmp_path: Path, text: str) -> None:
+MALFORMED_LIMITS = ['[[limit]]\nkey = "lrr"\nvalue = 0.6\n',
+                    '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = nan\n',
+                    '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = "0.6"\n',
+                    'limit = 3\n',
+                    '[[limit]]\nkey = "wheel_rail_force_max"\nvalue = 170\nunit = "kN"\n',
+                    '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = 0.6\nsourc = "GB"\n',
+                    '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = -0.6\n',
+                    '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = 0\n']
+
+
+def test_a_malformed_limits_file_is_one_sentence(sweep_file: Path, tmp_path: Path) -> None:
     limits = tmp_path / "limits.toml"
-    limits.write_text(text)
-    result = runner.invoke(app, ["report", str(sweep_file), "-o", str(tmp_path / "r"), "--limits", str(limits)])
-    assert result.exit_code == 1 and result.stderr.startswith("error: --limits")
-    assert "Traceback" not in result.stderr and not (tmp_path / "r").exists()
-    if "unit =" in text or "sourc" in text:  # a field the file may not have is named, not dropped
-        assert "unknown field" in result.stderr
+    for text in MALFORMED_LIMITS:  # one sweep for all (the fixture runs one)
+        limits.write_text(text)
+        result = runner.invoke(app, ["report", str(sweep_file), "-o", str(tmp_path / "r"), "--limits", str(limits)])
+        assert result.exit_code == 1 and result.stderr.startswith("error: --limits"), (text, result.stderr)
+        assert "Traceback" not in result.stderr and not (tmp_path / "r").exists()
+        if "unit =" in text or "sourc" in text:  # a field the file may not have is named, not dropped
+            assert "unknown field" in result.stderr
 
 
 def test_limits_help_shows_the_table_syntax() -> None:
@@ -145,12 +148,13 @@ def test_limits_help_shows_the_table_syntax() -> None:
     assert "[[limit]]" in result.stdout
 
 
-@pytest.mark.parametrize("at", ["0", "x", "nan", "-0.2,0.4", ","])
-def test_a_bad_at_is_one_sentence_and_leaves_no_report(sweep_file: Path, tmp_path: Path, at: str) -> None:
+def test_a_bad_at_is_one_sentence_and_leaves_no_report(sweep_file: Path, tmp_path: Path) -> None:
     out = tmp_path / "rep"
-    result = runner.invoke(app, ["report", str(sweep_file), "-o", str(out), "--at", at])
-    assert result.exit_code == 1 and "--at" in result.stderr and "Traceback" not in result.stderr, result.stderr
-    assert not out.exists()
+    for at in ("0", "x", "nan", "-0.2,0.4", ","):  # one sweep for all (the fixture runs one)
+        result = runner.invoke(app, ["report", str(sweep_file), "-o", str(out), "--at", at])
+        assert result.exit_code == 1 and "--at" in result.stderr, (at, result.stderr)
+        assert "Traceback" not in result.stderr
+        assert not out.exists(), at
 
 
 def test_the_fragility_is_fitted_and_its_probabilities_are_given_at_the_requested_pgas(sweep_file: Path,
