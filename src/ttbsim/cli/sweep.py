@@ -201,12 +201,7 @@ def time_estimate_s(plan, store, jobs: int, batch_size: int) -> float | None:
     todo = [j for j in plan.jobs if j.key not in done]
     batches = make_batches(todo, batch_size)
     n_proof = max(len(proof.get("labels") or [1]), 1)
-    per_batch = wall * max(kernel_width(min(batch_size, len(todo) or 1)) / kernel_width(n_proof), 1.0)
+    from ttbsim.integrate.kernel import batch_width  # the lane groups' columns a batch fills
+
+    per_batch = wall * max(batch_width(min(batch_size, len(todo) or 1)) / batch_width(n_proof), 1.0)
     return math.ceil(len(batches) / max(jobs, 1)) * per_batch
-
-
-def kernel_width(nb: int) -> int:
-    """Lane groups' columns of a batch of nb (ttbsim.integrate.kernel.batch_width, without numba)."""
-    from ttbsim.integrate.kernel.common import LANES
-
-    return 1 if nb == 1 else LANES * ((nb + LANES - 1) // LANES)
