@@ -202,6 +202,9 @@ def test_every_config_validates_and_the_small_ones_run(tmp_path: Path) -> None:
             if shared.is_dir():
                 plan = plan_sweep(config, skip_missing=True)
                 assert plan.jobs and all(j.record.path.is_file() for j in plan.jobs if j.record.label != "baseline")
+                if config.name == "fragility.toml":  # by folder: every vertical record there, .AT2 and .V2
+                    manifest = json.loads((shared / "manifest.json").read_text())
+                    assert sorted(plan.records) == sorted(Path(e["file"]).stem for e in manifest)
             continue
         record = data.get("earthquake", {}).get("record", "none")
         if record not in ("none", "synthetic") and not shared.is_dir():

@@ -18,6 +18,7 @@ from ttbsim.excitation.ground_motion import (
     read_one_column,
     read_record,
     read_two_column,
+    read_v2,
     scaled_acceleration,
     synthetic_record,
 )
@@ -152,6 +153,69 @@ def test_at2_velocity_file_is_rejected(tmp_path):
                                              "VELOCITY TIME SERIES IN UNITS OF CM/S"))
     with raises_record_error("VEL.AT2", "line 3"):
         read_at2(path)
+
+
+# -------------------------------------------------------------------------------------------- V2
+V2_VALUES_CM = [0.07, -0.84, -1.71, 12345.678, -12345.678, 3.86, 1.63, -4.07, -7.79, 225.09]
+
+
+def write_v2(folder: Path, name: str = "CHAN14.V2", values=V2_VALUES_CM, *, npts=None, channel="UP",
+             accel_line=None) -> Path:
+    """A small CSMIP Volume 2 file: the header lines the reader uses, the accel block in 8F10.3,
+    then a velocity block that must not be read."""
+    npts = len(values) if npts is None else npts
+    header = [f"CORRECTED ACCELEROGRAM   01336-C0165-79290.04       CHAN  1: {channel:<10s}FROM",
+              "UNCORRECTED ACCELEROGRAM DATA              PROCESSED:           USGS",
+              "IMPERIAL VALLEY, CA  EARTHQUAKE", "15 OCT 1979 - 2317 UTC", "01336-C0165-79290.04",
+              "STATION NO.  1336   32.773N, 115.448W", "EL CENTRO - HWY 8/MELOLAND OVERPASS",
+              *["    0    0    0    0"] * 5]
+    accel = accel_line or f"{npts:5d} POINTS OF ACCEL DATA EQUALLY SPACED AT  .010 SEC.  (UNITS: CM/SEC/SEC)"
+    rows = ["".join(f"{v:10.3f}" for v in values[i:i + 8]) for i in range(0, len(values), 8)]
+    veloc = [f"{npts:5d} POINTS OF VELOC DATA EQUALLY SPACED AT  .010 SEC.  (UNITS: CM/SEC)", "     9.999"]
+    path = folder / name
+    path.write_text("\r\n".join([*header, accel, *rows, *veloc]) + "\r\n")
+    return path
+
+
+def test_v2_reads_the_accel_block_by_field_in_cm_s2(tmp_path):
+    rec = read_v2(write_v2(tmp_path))
+    # -12345.678 fills its ten characters, so it touches the value before it (" 12345.678-12345.678"):
+    # read by field, every value comes back
+    assert rec.acceleration_m_s2 == pytest.approx(np.array(V2_VALUES_CM) * 0.01, rel=1e-15)
+    assert rec.npts == len(V2_VALUES_CM) and rec.time_step_s == 0.01
+    assert (rec.event, rec.station, rec.component) == ("IMPERIAL VALLEY, CA  EARTHQUAKE",
+                                                       "EL CENTRO - HWY 8/MELOLAND OVERPASS", "UP")
+    down = read_v2(write_v2(tmp_path, "D.V2", channel="DOWN"))
+    assert down.acceleration_m_s2 == pytest.approx(-rec.acceleration_m_s2)
+    assert "flipped" in down.component
+    assert read_record(write_v2(tmp_path, "no_suffix.txt")).npts == len(V2_VALUES_CM)  # found by line 1
+
+
+@pytest.mark.parametrize(("kwargs", "fragments"), [
+    ({"npts": 12}, ["announces 12 acceleration values but holds 10"]),
+    ({"accel_line": "   10 POINTS OF ACCEL DATA EQUALLY SPACED AT  .010 SEC.  (UNITS: G)"},
+     ["units other than cm/s²", "line 13"]),
+    ({"accel_line": "   10 POINTS OF ACCEL DATA EQUALLY SPACED AT  0 SEC.  (UNITS: CM/SEC/SEC)"},
+     ["announces 10 points at 0 s"]),
+    ({"accel_line": "   10 POINTS OF DATA"}, ["has no line 'N POINTS OF ACCEL DATA"]),
+    ({"values": [1.0, float("nan")]}, ["'nan'", "not finite", "line 14"]),
+])
+def test_v2_rejections_name_file_and_line(tmp_path, kwargs, fragments):
+    with raises_record_error("CHAN14.V2", *fragments):
+        read_v2(write_v2(tmp_path, **kwargs))
+
+
+def test_shared_v2_record_matches_its_own_header():
+    """The file states its peak (PEAK ACCELERATION = 225.090 CM/SEC/SEC AT 3.320 SEC) and its
+    length (5696 points at .010 s) in its header, apart from the data: both read back."""
+    path = SHARED_RECORDS / "IMPVALL1979_MELOLAND-FF-UP_CHAN14.V2"
+    if not path.is_file():
+        pytest.skip("../shared/records is absent")
+    rec = read_record(path)
+    assert (rec.npts, rec.time_step_s, rec.component) == (5696, 0.01, "UP")
+    assert rec.pga_m_s2 == pytest.approx(2.25090, abs=1e-12)
+    assert rec.time_of_pga_s == pytest.approx(3.320, abs=1e-9)
+    assert rec.acceleration_m_s2[:3] == pytest.approx([0.0007, -0.0084, -0.0171], abs=1e-15)
 
 
 # ------------------------------------------------------------------------------------ text files

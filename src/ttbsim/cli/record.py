@@ -14,8 +14,8 @@ from ttbsim.cli.common import console, handle_errors
 
 @handle_errors
 def record_command(
-    file: Path = typer.Argument(..., help="PEER .AT2, two-column (time, acc) or one-column text file."),
-    fmt: str = typer.Option("auto", "--format", help="auto | at2 | two-column | one-column"),
+    file: Path = typer.Argument(..., help="PEER .AT2, CSMIP .V2, two-column (time, acc) or one-column text file."),
+    fmt: str = typer.Option("auto", "--format", help="auto | at2 | v2 | two-column | one-column"),
     unit: str = typer.Option("g", "--unit", help="Unit of the text formats: g | m/s2"),
     time_step_s: Optional[float] = typer.Option(None, "--dt", help="Time step of a one-column file, s."),
 ) -> None:

@@ -5,6 +5,7 @@ Conventions (stated once, here):
 - A :class:`GroundMotion` stores its samples as read, in **m/s²**, positive **up** (PEER
   component ``UP``). A record in g is converted once, when it is read, with
   :data:`~ttbsim.constants.GRAVITY_M_S2` (9.81 m/s² per g).
+- A CSMIP Volume 2 record in cm/s² is converted once, when it is read (× 0.01).
 - A PEER ``DWN`` component (sensor axis pointing down) is multiplied by −1 when read, so that it
   too is up-positive; its ``component`` then reads ``"DWN (sign flipped to up)"``.
 - Sample k is at record time k·dt, s (the first row of a two-column file is record time 0).
@@ -31,10 +32,11 @@ from ttbsim.constants import GRAVITY_M_S2
 from ttbsim.errors import TtbsimError
 
 __all__ = ["GroundMotion", "RecordError", "read_at2", "read_one_column", "read_record",
-           "read_two_column", "scaled_acceleration", "synthetic_record"]
+           "read_two_column", "read_v2", "scaled_acceleration", "synthetic_record"]
 
 _UNIT_FACTOR = {"g": GRAVITY_M_S2, "m/s2": 1.0}
-_FORMATS = ("auto", "at2", "two-column", "one-column")
+_FORMATS = ("auto", "at2", "v2", "two-column", "one-column")
+RECORD_SUFFIXES = (".AT2", ".V2")  # the record files a records folder is read for (upper case)
 _STEP_RTOL = 1e-6  # allowed relative scatter of the time step of a two-column file
 
 
@@ -230,6 +232,71 @@ def read_at2(path: str | os.PathLike) -> GroundMotion:
     return _finish(name, acc, dt, event, station, component)
 
 
+_V2_FIX = "use the CSMIP/CDMG Volume 2 file as distributed"
+_V2_ACCEL = re.compile(r"^\s*(\d+)\s+POINTS OF ACCEL DATA EQUALLY SPACED AT\s+(\S+?)\.?\s+SEC", re.IGNORECASE)
+_V2_FIELD = 10  # the data lines are Fortran 8F10.3: eight fields of ten characters
+
+
+def read_v2(path: str | os.PathLike) -> GroundMotion:
+    """Read a CSMIP/CDMG Volume 2 corrected accelerogram (``.V2``): a text header, then blocks of
+    acceleration, velocity and displacement, of which the first is read.
+
+    The block starts with a line such as ``5696 POINTS OF ACCEL DATA EQUALLY SPACED AT  .010 SEC.
+    (UNITS: CM/SEC/SEC)``; its values follow in fields of ten characters, eight to a line (8F10.3,
+    read by field so that values that fill their field are not run together). The event is header
+    line 3, the station line 7, the component what follows ``CHAN n:`` in line 1.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    GroundMotion
+        m/s², up-positive (values × 0.01; a ``DOWN`` component also × −1).
+
+    Raises
+    ------
+    RecordError
+        No acceleration block line, a unit other than cm/s², a bad step, a value that is not a
+        finite number (line named), or fewer values than the block line announces.
+    """
+    name, text = _read_text(path)
+    lines = text.splitlines()
+    start = next((i for i, line in enumerate(lines) if _V2_ACCEL.match(line)), None)
+    if start is None:
+        raise _error(name, "has no line 'N POINTS OF ACCEL DATA EQUALLY SPACED AT DT SEC', so it is not a "
+                     "Volume 2 acceleration record", _V2_FIX + ", or give another format")
+    found = _V2_ACCEL.match(lines[start])
+    npts, raw_dt = int(found.group(1)), found.group(2)
+    try:
+        dt = float(raw_dt)
+    except ValueError:
+        dt = float("nan")
+    if not (math.isfinite(dt) and dt > 0) or npts < 1:
+        raise _error(name, f"announces {npts} points at {raw_dt} s, which is not a record", _V2_FIX, start + 1)
+    if "CM/SEC/SEC" not in lines[start].upper():
+        raise _error(name, f"gives its acceleration in units other than cm/s² ('{lines[start].strip()}')",
+                     _V2_FIX, start + 1)
+    values: list[float] = []
+    number = start + 1
+    for number, line in enumerate(lines[start + 1:], start=start + 2):
+        if len(values) >= npts or "POINTS OF" in line.upper():  # done, or the next block begins
+            break
+        fields = [line[k:k + _V2_FIELD] for k in range(0, len(line.rstrip()), _V2_FIELD)]
+        values.extend(_parse_floats(name, [f.strip() for f in fields if f.strip()], number, _V2_FIX))
+    if len(values) < npts:
+        raise _error(name, f"announces {npts} acceleration values but holds {len(values)}", _V2_FIX, number)
+    channel = re.search(r"CHAN\s+\d+\s*:\s*(\S+(?: DEG)?)", lines[0], re.IGNORECASE)
+    component = channel.group(1) if channel else ""
+    event = lines[2].strip() if len(lines) > 2 else ""
+    station = lines[6].strip() if len(lines) > 6 else ""
+    acc = np.asarray(values[:npts]) * 0.01
+    if component.upper() in ("DWN", "DOWN"):
+        acc, component = -acc, f"{component} (sign flipped to up)"
+    return _finish(name, acc, dt, event, station, component)
+
+
 def _data_rows(name: str, text: str, ncols: int, fix: str) -> list[tuple[int, list[float]]]:
     """(line number, values) of each row of a text record, skipping blank and '#' lines."""
     rows = []
@@ -335,7 +402,7 @@ def read_one_column(path: str | os.PathLike, time_step_s: float,
 
 
 def read_record(path: str | os.PathLike,
-                fmt: Literal["auto", "at2", "two-column", "one-column"] = "auto",
+                fmt: Literal["auto", "at2", "v2", "two-column", "one-column"] = "auto",
                 unit: Literal["g", "m/s2"] = "g",
                 time_step_s: float | None = None) -> GroundMotion:
     """Read a record in any supported format (the entry point for scenarios and the CLI).
@@ -343,11 +410,13 @@ def read_record(path: str | os.PathLike,
     Parameters
     ----------
     path : str or path-like
-    fmt : {"auto", "at2", "two-column", "one-column"}
+    fmt : {"auto", "at2", "v2", "two-column", "one-column"}
         ``"auto"``: a name ending in ``.AT2`` (any case) or a first line containing ``PEER`` is
-        AT2; otherwise the first data line decides (2 columns → two-column, 1 → one-column).
+        AT2; a name ending in ``.V2`` or a first line holding ``CORRECTED ACCELEROGRAM`` is a
+        CSMIP Volume 2 record; otherwise the first data line decides (2 columns → two-column,
+        1 → one-column).
     unit : {"g", "m/s2"}
-        Unit of a text record; ignored for AT2, which is always in g.
+        Unit of a text record; ignored for AT2 (always in g) and V2 (always in cm/s²).
     time_step_s : float, optional
         Sample interval, s; needed for one-column records, ignored for the others.
 
@@ -366,8 +435,11 @@ def read_record(path: str | os.PathLike,
                      "use one of " + ", ".join(map(repr, _FORMATS)))
     if fmt == "auto":
         _, text = _read_text(name)
-        if name.lower().endswith(".at2") or "PEER" in text.splitlines()[0].upper():
+        first = text.splitlines()[0].upper() if text.strip() else ""
+        if name.lower().endswith(".at2") or "PEER" in first:
             fmt = "at2"
+        elif name.lower().endswith(".v2") or "CORRECTED ACCELEROGRAM" in first:
+            fmt = "v2"
         else:
             data = [(n, ln.replace(",", " ").split()) for n, ln in enumerate(text.splitlines(), 1)
                     if ln.strip() and not ln.strip().startswith("#")]
@@ -381,6 +453,8 @@ def read_record(path: str | os.PathLike,
             fmt = "two-column" if len(tokens) == 2 else "one-column"
     if fmt == "at2":
         return read_at2(name)
+    if fmt == "v2":
+        return read_v2(name)
     if fmt == "two-column":
         return read_two_column(name, unit)
     return read_one_column(name, time_step_s, unit)  # type: ignore[arg-type]  # rejects None

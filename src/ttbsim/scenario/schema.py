@@ -234,7 +234,7 @@ class Earthquake(_Component):
     record: str = "none"
     amplitude_g: NonNegativeFloat = 0.0
     start_s: Union[NonNegativeFloat, Literal["train-on-bridge"]] = "train-on-bridge"
-    format: Literal["auto", "at2", "two-column", "one-column"] = "auto"
+    format: Literal["auto", "at2", "v2", "two-column", "one-column"] = "auto"
     unit: Literal["g", "m/s2"] = "g"
     record_time_step_s: PositiveFloat | None = None
     synthetic_seed: NonNegativeInt = 0

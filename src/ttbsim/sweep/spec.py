@@ -15,7 +15,7 @@ A sweep file (TOML):
     convergence_tolerance = 0.005                                 # and this tolerance (the default)
 
 A record entry is a key of the records manifest (``records/manifest.toml``: resolved to its expected
-file name in ``records_dir``), a file path, or a folder (every ``.AT2`` in it).
+file name in ``records_dir``), a file path, or a folder (every ``.AT2`` and ``.V2`` in it).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ttbsim.errors import TtbsimError
+from ttbsim.excitation.ground_motion import RECORD_SUFFIXES
 from ttbsim.excitation.manifest import load_manifest
 from ttbsim.scenario.load import format_validation_error, read_toml
 
@@ -191,9 +192,10 @@ def resolve_records(entries: list[str], base: Path, records_dir: Path | None) ->
         path = Path(entry).expanduser()
         path = (path if path.is_absolute() else base / path).resolve()
         if path.is_dir():
-            found = sorted(p for p in path.iterdir() if p.suffix.upper() == ".AT2")
+            found = sorted(p for p in path.iterdir() if p.suffix.upper() in RECORD_SUFFIXES)
             if not found:
-                raise TtbsimError(f"records folder '{entry}' holds no .AT2 file; put the PEER records there")
+                raise TtbsimError(f"records folder '{entry}' holds no .AT2 or .V2 file; put the PEER "
+                                  "(or CSMIP Volume 2) records there")
             refs += [RecordRef(p.stem, p, "") for p in found]
         else:
             refs.append(RecordRef(path.stem, path, "check the path or download it (records/README.md)"))
