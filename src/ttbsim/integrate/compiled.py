@@ -123,8 +123,9 @@ class CompiledEngine(Engine):
         n_w = train.n_wheelsets
         if sy.sprung:
             w = train.wheelset_dofs
-            self.train_args = ks.Train(True, np.ascontiguousarray(sy.mc_v.T), np.ascontiguousarray(sy.kinv_v.T),
-                                       np.ascontiguousarray(sy.kinv_v_w.T),
+            mc_t, kinv_t, kinv_w_t = (np.ascontiguousarray(a.T) for a in (sy.mc_v, sy.kinv_v, sy.kinv_v_w))
+            self.train_args = ks.Train(True, mc_t, kinv_t, kinv_w_t, ks.nonzero_spans(mc_t), ks.nonzero_spans(kinv_t),
+                                       ks.nonzero_spans(kinv_w_t),
                                        sy.static_columns(sy.u_static_v[w], self.batch_size),
                                        sy.static_load_v.copy(), sy.m_iota_v.copy(), np.ascontiguousarray(sy.h),
                                        np.asarray(w, dtype=np.int64))
@@ -134,7 +135,8 @@ class CompiledEngine(Engine):
                                    int(sy.max_iterations))
         else:  # moving forces: no train state, no contact law
             z1, z2 = np.zeros(1), np.zeros((1, 1))
-            self.train_args = ks.Train(False, z2, z2, np.zeros((n_w, 1)), np.zeros((n_w, 1)), z1, z1,
+            span = np.zeros((1, 2), dtype=np.int64)
+            self.train_args = ks.Train(False, z2, z2, np.zeros((n_w, 1)), span, span, span, np.zeros((n_w, 1)), z1, z1,
                                        np.zeros((n_w, n_w)), np.zeros(n_w, dtype=np.int64))
             self.law_args = ks.Law(0, np.ones(n_w), np.ones(n_w), 1.0, 1)
         # recorded columns: track–bridge indices into the solver's ordering

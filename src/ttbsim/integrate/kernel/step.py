@@ -72,6 +72,9 @@ class Train(NamedTuple):
     mc_t: np.ndarray          # [M C].T, (2 n_v, n_v)
     kinv_t: np.ndarray        # Kv_eff^-1 .T
     kinv_w_t: np.ndarray      # Kv_eff^-1 [:, wheelsets] .T
+    mc_span: np.ndarray       # where each row of mc_t is not zero (see nonzero_spans)
+    kinv_span: np.ndarray
+    kinv_w_span: np.ndarray
     u_static_w: np.ndarray    # static wheelset displacements (n_w, B): each column's irregularity
     static_load: np.ndarray   # B^T P0
     m_iota: np.ndarray
@@ -172,10 +175,24 @@ def mass_damping_times(ell_j, ell_m, ell_c, pq, m_iota, ground, out, off):
             out[off + i, g + 7] = s7 - mi * ground[g + 7]
 
 
+def nonzero_spans(a_t: np.ndarray) -> np.ndarray:
+    """For each row j of a_t, the columns lo <= i < hi outside which it is zero ((rows, 2) int64;
+    lo = hi = 0 for a zero row): the train's matrices are block diagonal, a car a block, so a row of
+    them is a few entries wide (mc_t: 352 entries not zero of 12 800 for the 8-car train)."""
+    spans = np.zeros((a_t.shape[0], 2), dtype=np.int64)
+    for j, row in enumerate(a_t):
+        nz = np.flatnonzero(row)
+        if nz.size:
+            spans[j] = nz[0], nz[-1] + 1
+    return spans
+
+
 @jit
-def dense_times(a_t, x, out, column):
-    """out = A @ x with A given transposed (a_t = A.T, C-contiguous), in axpy form, a column at a
-    time through the contiguous scratch ``column`` (n,): the same sums for any number of columns."""
+def dense_times(a_t, span, x, out, column):
+    """out = A @ x with A given transposed (a_t = A.T, C-contiguous) and the span of each row of
+    a_t that is not zero (nonzero_spans), in axpy form, a column at a time through the contiguous
+    scratch ``column`` (n,): the same sums for any number of columns. Leaving out the products of
+    zero entries changes no sum (a finite x times zero adds a zero)."""
     n, nb = out.shape
     for b in range(nb):
         for i in range(n):
@@ -183,7 +200,7 @@ def dense_times(a_t, x, out, column):
         for j in range(a_t.shape[0]):
             xj = x[j, b]
             if xj != 0.0:
-                for i in range(n):
+                for i in range(span[j, 0], span[j, 1]):
                     column[i] += a_t[j, i] * xj
         for i in range(n):
             out[i, b] = column[i]
@@ -254,6 +271,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, picks, s
     dt, gamma, a0, a2, a3, a1, a4, a5 = coef.dt, coef.gamma, coef.a0, coef.a2, coef.a3, coef.a1, coef.a4, coef.a5
     ell_j, ell_m, ell_c, m_iota, factor = tb.ell_j, tb.ell_m, tb.ell_c, tb.m_iota, tb.factor
     sprung, mc_v_t, kinv_t, kinv_w_t = train.sprung, train.mc_t, train.kinv_t, train.kinv_w_t
+    mc_span, kinv_span, kinv_w_span = train.mc_span, train.kinv_span, train.kinv_w_span
     u_vs_w, static_load, m_iota_v, h, wheel_dofs = (train.u_static_w, train.static_load, train.m_iota, train.h,
                                                     train.wheel_dofs)
     shape, dofs, slots, pos, on, r, local, columns = (geometry.shape, geometry.dofs, geometry.slots, geometry.pos,
@@ -303,11 +321,11 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, picks, s
                 for b in range(nb):
                     pqv[i, b] = a0 * u_v[i, b] + a2 * v_v[i, b] + a3 * a_v[i, b]
                     pqv[n_v + i, b] = a1 * u_v[i, b] + a4 * v_v[i, b] + a5 * a_v[i, b]
-            dense_times(mc_v_t, pqv, rv, column)
+            dense_times(mc_v_t, mc_span, pqv, rv, column)
             for i in range(n_v):
                 for b in range(nb):
                     rv[i, b] = rv[i, b] + static_load[i] - m_iota_v[i] * ground[s, b]
-            dense_times(kinv_t, rv, u_v0, column)
+            dense_times(kinv_t, kinv_span, rv, u_v0, column)
             for w in range(n_w):
                 for b in range(nb):
                     rail = 0.0
@@ -341,7 +359,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, picks, s
                 stats.status[1] = step + 1
                 return s
             # -- train corrector u_v = u_v0 - Kv^-1 B^T F, Newmark update
-            dense_times(kinv_w_t, force, tmp, column)
+            dense_times(kinv_w_t, kinv_w_span, force, tmp, column)
             for i in range(n_v):
                 for b in range(nb):
                     u_new = u_v0[i, b] - tmp[i, b]
