@@ -144,6 +144,9 @@ def _parse_floats(name: str, tokens: list[str], line: int, fix: str) -> list[flo
 
 def _finish(name: str, acc: np.ndarray, dt: float, event: str = "", station: str = "",
             component: str = "UP") -> GroundMotion:
+    """The GroundMotion of a read record, a down-pointing component (DWN, DOWN) turned up-positive."""
+    if component.upper() in ("DWN", "DOWN"):
+        acc, component = -acc, f"{component} (sign flipped to up)"
     if not np.any(acc):
         raise _error(name, "holds only zeros, so it cannot be scaled to a peak",
                      "check that the right file (and column) was given")
@@ -227,8 +230,6 @@ def read_at2(path: str | os.PathLike) -> GroundMotion:
         raise _error(name, f"has NPTS={npts} in its header but {len(values)} values",
                      "re-download it from PEER or fix the header")
     acc = np.asarray(values) * GRAVITY_M_S2
-    if component.upper() in ("DWN", "DOWN"):
-        acc, component = -acc, f"{component} (sign flipped to up)"
     return _finish(name, acc, dt, event, station, component)
 
 
@@ -292,8 +293,6 @@ def read_v2(path: str | os.PathLike) -> GroundMotion:
     event = lines[2].strip() if len(lines) > 2 else ""
     station = lines[6].strip() if len(lines) > 6 else ""
     acc = np.asarray(values[:npts]) * 0.01
-    if component.upper() in ("DWN", "DOWN"):
-        acc, component = -acc, f"{component} (sign flipped to up)"
     return _finish(name, acc, dt, event, station, component)
 
 
