@@ -142,16 +142,18 @@ def fragility_figure(path: Path, results: list, title: str) -> Path:
 def speed_figure(path: Path, results: list, title: str) -> Path:
     """The running-safety chart: the median PGA theta of each limit against speed, with its 90 %
     bootstrap interval (limits without a fit at a speed are left out there)."""
-    fig = Figure(figsize=(6.4, 4.2), dpi=120)
+    fig = Figure(figsize=(6.4, 5.0), dpi=120)
     ax = fig.subplots()
     by_limit: dict[str, list] = {}
     for r in results:
         by_limit.setdefault(f"{r.limit.label} > {r.limit.shown()}", []).append(r)
-    for name, rs in by_limit.items():
+    speeds = sorted({r.speed_kmh for r in results})
+    dodge = 0.012 * (speeds[-1] - speeds[0]) if len(speeds) > 1 else 0.0  # bars of one speed side by side
+    for k, (name, rs) in enumerate(by_limit.items()):
         fitted = sorted((r for r in rs if r.fragility.fitted), key=lambda r: r.speed_kmh)
         if not fitted:
             continue
-        v = np.array([r.speed_kmh for r in fitted])
+        v = np.array([r.speed_kmh for r in fitted]) + (k - (len(by_limit) - 1) / 2) * dodge
         theta = np.array([r.fragility.theta_g for r in fitted])
         lo = np.array([r.fragility.theta_interval_g[0] for r in fitted])
         hi = np.array([min(r.fragility.theta_interval_g[1], 10 * r.fragility.theta_g) for r in fitted])
@@ -161,6 +163,6 @@ def speed_figure(path: Path, results: list, title: str) -> Path:
     ax.set_ylim(bottom=0.0)
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)
     fig.tight_layout()
     return _save(fig, path)
