@@ -60,11 +60,13 @@ def test_lazy_rail_compliance_equals_the_full_one() -> None:
     np.testing.assert_allclose(full.columns, inverse[np.ix_(rail, rail)], rtol=1e-8, atol=1e-20)
 
 
-def _two_ended_solve(solver: BandedCholesky, b: np.ndarray, first: int, last: int) -> np.ndarray:
-    """The kernel's substitutions on the two-ended factor, b (n, B) in the solver's ordering."""
+def _two_ended_solve(solver: BandedCholesky, b: np.ndarray, first: int, last: int,
+                     block: int | None = None) -> np.ndarray:
+    """The kernel's substitutions on the two-ended factor, b (n, B) in the solver's ordering; block:
+    the lane blocks' height (None: this host's, kernel.BLOCK_ROWS)."""
     from ttbsim.integrate.compiled import vectorising
     from ttbsim.integrate.kernel import common as kernel
-    from ttbsim.integrate.kernel.substitution import two_ended_solve
+    from ttbsim.integrate.kernel.substitution import solve_in_blocks, two_ended_solve
 
     f = solver.two_ended()
     n, nb = b.shape
@@ -72,15 +74,18 @@ def _two_ended_solve(solver: BandedCholesky, b: np.ndarray, first: int, last: in
     z = np.zeros((n + 2 * f.u, width))
     z[f.u:f.u + n, :nb] = b
     with vectorising():
-        two_ended_solve(f, z, first, last,
-                        np.zeros((f.u, width)))
+        if block is None:
+            two_ended_solve(f, z, first, last, np.zeros((f.u, width)))
+        else:
+            solve_in_blocks(f, z, first, last, np.zeros((f.u, width)), block)
     # the padding stays zero: rows (written with zero factor entries by the one-column path) and
     # the columns past nb of the last lane group
     assert not np.any(z[:f.u]) and not np.any(z[f.u + n:]) and not np.any(z[:, nb:])
     return z[f.u:f.u + n, :nb]
 
 
-def test_two_ended_factor_solves_the_same_system() -> None:
+@pytest.mark.parametrize("block", [8, 4, 1], ids=["eight-row-blocks", "four-row-blocks", "row-by-row"])
+def test_two_ended_factor_solves_the_same_system(block) -> None:
     # ring and chain, one column and a batch (the two code paths), a full right-hand side and loads
     # confined to rows of the top block T, of the separator S and of the bottom block B (the forward
     # passes skip the zero rows before and after). Tolerances: a backward-stable banded solve leaves
@@ -98,22 +103,33 @@ def test_two_ended_factor_solves_the_same_system() -> None:
             for first, last in ((0, n - 1), (5, 40), (f.m - 3, f.m + f.u + 2), (f.m + 2, f.m + 9), (n - 30, n - 1)):
                 b = np.zeros((n, nb))
                 b[first:last + 1] = rng.standard_normal((last + 1 - first, nb))
-                x = _two_ended_solve(solver, b, first, last)
+                x = _two_ended_solve(solver, b, first, last, block)
                 assert np.all(np.abs(a @ x - b) <= 1e-13 * (np.abs(a) @ np.abs(x)) + 1e-300), (model, nb, first)
                 expected = solver.solve(b[solver.inverse_perm])[solver.perm]
                 assert np.max(np.abs(x - expected)) <= 1e-8 * np.abs(expected).max(), (model, nb, first)
 
 
+@pytest.mark.parametrize("block", [8, 4], ids=["eight-row-blocks", "four-row-blocks"])
 @pytest.mark.parametrize("nb", [3, 11, 17], ids=["one-group", "two-groups", "three-groups"])
-def test_two_ended_batch_lanes_are_bitwise_one_column(nb) -> None:
+def test_two_ended_batch_lanes_are_bitwise_one_column(nb, block) -> None:
     # 3: one lane group, padded with zero columns; 11: two lane groups, the second padded, taken
-    # together (16 lanes a row block); 17: two together and a third alone
+    # together (16 lanes a row block); 17: two together and a third alone. Both block heights (the
+    # host chooses one, kernel.BLOCK_ROWS) give each row the one-column path's operations in order.
     _, k = _keff("closed-loop", 3)
     solver = BandedCholesky(k)
     b = np.random.default_rng(11).standard_normal((k.shape[0], nb))
-    batch = _two_ended_solve(solver, b, 0, k.shape[0] - 1)
+    batch = _two_ended_solve(solver, b, 0, k.shape[0] - 1, block)
     for j in sorted({0, 2, 7, 8, 15, 16, nb - 1} & set(range(nb))):
         assert np.array_equal(batch[:, j], _two_ended_solve(solver, b[:, j:j + 1], 0, k.shape[0] - 1)[:, 0])
+
+
+def test_the_block_height_follows_the_vector_width() -> None:
+    from llvmlite import binding
+
+    from ttbsim.integrate.kernel import common
+
+    wide = bool(binding.get_host_cpu_features().get("avx512f", False))
+    assert common.BLOCK_ROWS == (8 if wide else 4) or common.numba.config.CPU_FEATURES
 
 
 def test_the_sweep_batches_fill_whole_lane_groups() -> None:

@@ -15,6 +15,24 @@ import numpy as np
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 LANES = 8
+
+
+def _vectors_512_bits() -> bool:
+    """Whether the code numba compiles here has 512-bit vector registers (AVX-512F): the features
+    numba is told to compile for (NUMBA_CPU_FEATURES), else the host's as LLVM reads them."""
+    features = numba.config.CPU_FEATURES
+    if features:
+        return "+avx512f" in features.split(",")
+    from llvmlite import binding
+
+    return bool(binding.get_host_cpu_features().get("avx512f", False))
+
+
+#: Rows of a lane substitution block (kernel.substitution): eight where a lane group is one 512-bit
+#: register of 32, four where it is two 256-bit registers of 16 (AVX2: eight rows would need all
+#: sixteen for the sums alone, and half of them spill). Measured on both: docs/kernel.md. The
+#: results are the same bitwise either way.
+BLOCK_ROWS = 8 if _vectors_512_bits() else 4
 U0, U1, U2, U3, U4, U5, U6, U7, U8 = (np.uint64(k) for k in range(9))
 UP = np.uint64(2**64 - 1)  # -1 as an unsigned step: j + k UP == j - k, modulo 2**64
 # Lane groups are named by tuples whose length is their width, constants numba compiles a function

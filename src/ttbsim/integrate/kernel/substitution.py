@@ -13,6 +13,7 @@ import numba
 import numpy as np
 
 from ttbsim.integrate.kernel.common import (
+    BLOCK_ROWS,
     LANES,
     U0,
     U1,
@@ -47,9 +48,10 @@ from ttbsim.integrate.kernel.common import (
 # LANES columns (width is padded to a multiple of LANES with zero columns, which stay zero): a row
 # takes all lanes of its group with one vector operation per k, the lanes held in registers (8- or
 # 16-tuples: row8, minus8) so that LLVM's SLP vectoriser can pack them (see
-# compiled.vectorising); past a chain's first u rows, eight rows at a time (_lanes_block), and two
-# lane groups together when there are two. Each lane gets exactly the operations of the one-column
-# path, in the same order: a batch column is bitwise the run alone.
+# compiled.vectorising); past a chain's first u rows, BLOCK_ROWS rows at a time (_lanes_block: 8,
+# _lanes_block4: 4, by the host's vector width), and two lane groups together when there are two.
+# Each lane gets exactly the operations of the one-column path, in the same order: a batch column
+# is bitwise the run alone.
 
 
 @numba.njit(inline="always")
@@ -174,6 +176,57 @@ def _lanes_block(coef, z, u, j, g, e, row, put, minus):
     put(z, o + U7 * e, g, s7)
 
 
+@numba.njit(inline="always")
+def _lanes_block4(coef, z, u, j, g, e, row, put, minus):
+    """Rows j, j + e, j + 2e, j + 3e of a band pass, each exactly as _lanes_row with kmax = u (as
+    _lanes_block, four rows a block): the first three sources feed fewer rows (row q takes source
+    j - m e from m = u - q down), so they are written out and the rest of the loop has no branch."""
+    o = u + j
+    s0 = row(z, o, g)
+    s1 = row(z, o + e, g)
+    s2 = row(z, o + U2 * e, g)
+    s3 = row(z, o + U3 * e, g)
+    r = j - u * e
+    s0 = minus(s0, coef[r, u], row(z, u + r, g))
+    r = r + e
+    x = row(z, u + r, g)
+    s0 = minus(s0, coef[r, u - U1], x)
+    s1 = minus(s1, coef[r, u], x)
+    r = r + e
+    x = row(z, u + r, g)
+    s0 = minus(s0, coef[r, u - U2], x)
+    s1 = minus(s1, coef[r, u - U1], x)
+    s2 = minus(s2, coef[r, u], x)
+    for step in range(U3, u):  # the source r = j - m e is row q's term k = m + q
+        m = u - np.uint64(step)
+        r = j - m * e
+        x = row(z, u + r, g)
+        s0 = minus(s0, coef[r, m], x)
+        s1 = minus(s1, coef[r, m + U1], x)
+        s2 = minus(s2, coef[r, m + U2], x)
+        s3 = minus(s3, coef[r, m + U3], x)
+    j1 = j + e
+    s1 = minus(s1, coef[j, U1], s0)
+    s2 = minus(minus(s2, coef[j, U2], s0), coef[j1, U1], s1)
+    s3 = minus(minus(minus(s3, coef[j, U3], s0), coef[j1, U2], s1), coef[j1 + e, U1], s2)
+    put(z, o, g, s0)
+    put(z, o + e, g, s1)
+    put(z, o + U2 * e, g, s2)
+    put(z, o + U3 * e, g, s3)
+
+
+@jit
+def _lanes_rows4(coef, z, u, j, g, e):
+    """_lanes_block4 for one lane group."""
+    _lanes_block4(coef, z, u, j, g, e, row8, put8, minus8)
+
+
+@jit
+def _lanes_rows4w(coef, z, u, j, g, e):
+    """_lanes_block4 for two lane groups together."""
+    _lanes_block4(coef, z, u, j, g, e, row16, put16, minus16)
+
+
 @jit
 def _lanes_rows8(coef, z, u, j, g, e):
     """_lanes_block for one lane group (a function of its own, compiled once for both directions)."""
@@ -197,21 +250,28 @@ def _scale_rows(inv_diag, z, u, lo, hi):
 
 
 @jit
-def _lanes_chain(coef, z, u, start, count, g, below, wide):
+def _lanes_chain(coef, z, u, start, count, g, below, wide, block):
     """count rows of a band pass for the lane group g.. (and g + LANES.. if wide), from row start
     down (below) or up: the t-th gathers from the min(u, t) rows before it in the chain; past the
-    first u, eight at a time. (The row functions are called, not inlined: inlined at every call
-    site they compile far longer and cost no less at run time; docs/kernel.md.)"""
+    first u, ``block`` (8 or 4) at a time. (The row functions are called, not inlined: inlined at
+    every call site they compile far longer and cost no less at run time; docs/kernel.md.)"""
     t = U0
     while t < count:
         j = start + t if below else start - t
-        if t >= u and t + U7 < count:
+        if block == 8 and t >= u and u >= U7 and t + U7 < count:
             e = U1 if below else UP
             if wide:
                 _lanes_rows16(coef, z, u, j, g, e)
             else:
                 _lanes_rows8(coef, z, u, j, g, e)
             t += U8
+        elif block == 4 and t >= u and u >= U3 and t + U3 < count:
+            e = U1 if below else UP
+            if wide:
+                _lanes_rows4w(coef, z, u, j, g, e)
+            else:
+                _lanes_rows4(coef, z, u, j, g, e)
+            t += U4
         else:
             _lanes_row(coef, z, u, j, g, min(u, t), below)
             if wide:
@@ -220,7 +280,7 @@ def _lanes_chain(coef, z, u, start, count, g, below, wide):
 
 
 @jit
-def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward):
+def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward, block):
     """The band passes of a batch: two lane groups at a time (a last one left over alone), T's
     chain then B's.
 
@@ -228,8 +288,9 @@ def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward):
     receives them (dot form) rather than scattered by the row that gives them (axpy form): a row's
     lanes are summed in registers and stored once, instead of u rows loaded and stored per row.
     Rows that are zero on entry (before first, after last) give nothing, so they are left out as
-    the axpy form skips them. The eight-row blocks give the vector units enough independent work,
-    so T and B are not interleaved here (interleaving was slower: docs/kernel.md).
+    the axpy form skips them. The row blocks give the vector units enough independent work, so T
+    and B are not interleaved here (interleaving was slower, with eight-row blocks on AVX-512 and
+    four-row blocks on AVX2: docs/kernel.md).
     """
     n = np.uint64(z.shape[0]) - u - u
     b0 = m + u
@@ -242,16 +303,16 @@ def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward):
         len_b = b_last + one - b0
         for group in range(0, groups, 2):
             g, wide = np.uint64(group * LANES), group + 1 < groups
-            _lanes_chain(rows, z, u, t_first, len_t, g, True, wide)  # T down: a row gathers from those above
-            _lanes_chain(rows, z, u, b_last, len_b, g, False, wide)  # B up: from those below
+            _lanes_chain(rows, z, u, t_first, len_t, g, True, wide, block)  # T down: a row gathers from those above
+            _lanes_chain(rows, z, u, b_last, len_b, g, False, wide, block)  # B up: from those below
         _scale_rows(inv_diag, z, u, t_first, m)
         _scale_rows(inv_diag, z, u, b0, b_last + one)
     else:
         len_b = n - b0
         for group in range(0, groups, 2):
             g, wide = np.uint64(group * LANES), group + 1 < groups
-            _lanes_chain(cols, z, u, m - one, m, g, False, wide)  # T up
-            _lanes_chain(cols, z, u, b0, len_b, g, True, wide)  # B down
+            _lanes_chain(cols, z, u, m - one, m, g, False, wide, block)  # T up
+            _lanes_chain(cols, z, u, b0, len_b, g, True, wide, block)  # B down
         _scale_rows(inv_diag, z, u, np.uint64(0), m)
         _scale_rows(inv_diag, z, u, b0, n)
 
@@ -293,10 +354,10 @@ def _separator(border_t, border_b, sep, z, u, m, work):
 
 
 @jit
-def two_ended_solve(factor, z, first, last, work):
-    """z <- A^-1 z in place (layout above); rows outside first..last are zero on entry (the
-    forward passes skip them). factor: a ttbsim.integrate.banded.TwoEndedFactor; work is (u, width)
-    scratch."""
+def solve_in_blocks(factor, z, first, last, work, block):
+    """two_ended_solve with the lane substitutions' block height given (8 or 4; another number: a
+    row at a time). Every block height gives each row the same operations in the same order, so
+    the same result bitwise; only the speed differs (docs/kernel.md)."""
     m_, rows, cols, inv_diag = factor.m, factor.rows, factor.cols, factor.inv_diag
     border_t, border_b, sep = factor.border_t, factor.border_b, factor.sep
     if z.shape[1] != 1 and z.shape[1] % LANES != 0:
@@ -310,6 +371,14 @@ def two_ended_solve(factor, z, first, last, work):
         _separator(border_t, border_b, sep, z, u, m, work)
         _chains_1(rows, cols, inv_diag, flat, u, m, lo, hi, False)
     else:
-        _chains_lanes(rows, cols, inv_diag, z, u, m, lo, hi, True)
+        _chains_lanes(rows, cols, inv_diag, z, u, m, lo, hi, True, block)
         _separator(border_t, border_b, sep, z, u, m, work)
-        _chains_lanes(rows, cols, inv_diag, z, u, m, lo, hi, False)
+        _chains_lanes(rows, cols, inv_diag, z, u, m, lo, hi, False, block)
+
+
+@jit
+def two_ended_solve(factor, z, first, last, work):
+    """z <- A^-1 z in place (layout above); rows outside first..last are zero on entry (the
+    forward passes skip them). factor: a ttbsim.integrate.banded.TwoEndedFactor; work is (u, width)
+    scratch. The lane blocks are BLOCK_ROWS high, the height chosen for this host."""
+    solve_in_blocks(factor, z, first, last, work, BLOCK_ROWS)
