@@ -28,10 +28,11 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import numba
 import numpy as np
 
 from ttbsim.integrate.banded import TwoEndedFactor
-from ttbsim.integrate.kernel.common import LANES, batch_width, jit
+from ttbsim.integrate.kernel.common import LANES, batch_width, jit, put8, row8
 from ttbsim.integrate.kernel.newton import contact_forces, newton_scratch
 from ttbsim.integrate.kernel.status import OK, STATE_NOT_FINITE
 from ttbsim.integrate.kernel.substitution import two_ended_solve
@@ -130,7 +131,9 @@ class Stats(NamedTuple):
 def mass_damping_times(ell_j, ell_m, ell_c, pq, m_iota, ground, out, off):
     """out[off + i] = (M p + C q)[i] - m_iota[i] ground, p = pq[:n] and q = pq[n:], pq (2n, width),
     ground (width,): one column, or whole lane groups (see ttbsim.integrate.kernel.substitution),
-    the lanes summed in locals.
+    the lanes summed in locals, two rows side by side (each row's sum a chain of dependent
+    additions: two chains fill each other's waits; 46–51 -> 38 µs for a lane group on the AVX2 host,
+    docs/kernel.md). Every lane gets the one-column path's operations in its order.
 
     M and C are stored row by row on the union of their patterns, padded to the longest row (ELL:
     ell_j[i, k] the column, ell_m and ell_c the values; padding entries point at row i with zero
@@ -149,30 +152,43 @@ def mass_damping_times(ell_j, ell_m, ell_c, pq, m_iota, ground, out, off):
                 acc += ell_m[i, k] * p[j] + ell_c[i, k] * q[j]
             out[off + i, 0] = acc - m_iota[i] * ground[0]
         return
-    for i in range(n):
-        mi = m_iota[i]
-        for group in range(width // LANES):
-            g = group * LANES
-            s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = 0.0
+    for group in range(width // LANES):  # two rows at a time: two independent chains of sums
+        g = np.uint64(group * LANES)
+        gr = row8(ground.reshape(1, width), 0, g)
+        i = 0
+        while i + 1 < n:
+            s, t = ZERO8, ZERO8
+            for k in range(length):
+                j, j2 = ell_j[i, k], ell_j[i + 1, k]
+                s = _plus_products(s, ell_m[i, k], row8(pq, j, g), ell_c[i, k], row8(pq, n + j, g))
+                t = _plus_products(t, ell_m[i + 1, k], row8(pq, j2, g), ell_c[i + 1, k], row8(pq, n + j2, g))
+            put8(out, off + i, g, _minus_scaled(s, m_iota[i], gr))
+            put8(out, off + i + 1, g, _minus_scaled(t, m_iota[i + 1], gr))
+            i += 2
+        if i < n:
+            s = ZERO8
             for k in range(length):
                 j = ell_j[i, k]
-                m, c = ell_m[i, k], ell_c[i, k]
-                s0 += m * pq[j, g] + c * pq[n + j, g]
-                s1 += m * pq[j, g + 1] + c * pq[n + j, g + 1]
-                s2 += m * pq[j, g + 2] + c * pq[n + j, g + 2]
-                s3 += m * pq[j, g + 3] + c * pq[n + j, g + 3]
-                s4 += m * pq[j, g + 4] + c * pq[n + j, g + 4]
-                s5 += m * pq[j, g + 5] + c * pq[n + j, g + 5]
-                s6 += m * pq[j, g + 6] + c * pq[n + j, g + 6]
-                s7 += m * pq[j, g + 7] + c * pq[n + j, g + 7]
-            out[off + i, g] = s0 - mi * ground[g]
-            out[off + i, g + 1] = s1 - mi * ground[g + 1]
-            out[off + i, g + 2] = s2 - mi * ground[g + 2]
-            out[off + i, g + 3] = s3 - mi * ground[g + 3]
-            out[off + i, g + 4] = s4 - mi * ground[g + 4]
-            out[off + i, g + 5] = s5 - mi * ground[g + 5]
-            out[off + i, g + 6] = s6 - mi * ground[g + 6]
-            out[off + i, g + 7] = s7 - mi * ground[g + 7]
+                s = _plus_products(s, ell_m[i, k], row8(pq, j, g), ell_c[i, k], row8(pq, n + j, g))
+            put8(out, off + i, g, _minus_scaled(s, m_iota[i], gr))
+
+
+ZERO8 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@numba.njit(inline="always")
+def _plus_products(s, m, x, c, y):
+    """s + (m x + c y), lane by lane (m and c numbers): a row's term of M p + C q."""
+    return (s[0] + (m * x[0] + c * y[0]), s[1] + (m * x[1] + c * y[1]), s[2] + (m * x[2] + c * y[2]),
+            s[3] + (m * x[3] + c * y[3]), s[4] + (m * x[4] + c * y[4]), s[5] + (m * x[5] + c * y[5]),
+            s[6] + (m * x[6] + c * y[6]), s[7] + (m * x[7] + c * y[7]))
+
+
+@numba.njit(inline="always")
+def _minus_scaled(s, w, x):
+    """s - w x, lane by lane (w a number)."""
+    return (s[0] - w * x[0], s[1] - w * x[1], s[2] - w * x[2], s[3] - w * x[3], s[4] - w * x[4],
+            s[5] - w * x[5], s[6] - w * x[6], s[7] - w * x[7])
 
 
 def nonzero_spans(a_t: np.ndarray) -> np.ndarray:
