@@ -182,3 +182,33 @@ def test_newton_step_lanes_are_bitwise_one_column_and_solve_the_jacobian(n) -> N
         assert np.array_equal(batch[:, b], alone[:, 0]), b
         expected = np.linalg.solve(np.eye(n) + k[:, b:b + 1] * flex, res[:, b])
         assert np.max(np.abs(batch[:, b] - expected)) <= 1e-12 * np.max(np.abs(expected)), b
+
+
+@pytest.mark.parametrize("n", [11, 12], ids=["odd-rows", "even-rows"])
+def test_mass_damping_lanes_are_bitwise_one_column(n) -> None:
+    # The lane path sums two rows side by side (an odd count leaves one row alone): each lane must
+    # still be the one-column path's sum bitwise, and both M p + C q - m_iota a_g to rounding.
+    from ttbsim.integrate.compiled import vectorising
+    from ttbsim.integrate.kernel.step import mass_damping_times
+
+    rng = np.random.default_rng(5)
+    length, width, off = 3, 16, 2
+    ell_j = np.stack([np.arange(n), (np.arange(n) + 1) % n, (np.arange(n) + 3) % n], axis=1).astype(np.int64)
+    ell_m, ell_c = rng.standard_normal((n, length)), rng.standard_normal((n, length))
+    pq, m_iota, ground = rng.standard_normal((2 * n, width)), rng.standard_normal(n), rng.standard_normal(width)
+    lanes = np.zeros((n + 2 * off, width))
+    with vectorising():
+        mass_damping_times(ell_j, ell_m, ell_c, pq, m_iota, ground, lanes, off)
+        for b in range(width):
+            one = np.zeros((n + 2 * off, 1))
+            mass_damping_times(ell_j, ell_m, ell_c, np.ascontiguousarray(pq[:, b:b + 1]), m_iota, ground[b:b + 1],
+                               one, off)
+            assert np.array_equal(lanes[:, b], one[:, 0]), b
+    m, c = np.zeros((n, n)), np.zeros((n, n))
+    for i in range(n):
+        for k in range(length):
+            m[i, ell_j[i, k]] += ell_m[i, k]
+            c[i, ell_j[i, k]] += ell_c[i, k]
+    expected = m @ pq[:n] + c @ pq[n:] - m_iota[:, None] * ground[None, :]
+    np.testing.assert_allclose(lanes[off:off + n], expected, rtol=1e-12, atol=1e-12)
+    assert not np.any(lanes[:off]) and not np.any(lanes[off + n:])
