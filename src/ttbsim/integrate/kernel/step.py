@@ -32,7 +32,7 @@ import numba
 import numpy as np
 
 from ttbsim.integrate.banded import TwoEndedFactor
-from ttbsim.integrate.kernel.common import LANES, batch_width, jit, put8, row8
+from ttbsim.integrate.kernel.common import LANES, batch_width, jit, minus8, put8, row8
 from ttbsim.integrate.kernel.newton import contact_forces, newton_scratch
 from ttbsim.integrate.kernel.status import OK, STATE_NOT_FINITE
 from ttbsim.integrate.kernel.substitution import two_ended_solve
@@ -162,15 +162,15 @@ def mass_damping_times(ell_j, ell_m, ell_c, pq, m_iota, ground, out, off):
                 j, j2 = ell_j[i, k], ell_j[i + 1, k]
                 s = _plus_products(s, ell_m[i, k], row8(pq, j, g), ell_c[i, k], row8(pq, n + j, g))
                 t = _plus_products(t, ell_m[i + 1, k], row8(pq, j2, g), ell_c[i + 1, k], row8(pq, n + j2, g))
-            put8(out, off + i, g, _minus_scaled(s, m_iota[i], gr))
-            put8(out, off + i + 1, g, _minus_scaled(t, m_iota[i + 1], gr))
+            put8(out, off + i, g, minus8(s, m_iota[i], gr))
+            put8(out, off + i + 1, g, minus8(t, m_iota[i + 1], gr))
             i += 2
         if i < n:
             s = ZERO8
             for k in range(length):
                 j = ell_j[i, k]
                 s = _plus_products(s, ell_m[i, k], row8(pq, j, g), ell_c[i, k], row8(pq, n + j, g))
-            put8(out, off + i, g, _minus_scaled(s, m_iota[i], gr))
+            put8(out, off + i, g, minus8(s, m_iota[i], gr))
 
 
 ZERO8 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
@@ -182,13 +182,6 @@ def _plus_products(s, m, x, c, y):
     return (s[0] + (m * x[0] + c * y[0]), s[1] + (m * x[1] + c * y[1]), s[2] + (m * x[2] + c * y[2]),
             s[3] + (m * x[3] + c * y[3]), s[4] + (m * x[4] + c * y[4]), s[5] + (m * x[5] + c * y[5]),
             s[6] + (m * x[6] + c * y[6]), s[7] + (m * x[7] + c * y[7]))
-
-
-@numba.njit(inline="always")
-def _minus_scaled(s, w, x):
-    """s - w x, lane by lane (w a number)."""
-    return (s[0] - w * x[0], s[1] - w * x[1], s[2] - w * x[2], s[3] - w * x[3], s[4] - w * x[4],
-            s[5] - w * x[5], s[6] - w * x[6], s[7] - w * x[7])
 
 
 def nonzero_spans(a_t: np.ndarray) -> np.ndarray:
