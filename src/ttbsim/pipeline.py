@@ -16,7 +16,7 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -32,7 +32,9 @@ from ttbsim.indicators.evaluation import evaluations
 from ttbsim.integrate.driver import simulate
 from ttbsim.integrate.engine import Engine
 from ttbsim.integrate.newmark import NewmarkCoefficients
+from ttbsim.integrate.prefix import PREFIXES, Prefix, column, shared_steps, stacked
 from ttbsim.integrate.recorder import Recorder
+from ttbsim.integrate.state import State
 from ttbsim.integrate.system import CoupledSystem
 from ttbsim.model.track_bridge import TrackBridge, build_track_bridge
 from ttbsim.model.vehicle import Train, build_train
@@ -267,17 +269,19 @@ def build_system(p: Prepared, compliance_memory_bytes: float = 512e6,
                          sc.contact.newton_tolerance_n, sc.contact.max_iterations, compliance_memory_bytes)
 
 
-def make_engine(system: CoupledSystem, ground_m_s2: np.ndarray, engine: str = "compiled") -> Engine:
-    """An engine of the given kind recording the channels of ttbsim.channels."""
+def make_engine(system: CoupledSystem, ground_m_s2: np.ndarray, engine: str = "compiled",
+                state: State | None = None) -> Engine:
+    """An engine of the given kind recording the channels of ttbsim.channels, from the static state
+    or from ``state``."""
     table = system.pick_table(channels_for(system.sprung))
     if engine == "compiled":
         from ttbsim.integrate.compiled import CompiledEngine  # numba only where it runs
 
-        return CompiledEngine(system, ground_m_s2, table)
+        return CompiledEngine(system, ground_m_s2, table, state)
     if engine == "reference":
         from ttbsim.integrate.reference import ReferenceEngine
 
-        return ReferenceEngine(system, ground_m_s2, table)
+        return ReferenceEngine(system, ground_m_s2, table, state)
     raise TtbsimError(f"engine '{engine}' is not one of {', '.join(ENGINES)}")
 
 
@@ -292,23 +296,30 @@ class Integration:
     failure: SimulationError | None
     setup_s: float
     compile_s: float
-    loop_s: float
+    loop_s: float             # the steps after shared_steps
+    shared_steps: int = 0     # the steps taken over from prefixes (ttbsim.integrate.prefix)
 
 
 def integrate(p: Prepared, ground_m_s2: np.ndarray, engine: str = "compiled",
               progress: Callable[[int, int], None] | None = None,
               on_status: Callable[[str], None] | None = None,
-              compliance_memory_bytes: float = 512e6, profiles: list[Profile] | None = None) -> Integration:
+              compliance_memory_bytes: float = 512e6, profiles: list[Profile] | None = None,
+              start: Sequence[Prefix] | None = None, stop_step: int | None = None) -> Integration:
     """Integrate a prepared scenario under the ground accelerations (n_steps + 1, B), one column a job,
     on the prepared irregularity profile or on ``profiles`` (one per column).
 
+    ``start`` (one Prefix a column, all of the same steps) goes on from those steps instead of the
+    static state (ttbsim.integrate.prefix); ``stop_step`` stops after that step instead of n_steps.
     ``on_status(text)`` hears of the phases a user waits through (the kernel's first compile).
     ``compliance_memory_bytes`` bounds the rail-compliance cache (tests shrink it to make it evict).
     """
     sim = p.scenario.simulation
     t0 = time.perf_counter()
     system = build_system(p, compliance_memory_bytes, profiles)
-    eng = make_engine(system, ground_m_s2, engine)
+    eng = make_engine(system, ground_m_s2, engine, None if start is None else stacked([s.state for s in start]))
+    if start is not None:
+        eng.iterations[:] = [s.iterations for s in start]
+        eng.most[:] = [s.most for s in start]
     setup_s = time.perf_counter() - t0
     if eng.first_in_process and on_status is not None:
         on_status("loading the compiled time loop (compiling it, on a first run only, takes a minute)")
@@ -319,11 +330,15 @@ def integrate(p: Prepared, ground_m_s2: np.ndarray, engine: str = "compiled",
                         Context(p.train.static_axle_load_n), p.n_steps, sim.output_every, window,
                         (p.window_start_s, p.window_end_s), dt, batch_size=eng.batch_size,
                         evaluations=evaluations(p.scenario))
+    if start is not None:
+        recorder.resume([s.recorded for s in start])
     if on_status is not None:
         on_status("integrating")
     t1 = time.perf_counter()
-    failure = simulate(eng, recorder, p.n_steps, progress)
-    return Integration(system, eng, recorder, failure, setup_s, compile_s, time.perf_counter() - t1)
+    failure = simulate(eng, recorder, p.n_steps, progress, first_step=0 if start is None else start[0].steps,
+                       last_step=stop_step)
+    return Integration(system, eng, recorder, failure, setup_s, compile_s, time.perf_counter() - t1,
+                       0 if start is None else start[0].steps)
 
 
 def run(sc: Scenario, engine: str = "compiled", progress: Callable[[int, int], None] | None = None,
@@ -333,7 +348,7 @@ def run(sc: Scenario, engine: str = "compiled", progress: Callable[[int, int], N
 
 
 def run_batch(scenarios: list[Scenario], engine: str = "compiled", progress: Callable[[int, int], None] | None = None,
-              on_status: Callable[[str], None] | None = None) -> list[Result]:
+              on_status: Callable[[str], None] | None = None, share_steps: bool = True) -> list[Result]:
     """Simulate scenarios that differ only in the earthquake's record and amplitude and the irregularity's
     seed (BATCH_FIELDS), together.
 
@@ -343,11 +358,15 @@ def run_batch(scenarios: list[Scenario], engine: str = "compiled", progress: Cal
     compiled engine). When a column fails, it comes back failed with its histories up to the failing
     step, and the others are integrated again without it (from the start: a batch column is the
     run alone, so their results are those they would have alone).
+
+    The steps before the first earthquake of the batch begins are integrated once per irregularity
+    seed and kept for the process's next batches (``share_steps``; ttbsim.integrate.prefix): the
+    results are those of a run from the start, to the bit.
     """
     if not scenarios:
         return []
     with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
-        return _run_batch(scenarios, engine, progress, on_status)
+        return _run_batch(scenarios, engine, progress, on_status, share_steps)
 
 
 #: Each step of a run is a chain of small dense and banded operations (32 x 32 solves, 80 x 80
@@ -359,7 +378,7 @@ def run_batch(scenarios: list[Scenario], engine: str = "compiled", progress: Cal
 BLAS_THREADS = 1
 
 
-def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status) -> list[Result]:
+def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status, share_steps: bool) -> list[Result]:
     start = time.perf_counter()
     first = scenarios[0]
     signature = batch_signature(first)
@@ -381,7 +400,9 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status) -> l
     todo = list(range(len(scenarios)))
     while todo:
         ground = np.column_stack([grounds[j][2] for j in todo])
-        it = integrate(p, ground, engine, progress, on_status, profiles=[profiles[j] for j in todo])
+        shared = (_shared_start(p, ground, engine, [scenarios[j] for j in todo], [profiles[j] for j in todo], signature,
+                                progress, on_status) if share_steps else None)
+        it = integrate(p, ground, engine, progress, on_status, profiles=[profiles[j] for j in todo], start=shared)
         failed = set() if it.failure is None else set(it.failure.columns)
         outcomes = it.recorder.finish()
         wall = time.perf_counter() - start
@@ -399,12 +420,43 @@ def _irregularity_key(sc: Scenario) -> str:
     return sc.irregularity.model_dump_json()
 
 
+def _shared_start(p: Prepared, ground: np.ndarray, engine: str, scenarios: list[Scenario], profiles: list[Profile],
+                  signature: str, progress, on_status) -> list[Prefix] | None:
+    """One Prefix a column of the batch (ttbsim.integrate.prefix): from the process's cache, or
+    integrated here for the seeds it does not hold (one column a seed) and kept; None when the batch
+    shares no step or the shared steps failed (the batch then runs from the start, and fails as each
+    of its columns would alone)."""
+    steps = shared_steps(ground)
+    if steps == 0:
+        return None
+    keys = [(signature, engine, steps, _irregularity_key(sc)) for sc in scenarios]
+    found: dict[tuple, Prefix] = {}
+    for key in dict.fromkeys(keys):
+        prefix = PREFIXES.get(key)
+        if prefix is not None:
+            found[key] = prefix
+    missing = [key for key in dict.fromkeys(keys) if key not in found]
+    if missing:
+        cols = [keys.index(key) for key in missing]
+        it = integrate(p, ground[:, cols], engine, progress, on_status, profiles=[profiles[c] for c in cols],
+                       stop_step=steps)
+        if it.failure is not None:
+            return None
+        state = it.engine.current_state()
+        for i, key in enumerate(missing):
+            found[key] = Prefix(steps, column(state, i), it.recorder.column(i), int(it.engine.iterations[i]),
+                                int(it.engine.most[i]))
+            PREFIXES.put(key, found[key])
+    return [found[key] for key in keys]
+
+
 def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histories, peaks, ground,
             wall: float, failure: SimulationError | None, profile: Profile) -> Result:
     record, eq_start, _ = ground
     sim = sc.simulation
     eng = it.engine
     steps_done = it.recorder.steps
+    shared = it.shared_steps
     sprung = p.contact is not None
     solver = {
         "method": f"Newmark gamma={sim.newmark_gamma} beta={sim.newmark_beta}, condensed contact Newton, "
@@ -424,7 +476,8 @@ def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histo
         "setup_s": it.setup_s,
         "compile_s": it.compile_s,
         "loop_s": it.loop_s,
-        "steps_per_s": steps_done / it.loop_s if it.loop_s > 0 else math.inf,
+        "shared_steps": shared,
+        "steps_per_s": (steps_done - shared) / it.loop_s if it.loop_s > 0 else math.inf,
         "entry_time_s": p.entry_time_s,
         "window_start_s": p.window_start_s,
         "window_end_s": p.window_end_s,

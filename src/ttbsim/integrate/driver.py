@@ -16,14 +16,22 @@ from ttbsim.integrate.system import CHUNK_STEPS
 
 
 def simulate(engine: Engine, recorder: Recorder, n_steps: int,
-             progress: Callable[[int, int], None] | None = None, progress_every: int = 2000) -> SimulationError | None:
-    """Integrate ``n_steps`` from the static state; returns None, or the failure that stopped it.
+             progress: Callable[[int, int], None] | None = None, progress_every: int = 2000,
+             first_step: int = 0, last_step: int | None = None) -> SimulationError | None:
+    """Integrate the steps first_step + 1 .. last_step (default: 1 .. n_steps, from the static state);
+    returns None, or the failure that stopped it. A run that goes on from a step (``first_step``,
+    the engine and recorder holding that step) must start at a whole number of chunks, so that its
+    chunks are those of the run from the start.
 
     ``progress(done, total)`` is called about every ``progress_every`` steps (the CLI draws a bar).
     """
-    recorder.add(0, engine.initial_values()[None], engine.ground[:1])
-    for n0 in range(0, n_steps, CHUNK_STEPS):
-        k = min(CHUNK_STEPS, n_steps - n0)
+    last = n_steps if last_step is None else last_step
+    if first_step % CHUNK_STEPS:
+        raise ValueError(f"simulate: first_step {first_step} is not a multiple of CHUNK_STEPS ({CHUNK_STEPS})")
+    if first_step == 0:
+        recorder.add(0, engine.initial_values()[None], engine.ground[:1])
+    for n0 in range(first_step, last, CHUNK_STEPS):
+        k = min(CHUNK_STEPS, last - n0)
         chunk = engine.advance(n0, k)
         done = len(chunk.values)
         recorder.add(n0 + 1, chunk.values, engine.ground[n0 + 1:n0 + 1 + done])
@@ -31,6 +39,6 @@ def simulate(engine: Engine, recorder: Recorder, n_steps: int,
             return chunk.failure
         if progress is not None and (n0 + k) // progress_every > n0 // progress_every:
             progress(n0 + k, n_steps)
-    if progress is not None:
+    if progress is not None and last == n_steps:
         progress(n_steps, n_steps)
     return None

@@ -16,6 +16,9 @@ refined between the block centres (ttbsim.indicators.peaks.reduce_sampled).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import numpy as np
 
 from ttbsim.channels import CHANNEL, Channel, Context, Peak
@@ -25,6 +28,25 @@ from ttbsim.indicators.ride import sperling_index
 from ttbsim.integrate.system import PickTable
 
 LIFT_OFF = ("lift_off_count", "lift_off_time")
+
+
+@dataclass(frozen=True)
+class Recorded:
+    """What a recorder holds of one batch column after its first ``steps`` steps (the rows recorded so
+    far): :meth:`Recorder.column` takes it, :meth:`Recorder.resume` goes on from it."""
+
+    steps: int
+    histories: dict[str, np.ndarray]       # (rows, ...) each
+    block_sums: dict[str, np.ndarray]      # (rows, ...) each
+    block_counts: np.ndarray               # (rows,)
+    peaks: dict[str, np.ndarray]           # the running peaks in the window so far
+    lift_off: dict[str, list[np.ndarray]]  # events begun, steps off, the last step's state
+
+    @property
+    def nbytes(self) -> int:
+        arrays = [*self.histories.values(), *self.block_sums.values(), self.block_counts, *self.peaks.values(),
+                  *(a for state in self.lift_off.values() for a in state)]
+        return sum(a.nbytes for a in arrays)
 
 
 class Recorder:
@@ -86,6 +108,32 @@ class Recorder:
                 new = reduce_chunk(chunk[p.channel][in_window], p.reduction)
                 self.peaks[p.name] = combine(self.peaks.get(p.name), new, p.reduction)
         self.steps = first_step + k - 1
+
+    def column(self, j: int) -> Recorded:
+        """Column ``j`` of what is recorded so far (copies)."""
+        rows = self.steps // self.output_every + 1 if self.steps >= 0 else 0
+        return Recorded(self.steps, {k: v[:rows, j].copy() for k, v in self.histories.items()},
+                        {k: v[:rows, j].copy() for k, v in self.block_sums.items()}, self.block_counts[:rows].copy(),
+                        {k: v[j].copy() for k, v in self.peaks.items()},
+                        {k: [a[j].copy() for a in state] for k, state in self.lift_off.items()})
+
+    def resume(self, columns: Sequence[Recorded]) -> None:
+        """Go on from ``columns``, one a batch column, recorded over the same first steps: this
+        recorder then holds what it would hold had it recorded those steps itself."""
+        steps = {c.steps for c in columns}
+        if len(steps) != 1 or len(columns) != next(iter(self.histories.values())).shape[1]:
+            raise ValueError("Recorder.resume: one Recorded a batch column, all after the same steps")
+        first = columns[0]
+        rows = len(first.block_counts)
+        for name, history in self.histories.items():
+            history[:rows] = np.stack([c.histories[name] for c in columns], axis=1)
+        for name, sums in self.block_sums.items():
+            sums[:rows] = np.stack([c.block_sums[name] for c in columns], axis=1)
+        self.block_counts[:rows] = first.block_counts
+        self.peaks = {name: np.stack([c.peaks[name] for c in columns]) for name in first.peaks}
+        self.lift_off = {name: [np.stack([c.lift_off[name][i] for c in columns]) for i in range(3)]
+                         for name in first.lift_off}
+        self.steps = first.steps
 
     def _lift_off(self, channel: str, values: np.ndarray) -> None:
         """Lift-off events and steps off the rail of a chunk's window part, added to the run's."""
