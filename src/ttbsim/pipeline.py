@@ -400,9 +400,12 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status, shar
     todo = list(range(len(scenarios)))
     while todo:
         ground = np.column_stack([grounds[j][2] for j in todo])
-        shared = (_shared_start(p, ground, engine, [scenarios[j] for j in todo], [profiles[j] for j in todo], signature,
-                                progress, on_status) if share_steps else None)
+        shared, before = (_shared_start(p, ground, engine, [scenarios[j] for j in todo], [profiles[j] for j in todo],
+                                        signature, progress, on_status) if share_steps else (None, None))
         it = integrate(p, ground, engine, progress, on_status, profiles=[profiles[j] for j in todo], start=shared)
+        if before is not None:  # the shared steps integrated here: their set-up and compile count too
+            it.setup_s += before.setup_s
+            it.compile_s += before.compile_s
         failed = set() if it.failure is None else set(it.failure.columns)
         outcomes = it.recorder.finish()
         wall = time.perf_counter() - start
@@ -421,14 +424,14 @@ def _irregularity_key(sc: Scenario) -> str:
 
 
 def _shared_start(p: Prepared, ground: np.ndarray, engine: str, scenarios: list[Scenario], profiles: list[Profile],
-                  signature: str, progress, on_status) -> list[Prefix] | None:
+                  signature: str, progress, on_status) -> tuple[list[Prefix] | None, Integration | None]:
     """One Prefix a column of the batch (ttbsim.integrate.prefix): from the process's cache, or
     integrated here for the seeds it does not hold (one column a seed) and kept; None when the batch
     shares no step or the shared steps failed (the batch then runs from the start, and fails as each
-    of its columns would alone)."""
+    of its columns would alone). With them, the integration of the shared steps if it ran here."""
     steps = shared_steps(ground)
     if steps == 0:
-        return None
+        return None, None
     keys = [(signature, engine, steps, _irregularity_key(sc)) for sc in scenarios]
     found: dict[tuple, Prefix] = {}
     for key in dict.fromkeys(keys):
@@ -436,18 +439,19 @@ def _shared_start(p: Prepared, ground: np.ndarray, engine: str, scenarios: list[
         if prefix is not None:
             found[key] = prefix
     missing = [key for key in dict.fromkeys(keys) if key not in found]
+    it = None
     if missing:
         cols = [keys.index(key) for key in missing]
         it = integrate(p, ground[:, cols], engine, progress, on_status, profiles=[profiles[c] for c in cols],
                        stop_step=steps)
         if it.failure is not None:
-            return None
+            return None, None
         state = it.engine.current_state()
         for i, key in enumerate(missing):
             found[key] = Prefix(steps, column(state, i), it.recorder.column(i), int(it.engine.iterations[i]),
                                 int(it.engine.most[i]))
             PREFIXES.put(key, found[key])
-    return [found[key] for key in keys]
+    return [found[key] for key in keys], it
 
 
 def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histories, peaks, ground,
