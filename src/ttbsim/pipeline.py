@@ -343,8 +343,9 @@ def integrate(p: Prepared, ground_m_s2: np.ndarray, engine: str = "compiled",
 
 def run(sc: Scenario, engine: str = "compiled", progress: Callable[[int, int], None] | None = None,
         on_status: Callable[[str], None] | None = None) -> Result:
-    """Simulate one scenario (see the module docstring for what raises and what returns failed)."""
-    return run_batch([sc], engine, progress, on_status)[0]
+    """Simulate one scenario (see the module docstring for what raises and what returns failed). From
+    the start: one run has no other column to share its first steps with (run_batch does)."""
+    return run_batch([sc], engine, progress, on_status, share_steps=False)[0]
 
 
 def run_batch(scenarios: list[Scenario], engine: str = "compiled", progress: Callable[[int, int], None] | None = None,

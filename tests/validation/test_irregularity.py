@@ -18,6 +18,7 @@ from scipy import signal
 from scipy.integrate import quad
 
 from ttbsim.errors import TtbsimError
+from ttbsim.excitation import irregularity
 from ttbsim.excitation.irregularity import PERIOD_M, build_profile, random_components, random_period
 from ttbsim.excitation.spectra import (
     CHINA_A,
@@ -208,10 +209,26 @@ def test_different_seeds_give_different_profiles():
     spec = {"spectrum": "china-ballastless"}
     r0 = build_profile(Irregularity(seed=0, **spec), 0.0, 200.0)(x)
     r1 = build_profile(Irregularity(seed=1, **spec), 0.0, 200.0)(x)
+    irregularity._random_profile.cache_clear()  # built anew, not the process's kept profile
     again = build_profile(Irregularity(seed=0, **spec), 0.0, 200.0)(x)
     np.testing.assert_array_equal(r0, again)  # reproducible
     assert np.std(r0 - r1) > 0.5 * np.std(r0)
     assert abs(np.corrcoef(r0, r1)[0, 1]) < 0.9
+
+
+def test_a_random_profile_is_kept_for_the_process_read_only():
+    """Every job of a sweep's seed asks for the same profile: it is built once (one FFT of 2^21
+    points) and shared, so nobody may write into it."""
+    irregularity._random_profile.cache_clear()
+    spec = Irregularity(spectrum="china-ballastless", seed=4)
+    a = build_profile(spec, -10.0, 300.0)
+    assert build_profile(Irregularity(spectrum="china-ballastless", seed=4), -10.0, 300.0) is a
+    assert build_profile(spec, -10.0, 301.0) is not a  # another stretch: another profile
+    assert build_profile(Irregularity(spectrum="china-ballastless", seed=5), -10.0, 300.0) is not a
+    with pytest.raises(ValueError, match="read-only"):
+        a.values_m[0] = 1.0
+    irregularity._random_profile.cache_clear()
+    np.testing.assert_array_equal(build_profile(spec, -10.0, 300.0).values_m, a.values_m)
 
 
 def test_a_spectrum_left_to_the_track_must_be_resolved_first():

@@ -19,6 +19,7 @@ points (dx <= min wavelength / 64, and <= 1 cm) the profile is interpolated line
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -110,13 +111,20 @@ def build_profile(spec: Irregularity, x_min_m: float, x_max_m: float) -> Profile
     if spec.spectrum not in SPECTRA:
         raise TtbsimError(f"irregularity.spectrum {spec.spectrum!r} is not resolved to a spectrum; load the "
                           "scenario through ttbsim.scenario (the track's preset names its spectrum)")
-    spectrum = SPECTRA[spec.spectrum]
-    lmin, lmax = spec.min_wavelength_m, spec.max_wavelength_m
-    dx, period = random_period(spectrum, lmin, lmax, spec.seed, x_max_m - x_min_m)
+    return _random_profile(spec.spectrum, spec.min_wavelength_m, spec.max_wavelength_m, spec.seed, x_min_m, x_max_m)
+
+
+@functools.lru_cache(maxsize=16)
+def _random_profile(name: str, lmin: float, lmax: float, seed: int, x_min_m: float, x_max_m: float) -> Profile:
+    """A random profile, kept for the process's next batches: its period is one inverse FFT of
+    2^21 points (0.12 s), which every job of a sweep would otherwise repeat for its seed; the values
+    are read-only, as the runs share them (16 kept, about 3 MB each for a 45-s run at 300 km/h)."""
+    dx, period = random_period(SPECTRA[name], lmin, lmax, seed, x_max_m - x_min_m)
     first = int(np.floor(x_min_m / dx))
     n = int(np.ceil(x_max_m / dx)) - first + 2
     values = period[np.mod(first + np.arange(n), len(period))]
-    desc = (f"{spec.spectrum}, {lmin:g}-{lmax:g} m, seed {spec.seed}, period {len(period) * dx:.0f} m")
+    values.flags.writeable = False
+    desc = (f"{name}, {lmin:g}-{lmax:g} m, seed {seed}, period {len(period) * dx:.0f} m")
     return Profile(first * dx, dx, values, desc)
 
 

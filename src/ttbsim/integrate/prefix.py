@@ -19,6 +19,7 @@ its first steps, and one that takes them from the cache, to the runs that do not
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
@@ -70,39 +71,44 @@ def stacked(states: Sequence[State]) -> State:
 
 class PrefixCache:
     """Prefixes by key, the least recently used dropped beyond ``max_bytes``. A process's own: a
-    sweep's worker keeps its prefixes for the batches it runs next."""
+    sweep's worker keeps its prefixes for the batches it runs next (threads share it under a lock)."""
 
     def __init__(self, max_bytes: int) -> None:
         self.max_bytes = max_bytes
         self._items: OrderedDict[Hashable, Prefix] = OrderedDict()
+        self._lock = threading.Lock()
         self.hits = 0
         self.misses = 0
 
     def get(self, key: Hashable) -> Prefix | None:
-        item = self._items.get(key)
-        if item is None:
-            self.misses += 1
-            return None
-        self.hits += 1
-        self._items.move_to_end(key)
-        return item
+        with self._lock:
+            item = self._items.get(key)
+            if item is None:
+                self.misses += 1
+                return None
+            self.hits += 1
+            self._items.move_to_end(key)
+            return item
 
     def put(self, key: Hashable, prefix: Prefix) -> None:
-        self._items[key] = prefix
-        self._items.move_to_end(key)
-        while len(self._items) > 1 and self.nbytes > self.max_bytes:
-            self._items.popitem(last=False)
+        with self._lock:
+            self._items[key] = prefix
+            self._items.move_to_end(key)
+            while len(self._items) > 1 and sum(p.nbytes for p in self._items.values()) > self.max_bytes:
+                self._items.popitem(last=False)
 
     @property
     def nbytes(self) -> int:
-        return sum(p.nbytes for p in self._items.values())
+        with self._lock:
+            return sum(p.nbytes for p in self._items.values())
 
     def __len__(self) -> int:
         return len(self._items)
 
     def clear(self) -> None:
-        self._items.clear()
-        self.hits = self.misses = 0
+        with self._lock:
+            self._items.clear()
+            self.hits = self.misses = 0
 
 
 #: The process's prefixes (a sweep of 10 seeds holds 10 of about 5 MB each at 5e-4 s and 45 s).
