@@ -357,8 +357,8 @@ def run_batch(scenarios: list[Scenario], engine: str = "compiled", progress: Cal
     one right-hand side, each column with its own ground motion and its own irregularity at the
     contacts; each comes back as the Result it would have alone (bitwise, with the
     compiled engine). When a column fails, it comes back failed with its histories up to the failing
-    step, and the others are integrated again without it (from the start: a batch column is the
-    run alone, so their results are those they would have alone).
+    step, and the others are integrated again without it (from the start, or from their shared
+    first steps: a batch column is the run alone, so their results are those they would have alone).
 
     The steps before the first earthquake of the batch begins are integrated once per irregularity
     seed and kept for the process's next batches (``share_steps``; ttbsim.integrate.prefix): the

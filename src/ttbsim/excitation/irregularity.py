@@ -117,7 +117,7 @@ def build_profile(spec: Irregularity, x_min_m: float, x_max_m: float) -> Profile
 @functools.lru_cache(maxsize=16)
 def _random_profile(name: str, lmin: float, lmax: float, seed: int, x_min_m: float, x_max_m: float) -> Profile:
     """A random profile, kept for the process's next batches: its period is one inverse FFT of
-    2^21 points (0.12 s), which every job of a sweep would otherwise repeat for its seed; the values
+    2^21 points (0.16 s), which every job of a sweep would otherwise repeat for its seed; the values
     are read-only, as the runs share them (16 kept, about 3 MB each for a 45-s run at 300 km/h)."""
     dx, period = random_period(SPECTRA[name], lmin, lmax, seed, x_max_m - x_min_m)
     first = int(np.floor(x_min_m / dx))
