@@ -1,4 +1,5 @@
-"""The linear-algebra core: banded Cholesky after RCM, the ring's bandwidth, the rail compliance cache."""
+"""The linear-algebra core: banded Cholesky after RCM, the ring's bandwidth, the compiled loop's two-ended
+factor with the ring's closure as a border, the rail compliance cache."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ttbsim.integrate.banded import BandedCholesky, half_bandwidth
+from ttbsim.integrate.banded import BandedCholesky, TwoEndedFactor, closure_ordering, half_bandwidth
 from ttbsim.integrate.newmark import NewmarkCoefficients
 from ttbsim.integrate.system import RailCompliance
 from ttbsim.model.track_bridge import RAIL, build_track_bridge, dof
@@ -60,24 +61,49 @@ def test_lazy_rail_compliance_equals_the_full_one() -> None:
     np.testing.assert_allclose(full.columns, inverse[np.ix_(rail, rail)], rtol=1e-8, atol=1e-20)
 
 
-def _two_ended_solve(solver: BandedCholesky, b: np.ndarray, first: int, last: int,
+def test_the_ring_cut_at_its_closure_is_as_narrow_as_the_open_chain() -> None:
+    # Without station 0's rail and slab (w, theta), the DOFs the pseudo-element joins to the last
+    # station, the ring is an open chain: one station a level, half-bandwidth 2 * 6 - 5 = 7 in the
+    # positional numbering (a station's w couples to the next one's theta), against the folded
+    # ring's two stations a level (16 here). The conventional model has no closure.
+    tb, ring = _keff("closed-loop", 9)
+    closure = tb.closure_dofs()
+    assert closure.tolist() == [0, 1, 2, 3]
+    perm = closure_ordering(ring, closure)
+    assert sorted(perm.tolist()) == list(range(ring.shape[0])) and perm[:4].tolist() == [0, 1, 2, 3]
+    chain = sp.csr_matrix(ring)[perm[4:]][:, perm[4:]]
+    assert half_bandwidth(chain) == 7 < BandedCholesky(ring).bandwidth
+    tb_open, _ = _keff("conventional", 9)
+    assert tb_open.closure_dofs().size == 0
+
+
+def _factor(model: str, n_spans: int) -> tuple[np.ndarray, TwoEndedFactor, BandedCholesky, np.ndarray]:
+    """The compiled loop's factor of Kb_eff (ttbsim.integrate.system.CoupledSystem.two_ended): the
+    matrix in its ordering (dense), the factor, LAPACK's solver and the ordering (new -> old)."""
+    tb, k = _keff(model, n_spans)
+    closure = tb.closure_dofs()
+    perm = closure_ordering(k, closure)
+    a = sp.csr_array(sp.csr_matrix(k)[perm][:, perm])
+    return a.toarray(), TwoEndedFactor.of_matrix(a, len(closure)), BandedCholesky(k), perm
+
+
+def _two_ended_solve(f: TwoEndedFactor, b: np.ndarray, first: int, last: int,
                      block: int | None = None) -> np.ndarray:
-    """The kernel's substitutions on the two-ended factor, b (n, B) in the solver's ordering; block:
-    the lane blocks' height (None: this host's, kernel.BLOCK_ROWS)."""
+    """The kernel's substitutions on the two-ended factor, b (n, B) in its ordering; block: the
+    lane blocks' height (None: this host's, kernel.BLOCK_ROWS)."""
     from ttbsim.integrate.compiled import vectorising
     from ttbsim.integrate.kernel import common as kernel
     from ttbsim.integrate.kernel.substitution import solve_in_blocks, two_ended_solve
 
-    f = solver.two_ended()
     n, nb = b.shape
     width = kernel.batch_width(nb)
     z = np.zeros((n + 2 * f.u, width))
     z[f.u:f.u + n, :nb] = b
     with vectorising():
         if block is None:
-            two_ended_solve(f, z, first, last, np.zeros((f.u, width)))
+            two_ended_solve(f, z, first, last, np.zeros((4, width)))
         else:
-            solve_in_blocks(f, z, first, last, np.zeros((f.u, width)), block)
+            solve_in_blocks(f, z, first, last, np.zeros((4, width)), block)
     # the padding stays zero: rows (written with zero factor entries by the one-column path) and
     # the columns past nb of the last lane group
     assert not np.any(z[:f.u]) and not np.any(z[f.u + n:]) and not np.any(z[:, nb:])
@@ -86,26 +112,30 @@ def _two_ended_solve(solver: BandedCholesky, b: np.ndarray, first: int, last: in
 
 @pytest.mark.parametrize("block", [8, 4, 1], ids=["eight-row-blocks", "four-row-blocks", "row-by-row"])
 def test_two_ended_factor_solves_the_same_system(block) -> None:
-    # ring and chain, one column and a batch (the two code paths), a full right-hand side and loads
-    # confined to rows of the top block T, of the separator S and of the bottom block B (the forward
-    # passes skip the zero rows before and after). Tolerances: a backward-stable banded solve leaves
-    # a residual of a few (2u + 1) eps |A| |x| per row, so 1e-13 |A| |x| (u = 16: ~7e-15 expected);
-    # against LAPACK's solve the forward error is bounded by cond(A) eps ~ 6e6 * 2.2e-16 ~ 1.3e-9 of
-    # max |x| (cond measured for these 3-span matrices: 3.1e6 ring, 5.7e6 chain), so 1e-8.
+    # ring (its closure a border) and chain, one column and a batch (the two code paths), a full
+    # right-hand side and loads confined to the closure's rows, to rows of the top block T, of the
+    # separator S and of the bottom block B, and to both ends (the forward passes skip the zero rows
+    # before and after). Tolerances: a backward-stable banded solve leaves a residual of a few
+    # (2u + 1 + 2 n0) eps |A| |x| per row, so 1e-13 |A| |x| (~5e-15 expected); against LAPACK's solve
+    # the forward error is bounded by cond(A) eps ~ 6e6 * 2.2e-16 ~ 1.3e-9 of max |x| (cond measured
+    # for these 3-span matrices: 3.1e6 ring, 5.7e6 chain), so 1e-8.
     for model in ("closed-loop", "conventional"):
-        _, k = _keff(model, 3)
-        solver = BandedCholesky(k)
-        a = k.toarray()[np.ix_(solver.perm, solver.perm)]
-        n, f = a.shape[0], solver.two_ended()
-        assert f.u == solver.bandwidth and f.m == (n - f.u) // 2
+        a, f, solver, perm = _factor(model, 3)
+        n, n0 = a.shape[0], f.n0
+        assert n0 == (4 if model == "closed-loop" else 0) and f.u == 7
+        assert f.m == (n - n0 - f.u) // 2
         rng = np.random.default_rng(7)
+        m = n0 + f.m  # T's end in the ordering
         for nb in (1, 3, 10):  # one column; a lane group, padded; two groups
-            for first, last in ((0, n - 1), (5, 40), (f.m - 3, f.m + f.u + 2), (f.m + 2, f.m + 9), (n - 30, n - 1)):
+            for first, last in ((0, n - 1), (0, 2), (5, 40), (m - 3, m + f.u + 2), (m + 2, m + 9), (n - 30, n - 1),
+                                (2, n - 1)):
                 b = np.zeros((n, nb))
                 b[first:last + 1] = rng.standard_normal((last + 1 - first, nb))
-                x = _two_ended_solve(solver, b, first, last, block)
+                x = _two_ended_solve(f, b, first, last, block)
                 assert np.all(np.abs(a @ x - b) <= 1e-13 * (np.abs(a) @ np.abs(x)) + 1e-300), (model, nb, first)
-                expected = solver.solve(b[solver.inverse_perm])[solver.perm]
+                inverse = np.empty_like(perm)
+                inverse[perm] = np.arange(n)
+                expected = solver.solve(b[inverse])[perm]
                 assert np.max(np.abs(x - expected)) <= 1e-8 * np.abs(expected).max(), (model, nb, first)
 
 
@@ -114,13 +144,18 @@ def test_two_ended_factor_solves_the_same_system(block) -> None:
 def test_two_ended_batch_lanes_are_bitwise_one_column(nb, block) -> None:
     # 3: one lane group, padded with zero columns; 11: two lane groups, the second padded, taken
     # together (16 lanes a row block); 17: two together and a third alone. Both block heights (the
-    # host chooses one, kernel.BLOCK_ROWS) give each row the one-column path's operations in order.
-    _, k = _keff("closed-loop", 3)
-    solver = BandedCholesky(k)
-    b = np.random.default_rng(11).standard_normal((k.shape[0], nb))
-    batch = _two_ended_solve(solver, b, 0, k.shape[0] - 1, block)
-    for j in sorted({0, 2, 7, 8, 15, 16, nb - 1} & set(range(nb))):
-        assert np.array_equal(batch[:, j], _two_ended_solve(solver, b[:, j:j + 1], 0, k.shape[0] - 1)[:, 0])
+    # host chooses one, kernel.BLOCK_ROWS) give each row the one-column path's operations in order,
+    # and the closure's border the same sums in the same order; a full right-hand side and one
+    # confined to rows of the chain (its zero rows left out of the border's sums).
+    a, f, _, _ = _factor("closed-loop", 3)
+    n = a.shape[0]
+    rng = np.random.default_rng(11)
+    for first, last in ((0, n - 1), (40, n - 60)):
+        b = np.zeros((n, nb))
+        b[first:last + 1] = rng.standard_normal((last + 1 - first, nb))
+        batch = _two_ended_solve(f, b, first, last, block)
+        for j in sorted({0, 2, 7, 8, 15, 16, nb - 1} & set(range(nb))):
+            assert np.array_equal(batch[:, j], _two_ended_solve(f, b[:, j:j + 1], first, last)[:, 0]), (j, first)
 
 
 def test_the_block_height_follows_the_vector_width() -> None:

@@ -4,8 +4,12 @@ The ordering is reverse Cuthill–McKee (scipy.sparse.csgraph). On the closed lo
 (0, n-1, 1, n-2, …), so the pseudo-element does not destroy the band (MODEL.md §3.2). The factor is
 computed once with LAPACK dpbtrf; each solve is one dpbtrs call on permuted vectors.
 
-:meth:`BandedCholesky.two_ended` gives the compiled loop the same matrix factored from both ends
-(see :class:`TwoEndedFactor`): two substitution chains of n/2 rows that run side by side.
+The compiled loop factors the same matrix otherwise (:meth:`TwoEndedFactor.of_matrix`): the
+closure's DOFs (the rail and slab of station 0, which the pseudo-element joins to the last station)
+first, as a dense border, and the rest — the ring cut open, a chain — in its own order, factored
+from both ends so that a substitution is two chains of n/2 rows that run side by side. A folded
+ring interleaves two stations per level (half-bandwidth 16 on the 9-span loop); the open chain has
+one (7), and the border adds 4 dense columns: 11 multiply–adds a row instead of 16.
 """
 
 from __future__ import annotations
@@ -23,6 +27,19 @@ from ttbsim.errors import SimulationError
 def bandwidth_ordering(pattern: sp.sparray) -> np.ndarray:
     """Permutation (new -> old) that reduces the half-bandwidth of a symmetric pattern."""
     return np.asarray(reverse_cuthill_mckee(sp.csr_matrix(pattern), symmetric_mode=True), dtype=np.int64)
+
+
+def closure_ordering(matrix: sp.sparray, closure: np.ndarray) -> np.ndarray:
+    """Permutation (new -> old): the ``closure`` DOFs first, then the others in the narrower of their
+    own order and reverse Cuthill–McKee (on the ring cut open, the model's positional numbering is:
+    half-bandwidth 7 against 12 on the 9-span loop)."""
+    n = matrix.shape[0]
+    closure = np.asarray(closure, dtype=np.int64)
+    rest = np.setdiff1d(np.arange(n), closure)
+    sub = sp.csr_matrix(matrix)[rest][:, rest]
+    rcm = bandwidth_ordering(sub)
+    order = np.arange(len(rest)) if half_bandwidth(sub) <= half_bandwidth(sub, rcm) else rcm
+    return np.concatenate([closure, rest[order]])
 
 
 def half_bandwidth(matrix: sp.sparray, perm: np.ndarray | None = None) -> int:
@@ -54,10 +71,6 @@ class BandedCholesky:
         self._band = ab
         self._factor = _dpbtrf(ab)
         self.n = n
-
-    def two_ended(self) -> TwoEndedFactor:
-        """The factor of the permuted matrix from both ends (see :class:`TwoEndedFactor`)."""
-        return TwoEndedFactor.of_band(self._band)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         x, info = lapack.dpbtrs(self._factor, b[self.perm], lower=0)
@@ -119,6 +132,12 @@ class TwoEndedFactor(NamedTuple):
     − for B, whose factor runs upwards), inv_diag = 1 / U[j, j] (S rows zero); border_t = L_st on
     T's rows m - u .. m - 1, border_b = L_sb on B's rows m + u .. m + 2u - 1, both (u, u); sep =
     L_ss, lower triangular (u, u). A named tuple: the compiled loop takes it as it is.
+
+    With a closure (:meth:`of_matrix`, n0 > 0) the rows above are those of the chain, the matrix
+    without its first n0 rows and columns, and the n0 closure rows C come last in the elimination:
+    ``closure`` (n - n0, 4) = L_cc^-1 A_c0, the dense border over the chain's rows in the order
+    above (T, S, B), zero-padded to 4 columns (n0 <= 4), and ``closure_sep`` = chol(A_00 - closure^T closure), lower (n0, n0). Without
+    one, n0 = 0 and both are empty.
     """
 
     m: int
@@ -129,6 +148,9 @@ class TwoEndedFactor(NamedTuple):
     border_t: np.ndarray
     border_b: np.ndarray
     sep: np.ndarray
+    n0: int = 0
+    closure: np.ndarray = np.zeros((0, 0))
+    closure_sep: np.ndarray = np.zeros((0, 0))
 
     @classmethod
     def of_band(cls, ab: np.ndarray) -> TwoEndedFactor:
@@ -175,4 +197,60 @@ class TwoEndedFactor(NamedTuple):
             raise SimulationError("the effective matrix is not positive definite (separator block); "
                                   "check that every stiffness, mass and damping value is positive") from exc
         return cls(m, u, rows / diag[:, None], cols / diag[:, None], inv_diag,
-                   np.ascontiguousarray(border_t), np.ascontiguousarray(border_b_rev[:, ::-1]), sep)
+                   np.ascontiguousarray(border_t), np.ascontiguousarray(border_b_rev[:, ::-1]), sep,
+                   0, np.zeros((n, 0)), np.zeros((0, 0)))
+
+    @classmethod
+    def of_matrix(cls, matrix: sp.sparray, n0: int = 0) -> TwoEndedFactor:
+        """The factor of ``matrix`` (already ordered: the closure's n0 rows first, the chain after them
+        narrow, e.g. by :func:`closure_ordering`): the chain from both ends, the closure a dense border."""
+        coo = sp.coo_array(matrix)
+        keep = coo.row <= coo.col
+        r, c, v = coo.row[keep], coo.col[keep], coo.data[keep]
+        chain = r >= n0
+        u = int(np.max(c[chain] - r[chain]))
+        n = matrix.shape[0]
+        nc = n - n0
+        ab = np.zeros((u + 1, nc))
+        np.add.at(ab, (u + r[chain] - c[chain], c[chain] - n0), v[chain])
+        base = cls.of_band(ab)
+        if n0 == 0:
+            return base
+        dense = sp.csr_array(matrix)
+        a_c0 = dense[:, :n0].toarray()[n0:]          # (nc, n0)
+        a_00 = dense[:n0, :n0].toarray()
+        m, b0 = base.m, base.m + u
+        x = np.zeros((nc, n0))
+        # T: U_T^T x_T = A_T0; B (reversed, factored from the bottom): the same on the reversed rows
+        x[:m] = _triangular_band_solve(ab[:, :m], a_c0[:m])
+        x[b0:] = _triangular_band_solve(_reversed_band(ab[:, b0:]), a_c0[b0:][::-1])[::-1]
+        # S: L_ss x_S = A_S0 - L_st x_T - L_sb x_B (the borders on T's last and B's first u rows)
+        rhs = a_c0[m:b0] - base.border_t @ x[m - u:m] - base.border_b @ x[b0:b0 + u]
+        x[m:b0] = solve_triangular(base.sep, rhs, lower=True)
+        try:
+            closure_sep = cholesky(a_00 - x.T @ x, lower=True)
+        except np.linalg.LinAlgError as exc:
+            raise SimulationError("the effective matrix is not positive definite (closure block); "
+                                  "check that every stiffness, mass and damping value is positive") from exc
+        if n0 > 4:
+            raise SimulationError(f"the closure couples {n0} DOFs; the compiled loop's border takes at most 4")
+        padded = np.zeros((nc, 4))  # the kernel's sums run over four columns (kernel.substitution._closure)
+        padded[:, :n0] = x
+        return base._replace(n0=n0, closure=padded, closure_sep=closure_sep)
+
+
+def _reversed_band(ab: np.ndarray) -> np.ndarray:
+    """The upper band (u + 1, n) of the matrix with its rows and columns in reverse order."""
+    u, n = ab.shape[0] - 1, ab.shape[1]
+    out = np.zeros_like(ab)
+    for k in range(u + 1):  # A[i, i + k] -> reversed rows n-1-(i+k), n-1-i: the same diagonal k
+        out[u - k, k:] = ab[u - k, k:][::-1]
+    return out
+
+
+def _triangular_band_solve(ab: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """U^-T b with U the Cholesky factor of the upper band ab (u + 1, n), by LAPACK dtbtrs."""
+    x, info = lapack.dtbtrs(_dpbtrf(ab), b, uplo="U", trans="T")
+    if info != 0:  # pragma: no cover - LAPACK argument error
+        raise SimulationError(f"banded triangular solve failed (LAPACK dtbtrs info={info})")
+    return x

@@ -111,13 +111,13 @@ class CompiledEngine(Engine):
         super().__init__(system, ground_m_s2, table)
         sy = system
         tb, train, c = sy.tb, sy.train, sy.c
-        solver = sy.solver_b
-        perm, self.inv = solver.perm, solver.inverse_perm
+        factor, perm = sy.two_ended
+        self.inv = np.empty_like(perm)
+        self.inv[perm] = np.arange(len(perm))
         # M and C in the solver's ordering, on the union of their patterns: M + iC holds both
         union = sp.csr_array(sp.csr_array(tb.mass, dtype=complex) + 1j * sp.csr_array(tb.damping))[perm][:, perm]
         union = sp.csr_array(union)
         union.sort_indices()
-        factor = solver.two_ended()
         self.coef = ks.Coefficients(c.dt, c.gamma, c.a0, c.a1, c.a2, c.a3, c.a4, c.a5)
         self.tb_args = ks.TrackBridge(*_ell(union), np.ascontiguousarray(sy.m_iota_b[perm]), factor)
         n_w = train.n_wheelsets

@@ -24,6 +24,7 @@ A system is usable once constructed: the static state is solved in the construct
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -35,7 +36,7 @@ from ttbsim.constants import GRAVITY_M_S2
 from ttbsim.contact.laws import AxleContact
 from ttbsim.errors import SimulationError
 from ttbsim.excitation.irregularity import Profile
-from ttbsim.integrate.banded import BandedCholesky
+from ttbsim.integrate.banded import BandedCholesky, TwoEndedFactor, closure_ordering
 from ttbsim.integrate.newmark import NewmarkCoefficients
 from ttbsim.integrate.state import State
 from ttbsim.model.track_bridge import RAIL, TrackBridge, dof
@@ -147,6 +148,7 @@ class CoupledSystem:
         self.sprung = contact is not None
         self.tolerance_n, self.max_iterations = tolerance_n, max_iterations
         keff_b = (tb.stiffness + c.a0 * tb.mass + c.a1 * tb.damping).tocsr()
+        self.keff_b = keff_b
         self.solver_b = BandedCholesky(keff_b)
         self.mc_b = sp.hstack([tb.mass, tb.damping]).tocsr()
         self.m_iota_b = tb.mass @ tb.iota
@@ -279,6 +281,15 @@ class CoupledSystem:
         if n_p == 1:
             return np.ascontiguousarray(np.repeat(x, nb, axis=-1))
         raise ValueError(f"a system of {n_p} irregularity profiles cannot run a batch of {nb} columns")
+
+    @functools.cached_property
+    def two_ended(self) -> tuple[TwoEndedFactor, np.ndarray]:
+        """The compiled loop's factor of Kb_eff and its ordering (new -> old): the closure's DOFs first
+        as a dense border, the ring cut open after them (ttbsim.integrate.banded.TwoEndedFactor.of_matrix)."""
+        closure = self.tb.closure_dofs()
+        perm = closure_ordering(self.keff_b, closure)
+        matrix = sp.csr_array(sp.csr_matrix(self.keff_b)[perm][:, perm])
+        return TwoEndedFactor.of_matrix(matrix, len(closure)), perm
 
     def initial_state(self, ground0_m_s2: np.ndarray) -> State:
         """The static state with the ground accelerating at ``ground0_m_s2`` (B,): one column a job.

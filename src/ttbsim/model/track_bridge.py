@@ -134,6 +134,13 @@ class TrackBridge:
             axis=1,
         )
 
+    def closure_dofs(self) -> np.ndarray:
+        """The DOFs the pseudo-element joins to the last station: station 0's rail and slab (w, theta);
+        none on the conventional model. Without them the closed loop is an open chain (ttbsim.integrate.banded)."""
+        if not self.layout.closed:
+            return np.zeros(0, dtype=np.int64)
+        return np.array([dof(0, RAIL), dof(0, RAIL, True), dof(0, SLAB), dof(0, SLAB, True)], dtype=np.int64)
+
     def midspan_dofs(self) -> np.ndarray:
         return dof(self.layout.midspan_stations(), GIRDER)
 

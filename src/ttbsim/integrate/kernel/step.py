@@ -297,7 +297,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, picks, s
     u = factor.u
     u0 = np.zeros((n + 2 * u, width))
     load = np.zeros((n + 2 * u, width))
-    work = np.zeros((u, width))
+    work = np.zeros((4, width))  # the closure's sums (two_ended_solve)
     ground_row = np.zeros(width)  # the step's ground accelerations, zero past nb
     pqv = np.empty((2 * n_v, nb))
     rv = np.empty((n_v, nb))

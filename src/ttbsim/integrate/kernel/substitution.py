@@ -1,10 +1,13 @@
 """The banded substitutions of the compiled loop on the two-ended factor
 (ttbsim.integrate.banded.TwoEndedFactor): ``two_ended_solve`` replaces z by A^-1 z in place.
 
-The matrix is factored from both ends, so each substitution is two independent chains of n/2 rows
-(a row's update waits for the row before; two chains fill each other's waits), in axpy form on the
-factor scaled by 1/U[j, j] for one column, in dot form eight rows (and two lane groups) at a time
-for a batch. Why each choice was made, with its measurements: docs/kernel.md.
+The ring cut open at its closure is a chain, factored from both ends, so each substitution is two
+independent chains of n/2 rows (a row's update waits for the row before; two chains fill each
+other's waits), in axpy form on the factor scaled by 1/U[j, j] for one column, in dot form four or
+eight rows (and two lane groups) at a time for a batch. The closure's rows (station 0's rail and
+slab, which the pseudo-element joins to the last station) are a dense border of four columns, solved
+between the chain's forward and backward passes (``_closure``). Why each choice was made, with its
+measurements: docs/kernel.md.
 """
 
 from __future__ import annotations
@@ -36,10 +39,12 @@ from ttbsim.integrate.kernel.common import (
 
 # -- the banded substitutions on the two-ended factor (ttbsim.integrate.banded.TwoEndedFactor) ----
 #
-# A system vector lives in z (n + 2u, width): row i at z[u + i], u rows of padding at each end, so
-# that the band updates of the rows next to either end need no bound on k (they write zeros into the
-# padding: their factor entries are zero there, as they are into the separator S from T's last and
-# B's first rows). For one column a substitution is T's chain and B's chain advanced a row each in
+# A system vector lives in z (n + 2u, width): row i at z[u + i], u rows of padding at each end. The
+# closure's n0 rows come first (z[u .. u + n0)); the chain is the view zc = z[n0:], its row j at
+# zc[u + j], so that the band updates of the rows next to either end of the chain need no bound on
+# k (the one-column path subtracts zero-weighted terms there: from the padding, from the closure's
+# rows, which sit in the chain's top padding, and from the separator S next to T's last and B's
+# first rows; x - 0 y is x). For one column a substitution is T's chain and B's chain advanced a row each in
 # turn: the two are independent, so one fills the other's wait (a lane group is work enough on its
 # own and runs T's chain, then B's). Indices are unsigned: numba then emits no negative-index
 # wraparound, which would keep LLVM from vectorising the band updates.
@@ -318,12 +323,10 @@ def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward, block):
 
 
 @jit
-def _separator(border_t, border_b, sep, z, u, m, work):
-    """Between the passes: x_S = L_ss^-T L_ss^-1 (z_S - L_st y_T - L_sb y_B), then T's last and
-    B's first u rows lose the border's share, y -= L_st^T x_S and L_sb^T x_S."""
+def _separator_forward(border_t, border_b, sep, z, u, m):
+    """After the forward passes: y_S = L_ss^-1 (z_S - L_st y_T - L_sb y_B), in place of z_S."""
     width = z.shape[1]
     b0 = m + u
-    one = np.uint64(1)
     for s in range(u):
         for b in range(width):
             acc = z[u + m + s, b]
@@ -332,12 +335,21 @@ def _separator(border_t, border_b, sep, z, u, m, work):
             for c in range(u):
                 acc -= border_b[s, c] * z[u + b0 + c, b]
             for c in range(s):
-                acc -= sep[s, c] * work[c, b]
-            work[s, b] = acc / sep[s, s]
+                acc -= sep[s, c] * z[u + m + c, b]
+            z[u + m + s, b] = acc / sep[s, s]
+
+
+@jit
+def _separator_backward(border_t, border_b, sep, z, u, m):
+    """Before the backward passes: x_S = L_ss^-T y_S in place, then T's last and B's first u rows
+    lose the border's share, y -= L_st^T x_S and L_sb^T x_S."""
+    width = z.shape[1]
+    b0 = m + u
+    one = np.uint64(1)
     for r in range(u):
         s = u - one - np.uint64(r)
         for b in range(width):
-            acc = work[s, b]
+            acc = z[u + m + s, b]
             for c in range(s + one, u):
                 acc -= sep[c, s] * z[u + m + c, b]
             z[u + m + s, b] = acc / sep[s, s]
@@ -353,6 +365,101 @@ def _separator(border_t, border_b, sep, z, u, m, work):
             z[u + b0 + c, b] -= acc_b
 
 
+@numba.njit(inline="always")
+def _closure_sums(x, zc, u, lo, hi, g, a0, a1, a2, a3, row, minus):
+    """a_s - sum over the chain rows j = lo .. hi of x[j, s] zc[u + j] (lanes g.. by row, minus), for
+    the four columns of the closure's border, in the order of j: four independent chains."""
+    for t in range(lo, hi + U1):
+        j = np.uint64(t)
+        y = row(zc, u + j, g)
+        a0 = minus(a0, x[j, 0], y)
+        a1 = minus(a1, x[j, 1], y)
+        a2 = minus(a2, x[j, 2], y)
+        a3 = minus(a3, x[j, 3], y)
+    return a0, a1, a2, a3
+
+
+@numba.njit(inline="always")
+def _closure_update(x, zc, u, g, c0, c1, c2, c3, row, put, minus):
+    """zc[u + j] -= x[j, 0] c0 + ... + x[j, 3] c3 (lanes g..), in that order, for every chain row."""
+    for t in range(x.shape[0]):
+        j = np.uint64(t)
+        y = row(zc, u + j, g)
+        y = minus(y, x[j, 0], c0)
+        y = minus(y, x[j, 1], c1)
+        y = minus(y, x[j, 2], c2)
+        y = minus(y, x[j, 3], c3)
+        put(zc, u + j, g, y)
+
+
+@numba.njit(inline="always")
+def _row1(z, o, g):
+    return z[o, g]
+
+
+@numba.njit(inline="always")
+def _put1(z, o, g, s):
+    z[o, g] = s
+
+
+@numba.njit(inline="always")
+def _minus1(s, w, x):
+    return s - w * x
+
+
+@jit
+def _closure(closure, closure_sep, n0, z, zc, u, lo, hi, work):
+    """Between the chain's forward and backward substitutions, the closure rows C (rows u .. u + n0
+    of z; the chain is zc = z[n0:]): x_C = L_00^-T L_00^-1 (z_C - X^T y), X = ``closure`` the dense
+    border over the chain's rows (padded to four columns with zeros), then y -= X x_C. After the
+    forward passes the chain is zero outside its rows lo .. hi (T's before the first loaded row, B's
+    after the last: see _chains_lanes), so X^T y leaves them out. One column and a lane group take
+    the same operations in the same order (a batch column is bitwise the run alone); ``work`` holds
+    the sums, (4, width)."""
+    width = z.shape[1]
+    one = np.uint64(1)
+    if width == 1:
+        a = _closure_sums(closure, zc, u, lo, hi, U0, z[u, 0] if n0 > 0 else 0.0, z[u + one, 0] if n0 > 1 else 0.0,
+                          z[u + U2, 0] if n0 > 2 else 0.0, z[u + U3, 0] if n0 > 3 else 0.0, _row1, _minus1)
+        for s in range(4):
+            work[s, 0] = a[s]
+    else:
+        zero = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        for group in range(width // LANES):
+            g = np.uint64(group * LANES)
+            a = _closure_sums(closure, zc, u, lo, hi, g, row8(z, u, g) if n0 > 0 else zero,
+                              row8(z, u + one, g) if n0 > 1 else zero, row8(z, u + U2, g) if n0 > 2 else zero,
+                              row8(z, u + U3, g) if n0 > 3 else zero, row8, minus8)
+            for s in range(4):
+                put8(work, np.uint64(s), g, a[s])
+    for s in range(n0):  # y_C = L_00^-1 (the sums), then x_C = L_00^-T y_C, in place of z_C
+        for b in range(width):
+            acc = work[s, b]
+            for c in range(s):
+                acc -= closure_sep[s, c] * z[u + c, b]
+            z[u + s, b] = acc / closure_sep[s, s]
+    for r in range(n0):
+        s = np.uint64(n0) - one - np.uint64(r)
+        for b in range(width):
+            acc = z[u + s, b]
+            for c in range(s + one, n0):
+                acc -= closure_sep[c, s] * z[u + c, b]
+            z[u + s, b] = acc / closure_sep[s, s]
+    for s in range(n0, 4):
+        for b in range(width):
+            work[s, b] = 0.0
+    for s in range(n0):
+        for b in range(width):
+            work[s, b] = z[u + s, b]
+    if width == 1:
+        _closure_update(closure, zc, u, U0, work[0, 0], work[1, 0], work[2, 0], work[3, 0], _row1, _put1, _minus1)
+    else:
+        for group in range(width // LANES):
+            g = np.uint64(group * LANES)
+            _closure_update(closure, zc, u, g, row8(work, U0, g), row8(work, U1, g), row8(work, U2, g),
+                            row8(work, U3, g), row8, put8, minus8)
+
+
 @jit
 def solve_in_blocks(factor, z, first, last, work, block):
     """two_ended_solve with the lane substitutions' block height given (8 or 4; another number: a
@@ -364,21 +471,30 @@ def solve_in_blocks(factor, z, first, last, work, block):
         raise ValueError("two_ended_solve: the width must be 1 or whole lane groups (batch_width)")
     u = np.uint64(rows.shape[1] - 1)
     m = np.uint64(m_)
-    lo, hi = np.uint64(first), np.uint64(last)
+    n0 = factor.n0
+    # the chain: the rows after the closure's n0 (zc[u + j] is the chain's row j; the closure's rows
+    # lie in its top padding, which the substitutions do not read)
+    zc = z[n0:]
+    lo = np.uint64(first - n0 if first >= n0 else 0)
+    hi = np.uint64(last - n0 if last >= n0 else 0)
     if z.shape[1] == 1:
-        flat = z.reshape(z.shape[0])
+        flat = zc.reshape(zc.shape[0])
         _chains_1(rows, cols, inv_diag, flat, u, m, lo, hi, True)
-        _separator(border_t, border_b, sep, z, u, m, work)
+    else:
+        _chains_lanes(rows, cols, inv_diag, zc, u, m, lo, hi, True, block)
+    _separator_forward(border_t, border_b, sep, zc, u, m)
+    if n0 > 0:
+        _closure(factor.closure, factor.closure_sep, n0, z, zc, u, min(lo, m), max(hi, m + u - np.uint64(1)), work)
+    _separator_backward(border_t, border_b, sep, zc, u, m)
+    if z.shape[1] == 1:
         _chains_1(rows, cols, inv_diag, flat, u, m, lo, hi, False)
     else:
-        _chains_lanes(rows, cols, inv_diag, z, u, m, lo, hi, True, block)
-        _separator(border_t, border_b, sep, z, u, m, work)
-        _chains_lanes(rows, cols, inv_diag, z, u, m, lo, hi, False, block)
+        _chains_lanes(rows, cols, inv_diag, zc, u, m, lo, hi, False, block)
 
 
 @jit
 def two_ended_solve(factor, z, first, last, work):
     """z <- A^-1 z in place (layout above); rows outside first..last are zero on entry (the
-    forward passes skip them). factor: a ttbsim.integrate.banded.TwoEndedFactor; work is (u, width)
-    scratch. The lane blocks are BLOCK_ROWS high, the height chosen for this host."""
+    forward passes skip them). factor: a ttbsim.integrate.banded.TwoEndedFactor; work is
+    (factor.n0, width) scratch or more. The lane blocks are BLOCK_ROWS high, the height chosen for this host."""
     solve_in_blocks(factor, z, first, last, work, BLOCK_ROWS)
