@@ -136,8 +136,8 @@ class TwoEndedFactor(NamedTuple):
     With a closure (:meth:`of_matrix`, n0 > 0) the rows above are those of the chain, the matrix
     without its first n0 rows and columns, and the n0 closure rows C come last in the elimination:
     ``closure`` (n - n0, 4) = L_cc^-1 A_c0, the dense border over the chain's rows in the order
-    above (T, S, B), zero-padded to 4 columns (n0 <= 4), and ``closure_sep`` = chol(A_00 - closure^T closure), lower (n0, n0). Without
-    one, n0 = 0 and both are empty.
+    above (T, S, B), zero-padded to 4 columns (n0 <= 4), and ``closure_sep`` = chol(A_00 -
+    closure^T closure), lower (n0, n0). Without one, n0 = 0 and both are empty.
     """
 
     m: int
@@ -241,7 +241,7 @@ class TwoEndedFactor(NamedTuple):
 
 def _reversed_band(ab: np.ndarray) -> np.ndarray:
     """The upper band (u + 1, n) of the matrix with its rows and columns in reverse order."""
-    u, n = ab.shape[0] - 1, ab.shape[1]
+    u = ab.shape[0] - 1
     out = np.zeros_like(ab)
     for k in range(u + 1):  # A[i, i + k] -> reversed rows n-1-(i+k), n-1-i: the same diagonal k
         out[u - k, k:] = ab[u - k, k:][::-1]
