@@ -61,7 +61,7 @@ def per_step_case(name: str, bridge_model: str, n_spans: int, steps: int,
     assert it.failure is None, it.failure
     return {"case": name, "engine": engine, "dofs": p.dofs, "steps": p.n_steps, "wall_s": round(it.loop_s, 3),
             "steps_per_s": round(p.n_steps / it.loop_s, 1), "setup_s": round(prepare_s + it.setup_s, 3),
-            "compile_or_load_s": round(it.compile_s, 2), "half_bandwidth": it.system.solver_b.bandwidth}
+            "compile_or_load_s": round(it.compile_s, 2), "half_bandwidth": it.engine.half_bandwidth}
 
 
 def elcentro(record: Path, extra: list[str]) -> Scenario:

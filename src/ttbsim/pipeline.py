@@ -473,7 +473,7 @@ def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histo
         "batch_size": nb,
         "batch_wall_time_s": wall,
         "wall_time_s_is": "the batch's wall time divided by its size" if nb > 1 else "the run's wall time",
-        "half_bandwidth": it.system.solver_b.bandwidth,
+        "half_bandwidth": eng.half_bandwidth,
         "newton_iterations_total": int(eng.iterations[col]),
         "newton_iterations_max": int(eng.most[col]),
         "newton_iterations_mean": float(eng.iterations[col]) / max(steps_done, 1) if sprung else 0.0,

@@ -104,6 +104,9 @@ def test_compiled_loop_reproduces_the_reference(overrides) -> None:
     compiled, state_c, it_c = run_engine(sc, "compiled", compliance_memory_bytes=memory)
     reference, state_r, it_r = run_engine(sc, "reference", compliance_memory_bytes=memory)
     assert it_c.failure is None and it_r.failure is None
+    # the compiled loop solves with the ring cut open at its closure (half-bandwidth 7), LAPACK's
+    # reference with reverse Cuthill–McKee's ordering (the folded ring's 16; 10 on the open bridge)
+    assert it_c.engine.half_bandwidth == 7 < it_r.engine.half_bandwidth
     if memory == 0.0:  # the cache did evict: it computed more columns than it holds
         assert it_c.system.compliance.capacity < it_c.system.compliance.computed
     assert_same_run(compiled, reference)

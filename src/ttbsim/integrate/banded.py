@@ -148,9 +148,9 @@ class TwoEndedFactor(NamedTuple):
     border_t: np.ndarray
     border_b: np.ndarray
     sep: np.ndarray
-    n0: int = 0
-    closure: np.ndarray = np.zeros((0, 0))
-    closure_sep: np.ndarray = np.zeros((0, 0))
+    n0: int
+    closure: np.ndarray
+    closure_sep: np.ndarray
 
     @classmethod
     def of_band(cls, ab: np.ndarray) -> TwoEndedFactor:
@@ -204,6 +204,8 @@ class TwoEndedFactor(NamedTuple):
     def of_matrix(cls, matrix: sp.sparray, n0: int = 0) -> TwoEndedFactor:
         """The factor of ``matrix`` (already ordered: the closure's n0 rows first, the chain after them
         narrow, e.g. by :func:`closure_ordering`): the chain from both ends, the closure a dense border."""
+        if n0 > 4:
+            raise SimulationError(f"the closure couples {n0} DOFs; the compiled loop's border takes at most 4")
         coo = sp.coo_array(matrix)
         keep = coo.row <= coo.col
         r, c, v = coo.row[keep], coo.col[keep], coo.data[keep]
@@ -232,8 +234,6 @@ class TwoEndedFactor(NamedTuple):
         except np.linalg.LinAlgError as exc:
             raise SimulationError("the effective matrix is not positive definite (closure block); "
                                   "check that every stiffness, mass and damping value is positive") from exc
-        if n0 > 4:
-            raise SimulationError(f"the closure couples {n0} DOFs; the compiled loop's border takes at most 4")
         padded = np.zeros((nc, 4))  # the kernel's sums run over four columns (kernel.substitution._closure)
         padded[:, :n0] = x
         return base._replace(n0=n0, closure=padded, closure_sep=closure_sep)

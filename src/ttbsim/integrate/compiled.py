@@ -156,6 +156,11 @@ class CompiledEngine(Engine):
                               np.ascontiguousarray(state.u_v), np.ascontiguousarray(state.v_v),
                               np.ascontiguousarray(state.a_v), np.ascontiguousarray(state.force_n))
 
+    @property
+    def half_bandwidth(self) -> int:
+        """The chain's, the ring cut open at its closure (ttbsim.integrate.banded.TwoEndedFactor)."""
+        return self.tb_args.factor.u
+
     def geometry(self, n0: int, k: int) -> ks.Geometry:
         sy = self.system
         t = (np.arange(n0, n0 + k) + 1) * sy.c.dt

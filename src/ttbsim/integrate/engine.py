@@ -59,6 +59,11 @@ class Engine:
         return self.system.record(self.table, self.current_state(), self.ground[0])
 
     @property
+    def half_bandwidth(self) -> int:
+        """The half-bandwidth of the track–bridge factor the engine solves with (LAPACK's, after RCM)."""
+        return self.system.solver_b.bandwidth
+
+    @property
     def first_in_process(self) -> bool:
         """True if :meth:`warm_up` will compile, or load from a cache, code this process has not yet."""
         return False
