@@ -44,9 +44,9 @@ from ttbsim.integrate.kernel.common import (
 # zc[u + j], so that the band updates of the rows next to either end of the chain need no bound on
 # k (the one-column path subtracts zero-weighted terms there: from the padding, from the closure's
 # rows, which sit in the chain's top padding, and from the separator S next to T's last and B's
-# first rows; x - 0 y is x). For one column a substitution is T's chain and B's chain advanced a row each in
-# turn: the two are independent, so one fills the other's wait (a lane group is work enough on its
-# own and runs T's chain, then B's). Indices are unsigned: numba then emits no negative-index
+# first rows; x - 0 y is x, y finite). For one column a substitution is T's chain and B's chain
+# advanced a row each in turn: the two are independent, so one fills the other's wait (a lane group
+# is work enough on its own and runs T's chain, then B's). Indices are unsigned: numba then emits no negative-index
 # wraparound, which would keep LLVM from vectorising the band updates.
 #
 # One column runs on the flat view (the band update vectorises along k). A batch runs in groups of
@@ -473,7 +473,7 @@ def solve_in_blocks(factor, z, first, last, work, block):
     m = np.uint64(m_)
     n0 = factor.n0
     # the chain: the rows after the closure's n0 (zc[u + j] is the chain's row j; the closure's rows
-    # lie in its top padding, which the substitutions do not read)
+    # lie in its top padding: see the layout above)
     zc = z[n0:]
     lo = np.uint64(first - n0 if first >= n0 else 0)
     hi = np.uint64(last - n0 if last >= n0 else 0)
@@ -495,6 +495,6 @@ def solve_in_blocks(factor, z, first, last, work, block):
 @jit
 def two_ended_solve(factor, z, first, last, work):
     """z <- A^-1 z in place (layout above); rows outside first..last are zero on entry (the
-    forward passes skip them). factor: a ttbsim.integrate.banded.TwoEndedFactor; work is
-    (factor.n0, width) scratch or more. The lane blocks are BLOCK_ROWS high, the height chosen for this host."""
+    forward passes skip them). factor: a ttbsim.integrate.banded.TwoEndedFactor; work is (4, width)
+    scratch (the closure's sums). The lane blocks are BLOCK_ROWS high, the height chosen for this host."""
     solve_in_blocks(factor, z, first, last, work, BLOCK_ROWS)
