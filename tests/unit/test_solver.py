@@ -63,8 +63,8 @@ def test_lazy_rail_compliance_equals_the_full_one() -> None:
 
 def test_the_ring_cut_at_its_closure_is_as_narrow_as_the_open_chain() -> None:
     # Without station 0's rail and slab (w, theta), the DOFs the pseudo-element joins to the last
-    # station, the ring is an open chain: one station a level, half-bandwidth 2 * 6 - 5 = 7 in the
-    # positional numbering (a station's w couples to the next one's theta), against the folded
+    # station, the ring is an open chain: one station a level, half-bandwidth 6 + 1 = 7 in the
+    # positional numbering (a station's w couples to the next one's theta, 7 DOFs on), against the folded
     # ring's two stations a level (16 here). The conventional model has no closure.
     tb, ring = _keff("closed-loop", 9)
     closure = tb.closure_dofs()
