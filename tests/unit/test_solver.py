@@ -8,7 +8,7 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ttbsim.integrate.banded import BandedCholesky, TwoEndedFactor, closure_ordering, half_bandwidth
+from ttbsim.integrate.banded import BandedCholesky, TwoEndedFactor, closure_ordering, half_bandwidth, two_ended_factor
 from ttbsim.integrate.newmark import NewmarkCoefficients
 from ttbsim.integrate.system import RailCompliance
 from ttbsim.model.track_bridge import RAIL, build_track_bridge, dof
@@ -78,13 +78,11 @@ def test_the_ring_cut_at_its_closure_is_as_narrow_as_the_open_chain() -> None:
 
 
 def _factor(model: str, n_spans: int) -> tuple[np.ndarray, TwoEndedFactor, BandedCholesky, np.ndarray]:
-    """The compiled loop's factor of Kb_eff (ttbsim.integrate.system.CoupledSystem.two_ended): the
-    matrix in its ordering (dense), the factor, LAPACK's solver and the ordering (new -> old)."""
+    """The compiled loop's factor of Kb_eff (banded.two_ended_factor, as CoupledSystem.two_ended):
+    the matrix in its ordering (dense), the factor, LAPACK's solver and the ordering (new -> old)."""
     tb, k = _keff(model, n_spans)
-    closure = tb.closure_dofs()
-    perm = closure_ordering(k, closure)
-    a = sp.csr_array(sp.csr_matrix(k)[perm][:, perm])
-    return a.toarray(), TwoEndedFactor.of_matrix(a, len(closure)), BandedCholesky(k), perm
+    f, perm = two_ended_factor(k, tb.closure_dofs())
+    return k.toarray()[np.ix_(perm, perm)], f, BandedCholesky(k), perm
 
 
 def _two_ended_solve(f: TwoEndedFactor, b: np.ndarray, first: int, last: int,

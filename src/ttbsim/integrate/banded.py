@@ -42,6 +42,14 @@ def closure_ordering(matrix: sp.sparray, closure: np.ndarray) -> np.ndarray:
     return np.concatenate([closure, rest[order]])
 
 
+def two_ended_factor(matrix: sp.sparray, closure: np.ndarray) -> tuple[TwoEndedFactor, np.ndarray]:
+    """The compiled loop's factor of ``matrix`` and its ordering (new -> old): :func:`closure_ordering`,
+    then :meth:`TwoEndedFactor.of_matrix` on the matrix in that order (no closure: the chain alone)."""
+    perm = closure_ordering(matrix, closure)
+    ordered = sp.csr_array(sp.csr_matrix(matrix)[perm][:, perm])
+    return TwoEndedFactor.of_matrix(ordered, len(closure)), perm
+
+
 def half_bandwidth(matrix: sp.sparray, perm: np.ndarray | None = None) -> int:
     coo = sp.coo_array(matrix)
     if perm is None:
@@ -218,9 +226,9 @@ class TwoEndedFactor(NamedTuple):
         base = cls.of_band(ab)
         if n0 == 0:
             return base
-        dense = sp.csr_array(matrix)
-        a_c0 = dense[:, :n0].toarray()[n0:]          # (nc, n0)
-        a_00 = dense[:n0, :n0].toarray()
+        csr = sp.csr_array(matrix)
+        a_c0 = csr[:, :n0].toarray()[n0:]          # (nc, n0)
+        a_00 = csr[:n0, :n0].toarray()
         m, b0 = base.m, base.m + u
         x = np.zeros((nc, n0))
         # T: U_T^T x_T = A_T0; B (reversed, factored from the bottom): the same on the reversed rows

@@ -36,7 +36,7 @@ from ttbsim.constants import GRAVITY_M_S2
 from ttbsim.contact.laws import AxleContact
 from ttbsim.errors import SimulationError
 from ttbsim.excitation.irregularity import Profile
-from ttbsim.integrate.banded import BandedCholesky, TwoEndedFactor, closure_ordering
+from ttbsim.integrate.banded import BandedCholesky, TwoEndedFactor, two_ended_factor
 from ttbsim.integrate.newmark import NewmarkCoefficients
 from ttbsim.integrate.state import State
 from ttbsim.model.track_bridge import RAIL, TrackBridge, dof
@@ -285,11 +285,8 @@ class CoupledSystem:
     @functools.cached_property
     def two_ended(self) -> tuple[TwoEndedFactor, np.ndarray]:
         """The compiled loop's factor of Kb_eff and its ordering (new -> old): the closure's DOFs first
-        as a dense border, the ring cut open after them (ttbsim.integrate.banded.TwoEndedFactor.of_matrix)."""
-        closure = self.tb.closure_dofs()
-        perm = closure_ordering(self.keff_b, closure)
-        matrix = sp.csr_array(sp.csr_matrix(self.keff_b)[perm][:, perm])
-        return TwoEndedFactor.of_matrix(matrix, len(closure)), perm
+        as a dense border, the ring cut open after them (ttbsim.integrate.banded.two_ended_factor)."""
+        return two_ended_factor(self.keff_b, self.tb.closure_dofs())
 
     def initial_state(self, ground0_m_s2: np.ndarray) -> State:
         """The static state with the ground accelerating at ``ground0_m_s2`` (B,): one column a job.
