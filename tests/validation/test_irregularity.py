@@ -274,3 +274,18 @@ def test_profile_outside_its_grid_is_an_error():
         p(np.array([p.x_end_m + 5.0]))
     with pytest.raises(TtbsimError, match="build the profile over every x the wheels reach"):
         p(np.array([p.x0_m - 5.0]))
+
+
+def test_profiles_sampled_together_are_each_profile_alone_to_the_bit():
+    """The seeds of a batch share their grid, so they share the interpolation's weights
+    (irregularity.sample); each column is still its profile's own call, bit for bit, with a profile
+    given twice and one on another grid among them."""
+    spec = Irregularity(spectrum="china-ballastless", seed=1)
+    profiles = [build_profile(spec.model_copy(update={"seed": s}), 0.0, 400.0) for s in (1, 2, 3)]
+    other = irregularity.Profile(-1.0, 0.02, profiles[0].values_m[::2].copy(), "coarser")
+    batch = (profiles[0], profiles[1], profiles[0], other, profiles[2])
+    x = np.random.default_rng(5).uniform(0.0, 390.0, (64, 7))
+    got = irregularity.sample(batch, x)
+    assert got.shape == (64, 7, 5)
+    for j, p in enumerate(batch):
+        assert np.array_equal(got[..., j], p(x)), j

@@ -47,6 +47,17 @@ class Profile:
         return self.x0_m + self.dx_m * (len(self.values_m) - 1)
 
     def __call__(self, x_m: np.ndarray) -> np.ndarray:
+        i, f, g = self._weights(x_m)
+        return self.values_m[i] * g + self.values_m[i + 1] * f
+
+    @property
+    def grid(self) -> tuple[float, float, int]:
+        """(x0, dx, points): profiles with one grid interpolate with the same indices and weights."""
+        return self.x0_m, self.dx_m, len(self.values_m)
+
+    def _weights(self, x_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The interpolation at x_m: the grid index i below each x, its weight f of point i + 1 and
+        1 - f of point i; an error where x is off the grid."""
         s = (np.asarray(x_m) - self.x0_m) / self.dx_m
         last = len(self.values_m) - 1
         if np.min(s) < -1e-6 or np.max(s) > last + 1e-6:
@@ -55,13 +66,33 @@ class Profile:
                               "build the profile over every x the wheels reach")
         i = np.clip(s.astype(np.int64), 0, last - 1)
         f = s - i
-        return self.values_m[i] * (1.0 - f) + self.values_m[i + 1] * f
+        return i, f, 1.0 - f
 
     def slope(self, x_m: np.ndarray) -> np.ndarray:
         """dr/dx of the interpolated profile (1), for the wheels' initial velocity v dr/dx."""
         s = (np.asarray(x_m) - self.x0_m) / self.dx_m
         i = np.clip(s.astype(np.int64), 0, len(self.values_m) - 2)
         return (self.values_m[i + 1] - self.values_m[i]) / self.dx_m
+
+
+def sample(profiles: tuple[Profile, ...], x_m: np.ndarray) -> np.ndarray:
+    """r at ``x_m`` (any shape) for every profile: shape x_m.shape + (P,), each column what the
+    profile's own call gives, to the bit. Profiles on one grid (the seeds of a batch) share the
+    interpolation's indices and weights; a profile given twice (the same object) is evaluated once."""
+    x = np.asarray(x_m)
+    out = np.empty(x.shape + (len(profiles),))
+    weights: dict[tuple[float, float, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    seen: dict[int, int] = {}
+    for j, p in enumerate(profiles):
+        if id(p) in seen:
+            out[..., j] = out[..., seen[id(p)]]
+            continue
+        if p.grid not in weights:
+            weights[p.grid] = p._weights(x)
+        i, f, g = weights[p.grid]
+        out[..., j] = p.values_m[i] * g + p.values_m[i + 1] * f
+        seen[id(p)] = j
+    return out
 
 
 def grid_step_m(min_wavelength_m: float) -> float:

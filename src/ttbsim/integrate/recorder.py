@@ -87,25 +87,32 @@ class Recorder:
         for ch in self.channels:
             if ch.derive is not None:
                 chunk[ch.name] = ch.derive(chunk, self.context)
-        steps = first_step + np.arange(k)
-        blocks = steps // self.output_every
+        every = self.output_every
+        blocks = (first_step + np.arange(k)) // every
         first_of_block = np.flatnonzero(np.r_[True, blocks[1:] != blocks[:-1]])
         ids = blocks[first_of_block]
         self.block_counts[ids] += np.diff(np.r_[first_of_block, k])
         for name, sums in self.block_sums.items():
-            sums[ids] += np.add.reduceat(chunk[name], first_of_block, axis=0)
-        keep = steps % self.output_every == 0
-        rows = steps[keep] // self.output_every
+            if every <= 2:
+                _add_short_blocks(sums, chunk[name], first_step, every)
+            else:
+                sums[ids] += np.add.reduceat(chunk[name], first_of_block, axis=0)
+        start = -first_step % every  # the chunk's first recorded step, then every output_every-th
+        row0 = (first_step + start) // every
+        kept = len(range(start, k, every))
         for name, history in self.histories.items():
-            history[rows] = chunk[name][keep]
-        in_window = (steps >= self.window_start) & (steps <= self.window_end)
-        if np.any(in_window):
+            history[row0:row0 + kept] = chunk[name][start::every]
+        # the window's part of the chunk: its steps are consecutive, so a slice
+        lo = min(max(self.window_start - first_step, 0), k)
+        hi = max(min(self.window_end - first_step + 1, k), lo)
+        if hi > lo:
+            window = slice(lo, hi)
             for channel in {p.channel for p in self.peak_defs if p.reduction in LIFT_OFF}:
-                self._lift_off(channel, chunk[channel][in_window])
+                self._lift_off(channel, chunk[channel][window])
             for p in self.peak_defs:
                 if p.reduction == "sperling" or p.evaluated or p.reduction in LIFT_OFF:
                     continue  # from the recorded history, the filtered block means or the lift-off counts
-                new = reduce_chunk(chunk[p.channel][in_window], p.reduction)
+                new = reduce_chunk(chunk[p.channel][window], p.reduction)
                 self.peaks[p.name] = combine(self.peaks.get(p.name), new, p.reduction)
         self.steps = first_step + k - 1
 
@@ -208,3 +215,22 @@ class Recorder:
             if np.any(valid):
                 peaks[p.name] = reduce_sampled(filtered[p.channel][valid], p.reduction)
         return peaks
+
+
+def _add_short_blocks(sums: np.ndarray, x: np.ndarray, first_step: int, every: int) -> None:
+    """sums[step // every] += the chunk's steps of that block, for blocks of one or two steps, as
+    ``sums[ids] += np.add.reduceat(x, first_of_block, axis=0)`` does it to the bit (a block's part in
+    the chunk is one step or the sum of two, one addition, the same in any order) but by slices
+    (3-4 times faster; longer blocks go through reduceat, whose order of addition is its own)."""
+    k = len(x)
+    if every == 1:
+        sums[first_step:first_step + k] += x
+        return
+    i = first_step % 2  # the chunk begins with the second step of a block
+    if i:
+        sums[first_step // 2] += x[0]
+    pairs = (k - i) // 2
+    row = (first_step + i) // 2
+    sums[row:row + pairs] += x[i:i + 2 * pairs:2] + x[i + 1:i + 2 * pairs:2]
+    if (k - i) % 2:  # and ends with the first step of one
+        sums[(first_step + k - 1) // 2] += x[k - 1]

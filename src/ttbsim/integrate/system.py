@@ -35,7 +35,7 @@ from ttbsim.channels import SOURCES, Channel
 from ttbsim.constants import GRAVITY_M_S2
 from ttbsim.contact.laws import AxleContact
 from ttbsim.errors import SimulationError
-from ttbsim.excitation.irregularity import Profile
+from ttbsim.excitation.irregularity import Profile, sample
 from ttbsim.integrate.banded import BandedCholesky, TwoEndedFactor, two_ended_factor
 from ttbsim.integrate.newmark import NewmarkCoefficients
 from ttbsim.integrate.state import State
@@ -80,6 +80,12 @@ class RailCompliance:
             self.slot_of[pos] = sl
             self.owner[sl] = pos
         self.computed += len(positions)
+
+    @property
+    def complete(self) -> bool:
+        """Every rail DOF's column is present (they all fit): nothing is ever computed or evicted
+        again, so the slots are ``slot_of`` as it stands and the use times are not needed."""
+        return bool(np.all(self.slot_of >= 0))
 
     def ensure(self, positions: np.ndarray, step: int) -> np.ndarray:
         """Make the columns of rail positions ``positions`` (any shape) present; their slots."""
@@ -186,10 +192,9 @@ class CoupledSystem:
     def irregularity(self, x_m: np.ndarray) -> np.ndarray:
         """r at wheel positions ``x_m`` (any shape) for every profile: shape x_m.shape + (P,).
 
-        A profile shared by several columns (the same object) is evaluated once."""
-        seen: dict[int, np.ndarray] = {}
-        values = [seen.setdefault(id(p), p(x_m)) for p in self.profiles]
-        return np.stack(values, axis=-1)
+        A profile shared by several columns (the same object) is evaluated once, and profiles on
+        one grid share the interpolation's weights (ttbsim.excitation.irregularity.sample)."""
+        return sample(self.profiles, x_m)
 
     def contact_geometry(self, t: float):
         """Shape functions (n_w, 4, zero off the bridge), DOFs, rail positions, on-bridge mask, r (n_w, P), xi."""

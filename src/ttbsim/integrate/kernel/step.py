@@ -197,22 +197,23 @@ def nonzero_spans(a_t: np.ndarray) -> np.ndarray:
 
 
 @jit
-def dense_times(a_t, span, x, out, column):
+def dense_times(a_t, span, x, out):
     """out = A @ x with A given transposed (a_t = A.T, C-contiguous) and the span of each row of
-    a_t that is not zero (nonzero_spans), in axpy form, a column at a time through the contiguous
-    scratch ``column`` (n,): the same sums for any number of columns. Leaving out the products of
+    a_t that is not zero (nonzero_spans), in axpy form, every column at once: out[i, b] summed over
+    j ascending, a product left out where x[j, b] is zero, lane by lane (a select, not a branch) —
+    so each column gets the sums it gets alone, whatever the batch. Leaving out the products of
     zero entries changes no sum (a finite x times zero adds a zero)."""
     n, nb = out.shape
-    for b in range(nb):
-        for i in range(n):
-            column[i] = 0.0
-        for j in range(a_t.shape[0]):
-            xj = x[j, b]
-            if xj != 0.0:
-                for i in range(span[j, 0], span[j, 1]):
-                    column[i] += a_t[j, i] * xj
-        for i in range(n):
-            out[i, b] = column[i]
+    for i in range(n):
+        for b in range(nb):
+            out[i, b] = 0.0
+    for j in range(a_t.shape[0]):
+        xj = x[j]
+        for i in range(span[j, 0], span[j, 1]):
+            aji = a_t[j, i]
+            oi = out[i]
+            for b in range(nb):
+                oi[b] = oi[b] + aji * xj[b] if xj[b] != 0.0 else oi[b]
 
 
 @jit
@@ -307,7 +308,6 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, picks, s
     newton = newton_scratch(n_w, LANES)
     newton_1 = newton_scratch(n_w, 1)
     tmp = np.empty((n_v, nb))
-    column = np.empty(n_v)
     # p = a0 u + a2 v + a3 a and q = a1 u + a4 v + a5 a of the state: formed here for the first
     # step, then by the Newmark update of each step for the next
     for i in range(n):
@@ -330,11 +330,11 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, picks, s
                 for b in range(nb):
                     pqv[i, b] = a0 * u_v[i, b] + a2 * v_v[i, b] + a3 * a_v[i, b]
                     pqv[n_v + i, b] = a1 * u_v[i, b] + a4 * v_v[i, b] + a5 * a_v[i, b]
-            dense_times(mc_v_t, mc_span, pqv, rv, column)
+            dense_times(mc_v_t, mc_span, pqv, rv)
             for i in range(n_v):
                 for b in range(nb):
                     rv[i, b] = rv[i, b] + static_load[i] - m_iota_v[i] * ground[s, b]
-            dense_times(kinv_t, kinv_span, rv, u_v0, column)
+            dense_times(kinv_t, kinv_span, rv, u_v0)
             for w in range(n_w):
                 for b in range(nb):
                     rail = 0.0
@@ -368,7 +368,7 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, picks, s
                 stats.status[1] = step + 1
                 return s
             # -- train corrector u_v = u_v0 - Kv^-1 B^T F, Newmark update
-            dense_times(kinv_w_t, kinv_w_span, force, tmp, column)
+            dense_times(kinv_w_t, kinv_w_span, force, tmp)
             for i in range(n_v):
                 for b in range(nb):
                     u_new = u_v0[i, b] - tmp[i, b]
