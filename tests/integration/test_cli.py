@@ -376,26 +376,30 @@ def test_the_evaluated_lrr_is_the_filtered_force_of_the_file(tmp_path: Path) -> 
         assert f["peaks/wheel_rail_force_max"].attrs["rule"].startswith("raw")
 
 
-def test_evaluated_peaks_filter_the_block_means_of_output_every_steps(tmp_path: Path) -> None:
-    """With output_every = 10 the filters run on the means of blocks of 10 steps: recomputed here from
-    a run of the same case that stored every step (output_every does not change the integration)."""
+@pytest.mark.parametrize("blocks_of", [2, 10])
+def test_evaluated_peaks_filter_the_block_means_of_output_every_steps(tmp_path: Path, blocks_of: int) -> None:
+    """With output_every = 10 (or 2) the filters run on the means of blocks of 10 (2) steps: recomputed
+    here from a run of the same case that stored every step (output_every does not change the
+    integration). Blocks of two are summed by slices (recorder._add_short_blocks), longer ones by
+    np.add.reduceat; the chunks begin at odd steps, so pairs straddle their boundaries."""
     from scipy import signal
 
     every, fine = tmp_path / "every.h5", tmp_path / "blocks.h5"
     assert invoke("run", "-o", str(every), *SHORT, "--set", "simulation.output_every=1").exit_code == 0
-    assert invoke("run", "-o", str(fine), *SHORT, "--set", "simulation.output_every=10").exit_code == 0
+    assert invoke("run", "-o", str(fine), *SHORT, "--set", f"simulation.output_every={blocks_of}").exit_code == 0
     with h5py.File(every) as f, h5py.File(fine) as g:
         t, force = f["time"][()], f["train/wheel_rail_force"][()]
         dt = t[1] - t[0]
-        n = (len(force) // 10) * 10
-        blocks = force[:n].reshape(-1, 10, force.shape[1]).mean(axis=1)
-        centres = (np.arange(len(blocks)) * 10 + 4.5) * dt
+        e = blocks_of
+        n = (len(force) // e) * e
+        blocks = force[:n].reshape(-1, e, force.shape[1]).mean(axis=1)
+        centres = (np.arange(len(blocks)) * e + (e - 1) / 2) * dt
         ds = g["peaks/wheel_rail_force_max_evaluated"]
         sos = signal.butter(int(ds.attrs["filter_order"]), float(ds.attrs["cutoff_hz"][0]), btype="lowpass",
-                            fs=1.0 / (10 * dt), output="sos")
+                            fs=1.0 / (e * dt), output="sos")
         edge = float(ds.attrs["edge_s"])
         window = (centres >= g["peaks"].attrs["window_start_s"] - 1e-12) & (centres <= centres[-1] - edge + 1e-12)
-        pad = int(round(float(ds.attrs["pad_s"]) / (10 * dt)))
+        pad = int(round(float(ds.attrs["pad_s"]) / (e * dt)))
         expected = vertex_max(signal.sosfiltfilt(sos, blocks, axis=0, padlen=pad)[window])
         np.testing.assert_allclose(ds[()], expected, rtol=1e-12)
         # and the evaluated peak hardly depends on the block length: within 0.5 % of the every-step one
