@@ -221,7 +221,7 @@ def _add_short_blocks(sums: np.ndarray, x: np.ndarray, first_step: int, every: i
     """sums[step // every] += the chunk's steps of that block, for blocks of one or two steps, as
     ``sums[ids] += np.add.reduceat(x, first_of_block, axis=0)`` does it to the bit (a block's part in
     the chunk is one step or the sum of two, one addition, the same in any order) but by slices
-    (3-4 times faster; longer blocks go through reduceat, whose order of addition is its own)."""
+    (about 3 times faster; longer blocks go through reduceat, whose order of addition is its own)."""
     k = len(x)
     if every == 1:
         sums[first_step:first_step + k] += x
