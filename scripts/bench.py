@@ -36,6 +36,7 @@ from pathlib import Path  # noqa: E402
 
 import h5py  # noqa: E402
 import numba  # noqa: E402
+import numpy as np  # noqa: E402
 
 from ttbsim.io.sweep import read_summary  # noqa: E402
 from ttbsim.pipeline import integrate, prepare, run, run_batch  # noqa: E402
@@ -185,13 +186,38 @@ def fragility_case(jobs: int, out_dir: Path | None) -> list[dict[str, object]]:
         with h5py.File(out, "r") as f:
             status = list(read_summary(f)["status"])
             proof = json.loads(f.attrs["time_step_proof"]) if f.attrs.get("time_step_proof") else {}
+            batches = batch_medians(f)
         return [{"case": f"issue 17: configs/fragility.toml end to end (sweep + report), {jobs} workers",
                  "jobs": len(status), "jobs_done": sum(s == "done" for s in status),
                  "time_step_s": proof.get("recommended_s"),
                  "proof_wall_s_per_candidate": [round(w, 1) for w in proof.get("wall_time_s", [])],
                  "sweep_s": round(sweep_s, 1), "report_s": round(report_s, 1),
                  "total_min": round((sweep_s + report_s) / 60, 1), "target_min": 20,
-                 "core_s_per_job": round(jobs * sweep_s / max(len(status), 1), 2)}]
+                 "core_s_per_job": round(jobs * sweep_s / max(len(status), 1), 2),
+                 "per_batch_median": batches}]
+
+
+def batch_medians(f: h5py.File) -> dict[str, float]:
+    """From a sweep file's jobs (their ``solver`` attributes), the median over its batches of the
+    steps the compiled loop integrated (after the shared first steps), the loop's time a step (with
+    the chunks' geometry and recording), the batch's time outside the loop, and the batch's time: the
+    figures that tell what the code did apart from the host's speed of the day (which moves the
+    step's time between runs). A batch's jobs share its loop and wall times, which identify it."""
+    batches: dict[tuple[float, float], dict] = {}
+    for job in f["jobs"].values():
+        solver = json.loads(job.attrs["solver"])
+        if "loop_s" in solver and "batch_wall_time_s" in solver:
+            batches[(solver["batch_wall_time_s"], solver["loop_s"])] = solver
+    if not batches:
+        return {}
+    rows = list(batches.values())
+    steps = np.array([s["steps_done"] - s.get("shared_steps", 0) for s in rows], dtype=float)
+    loop = np.array([s["loop_s"] for s in rows])
+    wall = np.array([s["batch_wall_time_s"] for s in rows])
+    done = steps > 0
+    return {"batches": len(rows), "loop_steps": float(np.median(steps)),
+            "loop_us_per_step": round(float(np.median(1e6 * loop[done] / steps[done])), 1),
+            "outside_loop_s": round(float(np.median(wall - loop)), 2), "batch_s": round(float(np.median(wall)), 2)}
 
 
 # runs ttbsim's CLI in the child and prints the child's own peak RSS (VmHWM, reset at exec) at exit;
