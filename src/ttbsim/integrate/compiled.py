@@ -168,13 +168,7 @@ class CompiledEngine(Engine):
         element, xi, on = sy.tb.layout.locate(x)
         shape = np.ascontiguousarray(sy.tb.shape(xi) * on[:, :, None])
         pos = sy.element_rail_pos[element]
-        compliance = sy.compliance
-        if compliance.complete:  # no column to compute, none to evict: the slots, zero off the bridge
-            slots = compliance.slot_of[pos] * on[:, :, None]
-        else:
-            slots = np.zeros(pos.shape, dtype=np.int64)
-            if np.any(on):
-                slots[on] = compliance.ensure(pos[on], n0)
+        slots = sy.compliance.slots_on(pos, on, n0)
         r = sy.static_columns(sy.irregularity(x), self.batch_size)  # (k, n_w, B)
         local = np.ascontiguousarray(sy.tb.local_flexibility(xi) * on)
         return ks.Geometry(shape, self.dofs_perm[element], slots, pos, on, r, local, sy.compliance.columns)

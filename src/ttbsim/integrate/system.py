@@ -87,6 +87,18 @@ class RailCompliance:
         again, so the slots are ``slot_of`` as it stands and the use times are not needed."""
         return bool(np.all(self.slot_of >= 0))
 
+    def slots_on(self, positions: np.ndarray, on: np.ndarray, step: int) -> np.ndarray:
+        """The slots of rail positions ``positions`` (..., 4) where ``on`` (...) holds, zero elsewhere,
+        their columns made present (``ensure``). A complete cache reads them off ``slot_of``, without
+        the use times' bookkeeping and the boolean gathers over every wheel of a chunk (221 -> 34 ms
+        a 45-s batch of 8)."""
+        if self.complete:
+            return self.slot_of[positions] * on[..., None]
+        slots = np.zeros(positions.shape, dtype=np.int64)
+        if np.any(on):
+            slots[on] = self.ensure(positions[on], step)
+        return slots
+
     def ensure(self, positions: np.ndarray, step: int) -> np.ndarray:
         """Make the columns of rail positions ``positions`` (any shape) present; their slots."""
         slots = self.slot_of[positions]
