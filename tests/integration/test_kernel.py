@@ -140,6 +140,34 @@ def test_one_step_from_the_same_state_matches_the_reference(batch) -> None:
         assert np.max(np.abs(getattr(got, name) - ref)) <= ONE_STEP_TOLERANCE * np.max(np.abs(ref)), name
 
 
+def test_the_newton_on_the_cars_blocks_stops_where_the_whole_jacobian_does(monkeypatch) -> None:
+    # The contact Newton's steps solve with D's diagonal blocks, one a car, where the couplings
+    # between cars are below system.JACOBIAN_COUPLING_LIMIT (here, at 5e-4 s, about 2e-6 of the
+    # diagonal); its residual keeps the whole D, so the forces converge to the root the whole
+    # Jacobian converges to, and each run stops within the Newton's tolerance (1e-3 N) of it. So
+    # the run with the blocks is the run with the whole Jacobian (limit 0) to the kernel tests'
+    # rounding tolerances, in a case whose wheels lift off and land again (a 0.3-mm rail wave of
+    # 2 m and 1.0 g: every channel and peak), with about as many iterations.
+    import ttbsim.integrate.reference as reference_module
+    import ttbsim.integrate.system as system_module
+
+    sc = scenario(simulation={"duration_s": 1.0, "time_step_s": 5e-4}, earthquake={"amplitude_g": 1.0},
+                  irregularity={"spectrum": "harmonic", "amplitude_m": 3.0e-4, "wavelength_m": 2.0})
+    taken = []
+    mask = reference_module.jacobian_mask
+    monkeypatch.setattr(reference_module, "jacobian_mask", lambda *a: taken.append(mask(*a) is not None) or mask(*a))
+    blocks, _, it_b = run_engine(sc, "compiled")
+    _, _, it_r = run_engine(sc, "reference")  # the reference takes the blocks in every step, as the kernel does
+    assert len(taken) == it_r.recorder.steps and all(taken)
+    assert it_b.engine.iterations.tolist() == it_r.engine.iterations.tolist()
+    monkeypatch.setattr(system_module, "JACOBIAN_COUPLING_LIMIT", 0.0)
+    whole, _, it_w = run_engine(sc, "compiled")
+    assert it_w.system.jacobian_coupling_limit == 0.0 and it_b.system.jacobian_coupling_limit > 0.0
+    assert blocks[0][1]["wheel_lift_off_count"].sum() > 0  # wheels did lift off
+    assert_same_run(blocks, whole)
+    assert abs(int(it_b.engine.iterations[0]) - int(it_w.engine.iterations[0])) <= 0.01 * it_w.engine.iterations[0]
+
+
 def test_compiled_moving_forces_reproduce_the_reference() -> None:
     sc = scenario(train={"model": "moving-force"})
     compiled, _, _ = run_engine(sc, "compiled")

@@ -175,14 +175,16 @@ def test_the_sweep_batches_fill_whole_lane_groups() -> None:
     assert widths == [1, lanes, lanes, 2 * lanes, 2 * lanes]
 
 
+@pytest.mark.parametrize("blocked", [False, True], ids=["whole", "car-blocks"])
 @pytest.mark.parametrize("n", [12, 32], ids=["three-cars", "eight-cars"])
-def test_newton_step_lanes_are_bitwise_one_column_and_solve_the_jacobian(n) -> None:
-    # The contact Newton's linear step delta = (I + K D)^-1 res, for a lane group and for one
-    # column (the two factor loops of newton._factor). A wrong factor would hardly show in a run
-    # (Newton corrects its own steps; the converged forces do not depend on the Jacobian to the
-    # bit), so it is checked here: each lane equals the one-column step to the bit, and both
-    # solve the system. Tolerance: I + K D is well conditioned here (cond 5.7 for n = 12, 7.5 for
-    # 32), so a backward-stable Cholesky solve leaves a few cond n eps ~ 5e-14 of max |delta|: 1e-12.
+def test_newton_step_lanes_are_bitwise_one_column_and_solve_the_jacobian(n, blocked) -> None:
+    # The contact Newton's linear step delta = (I + K Dj)^-1 res, Dj = D or its diagonal blocks of
+    # four wheelsets (a car), for a lane group and for one column (the two factor loops of
+    # newton._factor). A wrong factor would hardly show in a run (Newton corrects its own steps;
+    # the converged forces do not depend on the Jacobian to the bit), so it is checked here: each
+    # lane equals the one-column step to the bit, and both solve the system. Tolerance: I + K Dj is
+    # well conditioned here (cond 5.7 for n = 12, 7.5 for 32, whole), so a backward-stable Cholesky
+    # solve leaves a few cond n eps ~ 5e-14 of max |delta|: 1e-12.
     from ttbsim.integrate.compiled import vectorising
     from ttbsim.integrate.kernel import common as kernel
     from ttbsim.integrate.kernel import newton
@@ -195,14 +197,20 @@ def test_newton_step_lanes_are_bitwise_one_column_and_solve_the_jacobian(n) -> N
     k[0, 1] = 0.0  # a wheel off the rail in one lane
     res = rng.standard_normal((n, lanes)) * 1e3
     res[3, 5] = np.nan  # one lane not finite: only it is flagged
+    car = np.arange(n) // 4 * 4
+    bounds = np.stack([car, car + 4]) if blocked else np.stack([np.zeros(n, dtype=np.int64), np.full(n, n)])
+    inside = (np.arange(n)[None, :] >= bounds[0][:, None]) & (np.arange(n)[None, :] < bounds[1][:, None])
+    flex_j = np.where(inside, flex, 0.0)
+    assert blocked == (not inside.all())
 
     def step(k_, res_, tag):
         w = k_.shape[1]
         out = np.empty((n, w))
         ok = np.empty(w, dtype=np.bool_)
+        scratch = np.full((n, n, w), np.nan)  # entries outside the blocks must be neither read nor needed
         with vectorising():
-            newton._newton_step(flex, k_, res_, np.empty((n, w)), np.empty((n, w)), np.empty((n, n, w)), out, ok,
-                                tag)
+            newton._newton_step(flex, k_, res_, np.empty((n, w)), np.empty((n, w)), scratch, out, ok, tag,
+                                bounds.astype(np.int64))
         return out, ok
 
     batch, ok = step(k, res, kernel.GROUP)
@@ -213,8 +221,53 @@ def test_newton_step_lanes_are_bitwise_one_column_and_solve_the_jacobian(n) -> N
         if b == 5:
             continue
         assert np.array_equal(batch[:, b], alone[:, 0]), b
-        expected = np.linalg.solve(np.eye(n) + k[:, b:b + 1] * flex, res[:, b])
+        expected = np.linalg.solve(np.eye(n) + k[:, b:b + 1] * flex_j, res[:, b])
         assert np.max(np.abs(batch[:, b] - expected)) <= 1e-12 * np.max(np.abs(expected)), b
+
+
+def test_the_newton_drops_the_couplings_between_cars_only_where_they_are_negligible() -> None:
+    # The blocks are the cars (h = B Kv^-1 B^T is zero between them), and a step keeps them only
+    # when every row's couplings outside its car, relative to the diagonal, sum to at most the
+    # limit: the compiled rule (newton.jacobian_bounds) and numpy's (system.jacobian_mask) agree
+    # on both sides of it, count both neighbours of a row, and fall back to the whole D for a
+    # non-finite diagonal or a limit of 0.
+    from ttbsim.integrate.kernel import newton
+    from ttbsim.integrate.system import jacobian_blocks, jacobian_mask
+
+    h = np.zeros((12, 12))
+    for c in range(3):
+        h[4 * c:4 * c + 4, 4 * c:4 * c + 4] = 1.0 + c + np.eye(4)
+    h[5, 7] = h[7, 5] = 0.0  # a zero inside a car leaves the car whole
+    blocks = jacobian_blocks(h)
+    assert blocks.tolist() == [[0] * 4 + [4] * 4 + [8] * 4, [4] * 4 + [8] * 4 + [12] * 4]
+    coupled = h.copy()
+    coupled[3, 4] = coupled[4, 3] = 0.5  # two cars coupled: one block of them
+    assert jacobian_blocks(coupled).tolist() == [[0] * 8 + [8] * 4, [8] * 8 + [12] * 4]
+
+    flex = np.eye(12) * 4e-9  # m/N, each car's own couplings 1e-10
+    for c in range(3):
+        flex[4 * c:4 * c + 4, 4 * c:4 * c + 4] += 1e-10
+    whole = np.stack([np.zeros(12, dtype=np.int64), np.full(12, 12)])
+    scale = np.empty(12)
+    cases = [({(3, 4): 0.9e-3}, True), ({(3, 4): 1.1e-3}, False),
+             ({(3, 4): 0.6e-3, (4, 8): 0.6e-3}, False),  # row 4: 1.2e-3 from its two neighbours
+             ({(3, 4): 0.6e-3, (7, 8): 0.6e-3}, True)]   # 0.6e-3 in each row
+    for couplings, kept in cases:
+        f = flex.copy()
+        for (i, j), coupling in couplings.items():
+            f[i, j] = f[j, i] = -coupling * np.sqrt(f[i, i] * f[j, j])
+        got = newton.jacobian_bounds(f, blocks, 1e-3, whole, scale)
+        assert got.tolist() == (blocks if kept else whole).tolist(), couplings
+        mask = jacobian_mask(f, blocks, 1e-3)
+        assert (mask is not None) == kept, couplings
+        if kept:
+            assert mask.tolist() == (np.arange(12)[:, None] // 4 == np.arange(12)[None, :] // 4).tolist()
+    f = flex.copy()
+    f[2, 2] = np.nan
+    assert newton.jacobian_bounds(f, blocks, 1e-3, whole, scale).tolist() == whole.tolist()
+    assert jacobian_mask(f, blocks, 1e-3) is None
+    assert newton.jacobian_bounds(flex, blocks, 0.0, whole, scale).tolist() == whole.tolist()  # limit 0: whole
+    assert jacobian_mask(flex, blocks, 0.0) is None
 
 
 @pytest.mark.parametrize("n", [11, 12], ids=["odd-rows", "even-rows"])

@@ -10,6 +10,7 @@ with the very expressions of ``CoupledSystem.contact_geometry``.
 
 from __future__ import annotations
 
+import hashlib
 import pickle
 import time
 from collections.abc import Iterator
@@ -26,6 +27,7 @@ from ttbsim.integrate.failures import force_not_finite, not_converged, state_not
 from ttbsim.integrate.kernel import step as ks
 from ttbsim.integrate.state import State
 from ttbsim.integrate.system import CoupledSystem, PickTable
+from ttbsim.io.atomic import write_text
 
 
 def _ell(union: sp.csr_array) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -78,6 +80,16 @@ def _cache_folders() -> list[Path]:
     return [here / "__pycache__", here / "kernel" / "__pycache__"]
 
 
+def _remove_cache() -> int:
+    """Remove the compiled loop's numba cache files; returns how many there were."""
+    removed = 0
+    for folder in _cache_folders():
+        for path in list(folder.glob("*.nbi")) + list(folder.glob("*.nbc")):
+            path.unlink(missing_ok=True)
+            removed += 1
+    return removed
+
+
 _purged = False
 
 
@@ -89,11 +101,47 @@ def purge_stale_cache(exc: BaseException) -> bool:
     if _purged:
         return False
     _purged = True
-    removed = 0
-    for folder in _cache_folders():
-        for path in list(folder.glob("*.nbi")) + list(folder.glob("*.nbc")):
-            path.unlink(missing_ok=True)
-            removed += 1
+    return _remove_cache() > 0
+
+
+def kernel_sources_digest(package: Path | None = None) -> str:
+    """SHA-256 of the sources the compiled loop is built from: the kernel's modules and the contact
+    laws it compiles (ttbsim.contact.laws), in ``package`` (a ttbsim folder; None: this one)."""
+    here = (package or Path(__file__).resolve().parents[1]) / "integrate"
+    digest = hashlib.sha256()
+    for path in [*sorted((here / "kernel").glob("*.py")), here.parent / "contact" / "laws.py"]:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+_checked = False
+
+
+def drop_cache_of_other_sources() -> bool:
+    """Remove the compiled loop's numba cache when it was built from other sources than this
+    ttbsim's (once per process); True if it removed files.
+
+    numba keys a cached function on its own file only: ``advance`` on kernel/step.py, not on the
+    modules of the functions it calls (kernel/newton.py, kernel/substitution.py, the laws). A change
+    in those alone — an edit, or an upgrade in place, which leaves numba's files behind — would load
+    a loop compiled from the old code. So the cache folder keeps the digest of the sources it was
+    built from (``kernel_sources_digest``), and files built from others are removed before the first
+    call. A folder that cannot be written is left as it is (numba then caches elsewhere itself).
+    """
+    global _checked
+    if _checked:
+        return False
+    _checked = True
+    stamp = _cache_folders()[-1] / "ttbsim-kernel-sources.sha256"
+    digest = kernel_sources_digest()
+    try:
+        if stamp.is_file() and stamp.read_text().strip() == digest:
+            return False
+        removed = _remove_cache()
+        stamp.parent.mkdir(exist_ok=True)
+        write_text(stamp, digest + "\n")
+    except OSError:
+        return False
     return removed > 0
 
 
@@ -132,13 +180,13 @@ class CompiledEngine(Engine):
             ct = sy.contact
             self.law_args = ks.Law(ct.law.code, np.asarray(ct.g_coeff, dtype=float),
                                    np.asarray(ct.stiffness_n_per_m, dtype=float), float(sy.tolerance_n),
-                                   int(sy.max_iterations))
+                                   int(sy.max_iterations), sy.jacobian_blocks, sy.jacobian_coupling_limit)
         else:  # moving forces: no train state, no contact law
             z1, z2 = np.zeros(1), np.zeros((1, 1))
             span = np.zeros((1, 2), dtype=np.int64)
             self.train_args = ks.Train(False, z2, z2, np.zeros((n_w, 1)), span, span, span, np.zeros((n_w, 1)), z1, z1,
                                        np.zeros((n_w, n_w)), np.zeros(n_w, dtype=np.int64))
-            self.law_args = ks.Law(0, np.ones(n_w), np.ones(n_w), 1.0, 1)
+            self.law_args = ks.Law(0, np.ones(n_w), np.ones(n_w), 1.0, 1, np.zeros((2, n_w), dtype=np.int64), 0.0)
         # recorded columns: track–bridge indices into the solver's ordering
         track = table.source <= ks.A_B
         self.pick_index = np.where(track, self.inv[np.where(track, table.index, 0)], table.index).astype(np.int64)
@@ -182,6 +230,7 @@ class CompiledEngine(Engine):
         geometry = self.geometry(n0, max(k, 1))
         args = (n0, k, self.coef, self.tb_args, self.train_args, self.law_args, geometry, ground, self.state, picks,
                 stats)
+        drop_cache_of_other_sources()
         with vectorising():
             try:
                 done = kernel.advance(*args)

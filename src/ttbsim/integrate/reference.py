@@ -13,7 +13,7 @@ from ttbsim.errors import SimulationError
 from ttbsim.integrate.engine import Chunk, Engine
 from ttbsim.integrate.failures import force_not_finite, not_converged, state_not_finite
 from ttbsim.integrate.state import State
-from ttbsim.integrate.system import CoupledSystem, PickTable
+from ttbsim.integrate.system import CoupledSystem, PickTable, jacobian_mask
 
 
 def _columns(a: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -95,7 +95,9 @@ class ReferenceEngine(Engine):
         return State(u_b, v_b, a_b, u_v, v_v, a_v, force)
 
     def _solve_contact(self, delta0: np.ndarray, flex: np.ndarray, guess: np.ndarray, n: int, t: float) -> np.ndarray:
-        """Newton on F = f(delta0 - D F) for every column (axle forces, N, shape (n_w, B)).
+        """Newton on F = f(delta0 - D F) for every column (axle forces, N, shape (n_w, B)), its
+        steps solved with D's blocks where the couplings between them are negligible
+        (ttbsim.integrate.system.jacobian_mask).
 
         A column stops iterating as soon as its own update is below the tolerance, so a batch
         column takes exactly the iterations it would take alone.
@@ -103,9 +105,11 @@ class ReferenceEngine(Engine):
         sy = self.system
         force = guess.copy()
         active = np.arange(force.shape[1])
+        mask = jacobian_mask(flex, sy.jacobian_blocks, sy.jacobian_coupling_limit)
+        flex_j = flex if mask is None else np.where(mask, flex, 0.0)  # the Jacobian's D (the residual's is whole)
         for it in range(1, sy.max_iterations + 1):
             f, k = sy.contact.force_and_slope(delta0[:, active] - _columns(flex, force[:, active]))
-            jac = sy.eye[None, :, :] + k.T[:, :, None] * flex[None, :, :]
+            jac = sy.eye[None, :, :] + k.T[:, :, None] * flex_j[None, :, :]
             step = np.linalg.solve(jac, (force[:, active] - f).T[:, :, None])[:, :, 0].T
             force[:, active] -= step
             finite = np.isfinite(step).all(axis=0)

@@ -46,6 +46,47 @@ from ttbsim.model.vehicle import Train
 #: for the rail the train reaches in one).
 CHUNK_STEPS = 1024
 
+#: The couplings of D the contact Newton's Jacobian may leave out in a step: in every row, the sum
+#: over the wheelsets outside the row's block (its car) of |D_ij| / sqrt(D_ii D_jj), at most this;
+#: otherwise that step's Newton takes the whole D. The residual keeps the whole D, so the forces
+#: converge to the same root; an iteration contracts the error by a factor of the order of this
+#: limit besides Newton's own square, so the last update still bounds the error as it does with
+#: the whole Jacobian (docs/kernel.md: the couplings measured, ~2e-6 at 5e-4 s, and the runs compared).
+JACOBIAN_COUPLING_LIMIT = 1e-3
+
+
+def jacobian_blocks(h: np.ndarray) -> np.ndarray:
+    """(2, n_w) int64: the first and one past the last wheelset of each wheelset's block, the
+    smallest runs of consecutive wheelsets outside which ``h`` = B Kv_eff^-1 B^T is zero (a car's
+    wheelsets: the cars of the train model are not coupled to each other)."""
+    n = h.shape[0]
+    blocks = np.empty((2, n), dtype=np.int64)
+    start, end = 0, 0
+    for i in range(n):
+        nonzero = np.flatnonzero(h[i])
+        end = max(end, i + 1, int(nonzero[-1]) + 1 if nonzero.size else 0)
+        if end == i + 1:  # no wheelset up to i couples past i: a block ends here
+            blocks[0, start:end], blocks[1, start:end] = start, end
+            start = end
+    return blocks
+
+
+def jacobian_mask(flex: np.ndarray, blocks: np.ndarray, limit: float) -> np.ndarray | None:
+    """The entries of D (``flex``) the Newton's Jacobian keeps this step: the diagonal blocks
+    ``blocks`` when the couplings outside them are at most ``limit`` (JACOBIAN_COUPLING_LIMIT), else
+    None (the whole D). numpy's statement of ttbsim.integrate.kernel.newton.jacobian_bounds."""
+    n = flex.shape[0]
+    d = np.diag(flex)
+    if not (limit > 0 and np.all(d > 0) and np.all(np.isfinite(d))):
+        return None
+    cols = np.arange(n)
+    inside = (cols[None, :] >= blocks[0][:, None]) & (cols[None, :] < blocks[1][:, None])
+    scale = 1.0 / np.sqrt(d)
+    outside = np.where(inside, 0.0, np.abs(flex)) * scale[None, :]
+    if not np.all(outside.sum(axis=1) * scale <= limit):
+        return None
+    return inside
+
 
 class RailCompliance:
     """Columns of Kb_eff^-1 at the rail DOFs, restricted to rail rows, computed on demand.
@@ -156,7 +197,8 @@ class CoupledSystem:
 
     def __init__(self, tb: TrackBridge, train: Train, contact: AxleContact | None,
                  profile: Profile | Sequence[Profile], speed_m_s: float, coeffs: NewmarkCoefficients,
-                 tolerance_n: float = 1e-3, max_iterations: int = 50, compliance_memory_bytes: float = 512e6) -> None:
+                 tolerance_n: float = 1e-3, max_iterations: int = 50, compliance_memory_bytes: float = 512e6,
+                 jacobian_coupling_limit: float | None = None) -> None:
         self.tb, self.train, self.contact = tb, train, contact
         self.profiles: tuple[Profile, ...] = (profile,) if isinstance(profile, Profile) else tuple(profile)
         if not self.profiles:
@@ -165,6 +207,9 @@ class CoupledSystem:
         self.c = c = coeffs
         self.sprung = contact is not None
         self.tolerance_n, self.max_iterations = tolerance_n, max_iterations
+        # the Newton's Jacobian on the cars' blocks where allowed (JACOBIAN_COUPLING_LIMIT); 0: always the whole D
+        self.jacobian_coupling_limit = JACOBIAN_COUPLING_LIMIT if jacobian_coupling_limit is None \
+            else jacobian_coupling_limit
         keff_b = (tb.stiffness + c.a0 * tb.mass + c.a1 * tb.damping).tocsr()
         self.keff_b = keff_b
         self.solver_b = BandedCholesky(keff_b)
@@ -190,6 +235,7 @@ class CoupledSystem:
             self.kinv_v = kinv
             self.kinv_v_w = np.ascontiguousarray(kinv[:, w])
             self.h = kinv[np.ix_(w, w)]
+            self.jacobian_blocks = jacobian_blocks(self.h)
             self.mc_v = np.hstack([train.mass, train.damping])
             self.gravity_v = train.mass @ train.iota * GRAVITY_M_S2
             # the train is integrated about its static state u_static_v (the car body alone sags

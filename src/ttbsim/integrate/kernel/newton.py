@@ -3,10 +3,12 @@ of columns at a time (``contact_forces``).
 
 The law f is ttbsim.contact.laws' own definition (its ``axle`` functions, compiled here for
 scalars); the compiled loop branches on the law's position in ``LAWS`` and refuses to import if a
-law was added there without a branch here. Each step of the Newton solves (I + K D) delta = res
-through a Cholesky factor of I + S D S, S = K^(1/2): it needs every slope k >= 0 (the contract of
-ttbsim.contact.laws), and reports a negative or non-finite slope as contact forces that are not
-finite instead of taking its square root.
+law was added there without a branch here. Each step of the Newton solves (I + K Dj) delta = res
+through a Cholesky factor of I + S Dj S, S = K^(1/2), Dj the diagonal blocks of D that hold the
+couplings within a car (D itself when the couplings between them are not negligible:
+jacobian_bounds): it needs every slope k >= 0 (the contract of ttbsim.contact.laws), and reports a
+negative or non-finite slope as contact forces that are not finite instead of taking its square
+root. The residual is always F - f(delta0 - D F) with the whole D.
 """
 
 from __future__ import annotations
@@ -135,29 +137,31 @@ def _scaled_product(dst, x, s, y, tag):
 
 
 @jit
-def _times(a, x, out, tag):
-    """out = A x for every lane, A (n, n): each out[i, b] summed over j in order, j outermost (the
-    sums advance side by side, none waits on its own last term)."""
+def _times(a, x, out, tag, bounds):
+    """out = A x for every lane, A (n, n) taken on its diagonal blocks ``bounds`` (row i's block
+    is columns bounds[0, i] .. bounds[1, i] - 1; one block of all n: the whole A): each out[i, b]
+    summed over j in order, j outermost (the sums advance side by side, none waits on its own last
+    term)."""
     n = a.shape[0]
     for i in range(n):
         for b in range(len(tag)):
             out[i, b] = 0.0
     for j in range(n):
-        for i in range(n):
+        for i in range(bounds[0, j], bounds[1, j]):
             _add_scaled(out[i], a[i, j], x[j], tag)
 
 
 @jit
-def _factor_lanes(a, ok):
+def _factor_lanes(a, ok, bounds):
     """_factor for a lane group (a (n, n, LANES)): left-looking too, four entries of a row at a time,
     each lane vector summed in registers (faster than right-looking: docs/kernel.md)."""
-    n = a.shape[0]
     z = U0
-    for r in range(n):
+    for r in range(a.shape[0]):
+        lo, n = bounds[0, r], bounds[1, r]
         j = r
         while j + 3 < n:
             s0, s1, s2, s3 = row8(a[r], j, z), row8(a[r], j + 1, z), row8(a[r], j + 2, z), row8(a[r], j + 3, z)
-            for i in range(r):
+            for i in range(lo, r):
                 w = row8(a[i], r, z)
                 s0 = minus8_lanes(s0, w, row8(a[i], j, z))
                 s1 = minus8_lanes(s1, w, row8(a[i], j + 1, z))
@@ -170,7 +174,7 @@ def _factor_lanes(a, ok):
             j += 4
         while j < n:
             s = row8(a[r], j, z)
-            for i in range(r):
+            for i in range(lo, r):
                 s = minus8_lanes(s, row8(a[i], r, z), row8(a[i], j, z))
             put8(a[r], j, z, s)
             j += 1
@@ -183,23 +187,25 @@ def _factor_lanes(a, ok):
 
 
 @jit
-def _factor(a, ok, tag):
-    """a = U^T U in place on the upper triangle, a[i, i] = 1 / U[i, i]; ok[b] &= every pivot > 0.
+def _factor(a, ok, tag, bounds):
+    """a = U^T U in place on the upper triangle of each diagonal block ``bounds`` (as in _times: a
+    block diagonal matrix's factor is the blocks' factors), a[i, i] = 1 / U[i, i]; ok[b] &= every
+    pivot > 0. Entries outside the blocks are neither read nor written.
 
-    Every entry gets a[r, j] - sum over i < r of U[i, r] U[i, j], i ascending, then the scaling by
-    1 / U[r, r]; the loops differ by width, the arithmetic not. Both widths are left-looking, four
-    entries of a row at a time, each summed in registers (right-looking, whose row updates are
-    too short to vectorise, and LAPACK's dpotrf were slower: docs/kernel.md; a lane group:
-    _factor_lanes).
+    Every entry gets a[r, j] - sum over i < r (in r's block) of U[i, r] U[i, j], i ascending, then
+    the scaling by 1 / U[r, r]; the loops differ by width, the arithmetic not. Both widths are
+    left-looking, four entries of a row at a time, each summed in registers (right-looking, whose
+    row updates are too short to vectorise, and LAPACK's dpotrf were slower: docs/kernel.md; a lane
+    group: _factor_lanes).
     """
-    n = a.shape[0]
     if len(tag) == 1:
-        a1 = a.reshape(n, n)
-        for r in range(n):
+        a1 = a.reshape(a.shape[0], a.shape[0])
+        for r in range(a.shape[0]):
+            lo, n = bounds[0, r], bounds[1, r]
             j = r
             while j + 3 < n:
                 s0, s1, s2, s3 = a1[r, j], a1[r, j + 1], a1[r, j + 2], a1[r, j + 3]
-                for i in range(r):
+                for i in range(lo, r):
                     w = a1[i, r]
                     s0 -= w * a1[i, j]
                     s1 -= w * a1[i, j + 1]
@@ -209,7 +215,7 @@ def _factor(a, ok, tag):
                 j += 4
             while j < n:
                 s = a1[r, j]
-                for i in range(r):
+                for i in range(lo, r):
                     s -= a1[i, r] * a1[i, j]
                 a1[r, j] = s
                 j += 1
@@ -220,23 +226,25 @@ def _factor(a, ok, tag):
             for j in range(r + 1, n):
                 a1[r, j] *= inv
         return
-    _factor_lanes(a, ok)
+    _factor_lanes(a, ok, bounds)
 
 
 @jit
-def _newton_step(flex, k, res, root, t, a, delta, ok, tag):
-    """delta = (I + K D)^-1 res for every lane, the Newton update of F = f(delta0 - D F), K = diag(k) >= 0.
+def _newton_step(flex, k, res, root, t, a, delta, ok, tag, bounds):
+    """delta = (I + K Dj)^-1 res for every lane, the Newton update of F = f(delta0 - D F), K = diag(k) >= 0,
+    Dj the diagonal blocks ``bounds`` of D (as in _times; one block of all n: Dj = D, Newton's own step).
 
-    By the Woodbury identity, with S = K^(1/2): (I + K D)^-1 = I - S (I + S D S)^-1 S D, and
-    I + S D S is symmetric positive definite (D, the condensed flexibility, is; S D S >= 0), so a
-    Cholesky factor does where (I + K D) would need LU with pivoting — half the arithmetic, and
-    the same Newton iterate (the factor: _factor).
+    By the Woodbury identity, with S = K^(1/2): (I + K Dj)^-1 = I - S (I + S Dj S)^-1 S Dj, and
+    I + S Dj S is symmetric positive definite (D, the condensed flexibility, is, and so are its
+    diagonal blocks; S Dj S >= 0), so a Cholesky factor does where (I + K Dj) would need LU with
+    pivoting — half the arithmetic, and the same iterate (the factor: _factor). Why the blocks may
+    stand for D: jacobian_bounds.
 
-    ok[b] is False where k is negative, k, res or D is not finite, or a pivot is not positive (the
+    ok[b] is False where k is negative, k, res or Dj is not finite, or a pivot is not positive (the
     caller reports the step as one whose contact forces are not finite, as the reference does).
     """
     n = flex.shape[0]
-    _times(flex, res, t, tag)  # t = S D res (not finite if any entry of D is not)
+    _times(flex, res, t, tag, bounds)  # t = S Dj res (not finite if any entry of Dj is not)
     for b in range(len(tag)):
         ok[b] = True
     for i in range(n):
@@ -245,24 +253,57 @@ def _newton_step(flex, k, res, root, t, a, delta, ok, tag):
                       & (t[i, b] - t[i, b] == 0.0))
             root[i, b] = np.sqrt(k[i, b])
             t[i, b] = root[i, b] * t[i, b]
-    for i in range(n):  # the upper triangle of I + S D S
-        for j in range(i, n):
+    for i in range(n):  # the upper triangle of I + S Dj S
+        for j in range(i, bounds[1, i]):
             _scaled_product(a[i, j], root[i], flex[i, j], root[j], tag)
         for b in range(len(tag)):
             a[i, i, b] += 1.0
-    _factor(a, ok, tag)
+    _factor(a, ok, tag, bounds)
     for i in range(n):  # U^T y = t
         _scale(t[i], a[i, i], tag)
-        for j in range(i + 1, n):
+        for j in range(i + 1, bounds[1, i]):
             _sub_product(t[j], a[i, j], t[i], tag)
     for r in range(n):  # U x = y
         i = n - 1 - r
         _scale(t[i], a[i, i], tag)
-        for j in range(i):
+        for j in range(bounds[0, i], i):
             _sub_product(t[j], a[j, i], t[i], tag)
     for i in range(n):
         for b in range(len(tag)):
             delta[i, b] = res[i, b] - root[i, b] * t[i, b]
+
+
+@jit
+def jacobian_bounds(flex, blocks, limit, whole, scale):
+    """The Jacobian blocks of this step's Newton: ``blocks`` (2, n_w), the bounds of D's diagonal
+    blocks (as in _times), when in every row of D the couplings outside its block, taken relative
+    to the diagonal (sum over j of |D_ij| / sqrt(D_ii D_jj)), add up to at most ``limit``; else
+    ``whole`` (one block of all n_w: Newton's own Jacobian). ``scale`` is work space (n_w).
+
+    Why this holds the root where it was: the residual keeps the whole D (_newton_group), so the
+    forces converge to the same root, F = f(delta0 - D F); only the step's matrix drops the
+    couplings, and an iteration then contracts its error by a factor of the order of ``limit``
+    besides Newton's own square (in the diagonal's scale the dropped part of I + S D S has no row
+    sum above ``limit``, and the blocks' own couplings are weak: docs/kernel.md). A non-finite or
+    non-positive diagonal gives ``whole``, and the Newton reports it.
+    """
+    n = flex.shape[0]
+    if not limit > 0.0:
+        return whole
+    for i in range(n):
+        d = flex[i, i]
+        if not (d > 0.0 and d - d == 0.0):
+            return whole
+        scale[i] = 1.0 / np.sqrt(d)
+    for i in range(n):
+        total = 0.0
+        for j in range(blocks[0, i]):
+            total += abs(flex[i, j]) * scale[j]
+        for j in range(blocks[1, i], n):
+            total += abs(flex[i, j]) * scale[j]
+        if not total * scale[i] <= limit:
+            return whole
+    return blocks
 
 
 @jit
@@ -275,9 +316,10 @@ def newton_scratch(n_w, width):
 
 
 @jit
-def contact_forces(law, flex, delta0, force, scratch, scratch_1, stats):
+def contact_forces(law, flex, delta0, force, scratch, scratch_1, stats, bounds, whole):
     """Newton on F = f(delta0 - D F) for every column: force (n_w, B) holds the guess on entry and
-    the axle forces on return, delta0 (n_w, B) the compressions of the predictor.
+    the axle forces on return, delta0 (n_w, B) the compressions of the predictor; its steps solve
+    with D's diagonal blocks ``bounds`` (jacobian_bounds; ``whole``: one block of all n_w).
 
     The columns iterate a lane group of LANES at a time, side by side (scratch); one or two left
     over iterate a column at a time (scratch_1: a lane group costs about as much for two columns
@@ -291,18 +333,18 @@ def contact_forces(law, flex, delta0, force, scratch, scratch_1, stats):
     for g in range(0, nb, LANES):
         if nb - g <= 2:
             for c in range(g, nb):
-                status = _newton_group(law, flex, delta0, force, scratch_1, stats, c, ONE)
+                status = _newton_group(law, flex, delta0, force, scratch_1, stats, c, ONE, bounds, whole)
                 if status != OK:
                     return status
         else:
-            status = _newton_group(law, flex, delta0, force, scratch, stats, g, GROUP)
+            status = _newton_group(law, flex, delta0, force, scratch, stats, g, GROUP, bounds, whole)
             if status != OK:
                 return status
     return OK
 
 
 @jit
-def _newton_group(law, flex, delta0, force, scratch, stats, g, tag):
+def _newton_group(law, flex, delta0, force, scratch, stats, g, tag, bounds, whole):
     """_contact_forces for the columns g .. g + len(tag) - 1 (lanes past the last column start
     converged, at zero)."""
     code, g_coeff, k_lin, tolerance, max_it = law.code, law.g_coeff, law.k_lin, law.tolerance_n, law.max_iterations
@@ -320,7 +362,7 @@ def _newton_group(law, flex, delta0, force, scratch, stats, g, tag):
         outcome[b] = NOT_CONVERGED if active[b] else OK
         remaining += active[b]
     for it in range(1, max_it + 1):
-        _times(flex, fw, comp, tag)
+        _times(flex, fw, comp, tag, whole)  # the residual's D is whole
         for w in range(n_w):
             for b in range(width):
                 comp[w, b] = d0[w, b] - comp[w, b]
@@ -328,7 +370,7 @@ def _newton_group(law, flex, delta0, force, scratch, stats, g, tag):
         for w in range(n_w):
             for b in range(width):
                 res[w, b] = fw[w, b] - f[w, b]
-        _newton_step(flex, kk, res, root, t, jac, delta, ok, tag)
+        _newton_step(flex, kk, res, root, t, jac, delta, ok, tag, bounds)
         for b in range(width):
             if not active[b]:
                 continue

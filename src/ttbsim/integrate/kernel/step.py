@@ -33,7 +33,7 @@ import numpy as np
 
 from ttbsim.integrate.banded import TwoEndedFactor
 from ttbsim.integrate.kernel.common import LANES, batch_width, jit, minus8, put8, row8
-from ttbsim.integrate.kernel.newton import contact_forces, newton_scratch
+from ttbsim.integrate.kernel.newton import contact_forces, jacobian_bounds, newton_scratch
 from ttbsim.integrate.kernel.status import OK, STATE_NOT_FINITE
 from ttbsim.integrate.kernel.substitution import two_ended_solve
 from ttbsim.integrate.state import State  # noqa: F401 - the kernel's state argument
@@ -84,13 +84,17 @@ class Train(NamedTuple):
 
 
 class Law(NamedTuple):
-    """The contact law (its position in ttbsim.contact.laws.LAWS) and the Newton's settings."""
+    """The contact law (its position in ttbsim.contact.laws.LAWS) and the Newton's settings: the
+    bounds of its Jacobian's blocks (2, n_w) and the couplings they may leave out
+    (newton.jacobian_bounds; CoupledSystem.jacobian_blocks)."""
 
     code: int
     g_coeff: np.ndarray
     k_lin: np.ndarray
     tolerance_n: float
     max_iterations: int
+    blocks: np.ndarray
+    coupling_limit: float
 
 
 class Geometry(NamedTuple):
@@ -307,6 +311,10 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, picks, s
     flex = np.empty((n_w, n_w))
     newton = newton_scratch(n_w, LANES)
     newton_1 = newton_scratch(n_w, 1)
+    whole = np.empty((2, n_w), dtype=np.int64)  # the Jacobian in one block
+    whole[0, :] = 0
+    whole[1, :] = n_w
+    scale = np.empty(n_w)
     tmp = np.empty((n_v, nb))
     # p = a0 u + a2 v + a3 a and q = a1 u + a4 v + a5 a of the state: formed here for the first
     # step, then by the Newmark update of each step for the next
@@ -362,7 +370,8 @@ def advance(n0, k_steps, coef, tb, train, law, geometry, ground, state, picks, s
                     if k != j:
                         flex[k, j] += acc
             # -- Newton on F = f(delta0 - D F), the columns side by side
-            status = contact_forces(law, flex, delta0, force, newton, newton_1, stats)
+            bounds = jacobian_bounds(flex, law.blocks, law.coupling_limit, whole, scale)
+            status = contact_forces(law, flex, delta0, force, newton, newton_1, stats, bounds, whole)
             if status != OK:
                 stats.status[0] = status
                 stats.status[1] = step + 1
