@@ -72,3 +72,19 @@ def test_the_digest_covers_the_kernel_modules_and_the_contact_laws(tmp_path) -> 
         assert compiled.kernel_sources_digest(copy) != digest, changed.name
         changed.write_text(original)
     assert compiled.kernel_sources_digest(copy) == digest
+
+
+def test_the_cache_checked_is_where_numba_keeps_it(tmp_path) -> None:
+    # NUMBA_CACHE_DIR moves numba's cache out of the package: the digest and the removal follow it
+    import os
+    import subprocess
+    import sys
+
+    code = "from ttbsim.integrate import compiled; print(compiled._cache_folders()[-1])"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert Path(out.stdout.strip()).is_relative_to(tmp_path)
+    env.pop("NUMBA_CACHE_DIR")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    here = Path(ttbsim.__file__).resolve().parent / "integrate" / "kernel" / "__pycache__"
+    assert Path(out.stdout.strip()).resolve() == here  # beside the package, numba's default

@@ -75,9 +75,13 @@ def vectorising() -> Iterator[None]:
 
 
 def _cache_folders() -> list[Path]:
-    """Where numba keeps the compiled loop's cache beside the package (its default locator)."""
+    """Where numba keeps the compiled loop's cache: the folder its locator chose for the kernel's
+    functions (all of them live in ttbsim.integrate.kernel) — beside the package, under
+    NUMBA_CACHE_DIR, or numba's user-wide fallback for a read-only package — read from the
+    dispatcher (a numba internal; the package's folders where it is missing)."""
     here = Path(__file__).resolve().parent
-    return [here / "__pycache__", here / "kernel" / "__pycache__"]
+    folder = getattr(getattr(kernel.advance, "_cache", None), "_cache_path", None)
+    return [Path(folder)] if folder else [here / "__pycache__", here / "kernel" / "__pycache__"]
 
 
 def _remove_cache() -> int:
@@ -138,7 +142,7 @@ def drop_cache_of_other_sources() -> bool:
         if stamp.is_file() and stamp.read_text().strip() == digest:
             return False
         removed = _remove_cache()
-        stamp.parent.mkdir(exist_ok=True)
+        stamp.parent.mkdir(parents=True, exist_ok=True)
         write_text(stamp, digest + "\n")
     except OSError:
         return False
