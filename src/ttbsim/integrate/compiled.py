@@ -130,7 +130,8 @@ def drop_cache_of_other_sources() -> bool:
     in those alone — an edit, or an upgrade in place, which leaves numba's files behind — would load
     a loop compiled from the old code. So the cache folder keeps the digest of the sources it was
     built from (``kernel_sources_digest``), and files built from others are removed before the first
-    call. A folder that cannot be written is left as it is (numba then caches elsewhere itself).
+    call. Where the folder cannot be written, nothing is removed or stamped (numba's locator picks a
+    writable folder for its own cache, so that is a folder numba does not use).
     """
     global _checked
     if _checked:
