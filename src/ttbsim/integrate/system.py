@@ -197,8 +197,7 @@ class CoupledSystem:
 
     def __init__(self, tb: TrackBridge, train: Train, contact: AxleContact | None,
                  profile: Profile | Sequence[Profile], speed_m_s: float, coeffs: NewmarkCoefficients,
-                 tolerance_n: float = 1e-3, max_iterations: int = 50, compliance_memory_bytes: float = 512e6,
-                 jacobian_coupling_limit: float | None = None) -> None:
+                 tolerance_n: float = 1e-3, max_iterations: int = 50, compliance_memory_bytes: float = 512e6) -> None:
         self.tb, self.train, self.contact = tb, train, contact
         self.profiles: tuple[Profile, ...] = (profile,) if isinstance(profile, Profile) else tuple(profile)
         if not self.profiles:
@@ -207,9 +206,8 @@ class CoupledSystem:
         self.c = c = coeffs
         self.sprung = contact is not None
         self.tolerance_n, self.max_iterations = tolerance_n, max_iterations
-        # the Newton's Jacobian on the cars' blocks where allowed (JACOBIAN_COUPLING_LIMIT); 0: always the whole D
-        self.jacobian_coupling_limit = JACOBIAN_COUPLING_LIMIT if jacobian_coupling_limit is None \
-            else jacobian_coupling_limit
+        # the Newton's Jacobian on the cars' blocks where allowed (read here, so a test may set it to 0: the whole D)
+        self.jacobian_coupling_limit = JACOBIAN_COUPLING_LIMIT
         keff_b = (tb.stiffness + c.a0 * tb.mass + c.a1 * tb.damping).tocsr()
         self.keff_b = keff_b
         self.solver_b = BandedCholesky(keff_b)
