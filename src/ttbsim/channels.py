@@ -3,7 +3,9 @@
 Conventions (MODEL.md §1, §8): SI units; z, displacements and accelerations positive downward;
 wheel–rail force positive in compression; accelerations of the car body and the girder absolute
 (relative + ground). A history is (n,) or (n, width), ``per`` naming what its columns are:
-``car`` (front to back), ``wheelset`` (front to back over the whole train), ``span`` (1st first).
+``car`` (front to back), ``bogie`` (front to back over the whole train: a car's front bogie, then its
+rear one), ``wheelset`` (front to back over the whole train), ``span`` (1st first), ``dof`` (the train's
+DOF vector, ttbsim.model.vehicle). A suspension's stroke is positive in compression.
 
 The engines, the recorder, the HDF5 layer, the run table, the sweep summary and the report all
 derive from :data:`CHANNELS` and :data:`PEAKS`:
@@ -25,18 +27,19 @@ computes it in ``ttbsim.indicators``.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from ttbsim.indicators.peaks import load_reduction_ratio
+from ttbsim.model.vehicle import Strokes
 
 #: The state arrays a Pick can read (ttbsim.integrate): track–bridge u_b, v_b, a_b (natural DOF
 #: order), train u_v, v_v, a_v (measured from the train's static state), axle forces.
 SOURCES = ("u_b", "v_b", "a_b", "u_v", "v_v", "a_v", "force")
 #: The index sets a Pick can name (ttbsim.integrate.system.CoupledSystem.indices).
-INDEX_SETS = ("carbody", "wheelset", "midspan")
+INDEX_SETS = ("carbody", "wheelset", "midspan", "vehicle")
 
 
 @dataclass(frozen=True)
@@ -44,7 +47,7 @@ class Pick:
     """Entries ``at`` of the state array ``source`` at every step, plus a_g if ``absolute``."""
 
     source: Literal["u_b", "v_b", "a_b", "u_v", "v_v", "a_v", "force"]
-    at: Literal["carbody", "wheelset", "midspan"]
+    at: Literal["carbody", "wheelset", "midspan", "vehicle"]
     absolute: bool = False
 
 
@@ -53,12 +56,18 @@ class Context:
     """What derived channels need of the model besides other channels."""
 
     static_axle_load_n: np.ndarray  # per wheelset, N
+    secondary: Strokes = field(default_factory=Strokes.none)  # per bogie (ttbsim.model.vehicle)
+    primary: Strokes = field(default_factory=Strokes.none)    # per wheelset
+
+    def width(self, per: str) -> int:
+        """How many columns a derived channel ``per`` this kind has."""
+        return {"wheelset": len(self.static_axle_load_n), "bogie": len(self.secondary)}[per]
 
 
 @dataclass(frozen=True)
 class Channel:
     name: str                       # the HDF5 path of a run's group
-    per: Literal["car", "wheelset", "span"] | None
+    per: Literal["car", "bogie", "wheelset", "span", "dof"] | None
     units: str
     positive: str | None
     description: str
@@ -68,10 +77,20 @@ class Channel:
     #: The filter its evaluated peaks use (ttbsim.indicators.evaluation: "force", "carbody", "deck");
     #: a derived channel inherits its inputs' evaluation.
     evaluation: str | None = None
+    #: kept as a history (and written); False for what only feeds derived channels
+    stored: bool = True
 
 
 def _lrr(channels: dict[str, np.ndarray], context: Context) -> np.ndarray:
     return load_reduction_ratio(channels["train/wheel_rail_force"], context.static_axle_load_n)
+
+
+def _secondary_stroke(channels: dict[str, np.ndarray], context: Context) -> np.ndarray:
+    return context.secondary.of(channels["train/displacement"])
+
+
+def _primary_stroke(channels: dict[str, np.ndarray], context: Context) -> np.ndarray:
+    return context.primary.of(channels["train/displacement"])
 
 
 CHANNELS: tuple[Channel, ...] = (
@@ -88,6 +107,15 @@ CHANNELS: tuple[Channel, ...] = (
     Channel("bridge/midspan_acceleration", "span", "m/s^2", "down",
             "absolute girder midspan acceleration, per span", pick=Pick("a_b", "midspan", absolute=True),
             evaluation="deck"),
+    Channel("train/displacement", "dof", "m", "down",
+            "the train's DOFs (ttbsim.model.vehicle), from the static state; feeds the strokes, not stored",
+            pick=Pick("u_v", "vehicle"), needs_vehicle=True, stored=False),
+    Channel("train/secondary_stroke", "bogie", "m", "compression",
+            "secondary suspension stroke per bogie: car body at the bogie's pivot minus bogie centre, from the "
+            "static state", derive=_secondary_stroke, needs_vehicle=True),
+    Channel("train/primary_stroke", "wheelset", "m", "compression",
+            "primary suspension stroke per wheelset (its axle boxes): bogie at the axle minus wheelset, from the "
+            "static state", derive=_primary_stroke, needs_vehicle=True),
 )
 
 #: The time axis of every history (not a channel: it is the same for all).
@@ -154,6 +182,15 @@ PEAKS: tuple[Peak, ...] = (
     Peak("wheel_lift_off_time", "train/wheel_rail_force", "lift_off_time", "wheel lift-off time", 1e3, "ms",
          "wheel_lift_off_time_s", "wheel_lift_off_ws1_time_s",
          "time with the axle force <= 0, summed over the events, every step", "lift-off-time", units="s"),
+    # suspension travel, every step: where the linear suspension would run into its stops
+    Peak("secondary_stroke_max", "train/secondary_stroke", "max", "secondary stroke (compr.)", 1e3,
+         "mm", "secondary_stroke_max_m", short="secondary-stroke"),
+    Peak("secondary_stroke_min", "train/secondary_stroke", "min", "secondary stroke (ext.)", 1e3,
+         "mm", "secondary_stroke_min_m", short="secondary-stroke-min"),
+    Peak("primary_stroke_max", "train/primary_stroke", "max", "primary stroke (compr.)", 1e3,
+         "mm", "primary_stroke_max_m", short="primary-stroke"),
+    Peak("primary_stroke_min", "train/primary_stroke", "min", "primary stroke (ext.)", 1e3,
+         "mm", "primary_stroke_min_m", short="primary-stroke-min"),
 )
 
 CHANNEL = {c.name: c for c in CHANNELS}

@@ -57,13 +57,16 @@ def test_quickstart_writes_every_dataset_and_attribute(quickstart_file: Path) ->
         assert scenario["bridge"]["n_spans"] == 9
         n = f["time"].shape[0]
         assert f.attrs["status"] == "done" and f.attrs["message"] == ""
-        for name in ["time", *(c.name for c in CHANNELS)]:
+        for name in ["time", *(c.name for c in CHANNELS if c.stored)]:
             assert name in f, name
             assert f[name].shape[0] == n
             assert "units" in f[name].attrs
         assert f["train/carbody_acceleration"].shape == (n, 8)
         assert f["train/wheel_rail_force"].shape == (n, 32)
         assert f["bridge/midspan_displacement"].shape == (n, 9)
+        assert f["train/secondary_stroke"].shape == (n, 16) and f["train/primary_stroke"].shape == (n, 32)
+        assert f["train/secondary_stroke"].dims[1].keys() == ["bogie"]
+        assert "train/displacement" not in f  # what only feeds the strokes is not written
         assert f["train/wheel_rail_force"].attrs["positive"] == "compression"
         for peak in PEAKS:
             assert peak.name in f["peaks"], peak.name

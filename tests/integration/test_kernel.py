@@ -40,9 +40,10 @@ ONE_STEP_TOLERANCE = 1e-12
 
 
 def tolerance(name: str) -> float:
+    """MODEL.md §7: accelerations, displacements (a suspension's stroke is one), forces and ratios."""
     if "acceleration" in name:
         return ACCELERATION_TOLERANCE
-    return DISPLACEMENT_TOLERANCE if "displacement" in name else FORCE_TOLERANCE
+    return DISPLACEMENT_TOLERANCE if "displacement" in name or "stroke" in name else FORCE_TOLERANCE
 
 
 def run_engine(sc, engine: str, scale: tuple[float, ...] = (1.0,), compliance_memory_bytes: float = 512e6):

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from tests.integration.conftest import write_at2
 from ttbsim.cli.main import app
-from ttbsim.indicators.limits import LIMITS
+from ttbsim.indicators.limits import LIMITS, safety, with_raw_unloading
 from ttbsim.io.sweep import read_summary
 from ttbsim.report.thresholds import threshold
 
@@ -94,26 +94,48 @@ def test_report_checks_every_limit_of_the_registry_or_those_of_a_limits_file(swe
     out = tmp_path / "all"
     assert runner.invoke(app, ["report", str(sweep_file), "-o", str(out)]).exit_code == 0
     rows = _csv(out / "thresholds.csv")
-    # one row per record and registry limit, each with its source, and one fragility row per limit (one
-    # speed, over every record); a figure per limited indicator
+    # under earthquake only the running-safety limits are judged: the unloading ladder on the evaluated and
+    # the raw peaks side by side, and contact loss; one row per record and such limit, each with its source,
+    # and one fragility row per limit (one speed, over every record); a figure per limited indicator
+    judged = safety(with_raw_unloading(LIMITS))
+    assert [lim.value for lim in judged if lim.indicator.name == "load_reduction_ratio_max"] == [0.6, 0.65, 0.8]
+    assert any(lim.peak == "wheel_lift_off_count" for lim in judged)
     fragility = [r for r in rows if r["kind"].startswith("fragility-")]
-    assert len(rows) - len(fragility) == 3 * len(LIMITS)  # records A, B, C (the baseline is none of them)
-    assert len(fragility) == len(LIMITS) and {r["record"] for r in fragility} == {"all"}
-    assert {(r["indicator"], float(r["limit"])) for r in rows} == {(lim.key, lim.value) for lim in LIMITS}
+    assert len(rows) - len(fragility) == 3 * len(judged)  # records A, B, C (the baseline is none of them)
+    assert len(fragility) == len(judged) and {r["record"] for r in fragility} == {"all"}
+    assert {(r["indicator"], float(r["limit"])) for r in rows} == {(lim.key, lim.value) for lim in judged}
+    assert not {r["indicator"] for r in rows} & {"carbody_acceleration_max_evaluated_m_s2", "sperling_index_max",
+                                                 "midspan_acceleration_max_evaluated_m_s2"}  # not seismic checks
     for lim in LIMITS:
         assert (out / f"{lim.indicator.short}.png").is_file(), lim.indicator.short
+    for short in ("secondary-stroke", "secondary-stroke-min", "primary-stroke", "primary-stroke-min"):
+        assert (out / f"{short}.png").is_file(), short  # the suspension travel, as information
     md = (out / "report.md").read_text()
     assert all(lim.source in md for lim in LIMITS)
+    assert "cannot show flange climb or lateral derailment" in md and "Derailment" not in md
+    info = md.split("## Information under earthquake (no verdict)")[1].split("##")[0]
+    assert "× PGA" in info and "not a check of EN 1990 A2" in info and "Secondary suspension stroke" in info
+    baseline = md.split("## Without earthquake (the baseline)")[1].split("##")[0]
+    # the sweep's girder damping is the default 5 %: EN 1990 A2 needs 1 %, so it gives no verdict even there
+    assert "needs the girder damping of EN 1991-2 §6.4.6 (1%), this run has 5%" in baseline
     limits = tmp_path / "limits.toml"  # keys by peak name or by summary column, values in SI units
     limits.write_text('[[limit]]\nkey = "wheel_rail_force_max"\nvalue = 2.0e5\nsource = "test: 200 kN"\n'
-                      '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = 0.5\n')
+                      'situation = "running-safety"\n'
+                      '[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = 0.5\n'
+                      '[[limit]]\nkey = "carbody_acceleration_max_abs"\nvalue = 0.5\n')  # comfort, as the registry's
     out2 = tmp_path / "custom"
     result = runner.invoke(app, ["report", str(sweep_file), "-o", str(out2), "--limits", str(limits)])
     assert result.exit_code == 0, result.stderr
     rows = _csv(out2 / "thresholds.csv")
     assert {(r["indicator"], r["limit"], r["source"]) for r in rows} == {
         ("wheel_rail_force_max_evaluated_n", "200000", "test: 200 kN"),
-        ("load_reduction_ratio_max_evaluated", "0.5", "user-defined")}
+        ("load_reduction_ratio_max_evaluated", "0.5", "user-defined"),
+        ("load_reduction_ratio_max", "0.5", "user-defined")}
+    assert "car-body vertical acceleration > 0.5 m/s^2 (ride comfort" in (out2 / "report.md").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = 0.5\nsituation = "seismic"\n')
+    result = runner.invoke(app, ["report", str(sweep_file), "-o", str(tmp_path / "bad"), "--limits", str(bad)])
+    assert result.exit_code == 1 and "situation 'seismic' is none of running-safety" in result.stderr
     raw = tmp_path / "raw"  # --raw: the same limits on the every-step peaks
     result = runner.invoke(app, ["report", str(sweep_file), "-o", str(raw), "--limits", str(limits), "--raw"])
     assert result.exit_code == 0, result.stderr

@@ -167,3 +167,36 @@ def test_simplified_frequency_formulas_of_parameters_md():
     assert f[0] == pytest.approx(bounce, rel=0.01)
     assert f[2] == pytest.approx(bogie_bounce, rel=0.01)
     assert f[4] == pytest.approx(bogie_pitch, rel=1e-9)  # bogie pitch decouples exactly
+
+
+def test_strokes_are_the_differences_of_the_dofs_they_span():
+    """Secondary stroke of bogie b = car body at the pivot (Zc ± lc·βc, front +) − bogie centre Zt;
+    primary stroke of wheelset w = bogie at the axle (Zt ± lt·βt) − Zw; compression positive (z down),
+    written out here DOF by DOF against the train's stroke maps."""
+    cars = [vehicle("ICE3-motor"), vehicle("ICE3-trailer"), vehicle("ICE3-motor")]
+    train = build_train(cars, 0.0)
+    u = np.random.default_rng(3).normal(size=(5, 2, train.n_dofs))  # (time, batch, DOFs)
+    secondary, primary = [], []
+    for i, v in enumerate(cars):
+        zc, bc, zt1, bt1, zt2, bt2, *zw = np.moveaxis(u[..., 10 * i:10 * i + 10], -1, 0)
+        lc, lt = v.bogie_half_distance_m, v.wheelbase_half_m
+        secondary += [zc + lc * bc - zt1, zc - lc * bc - zt2]
+        primary += [zt1 + lt * bt1 - zw[0], zt1 - lt * bt1 - zw[1], zt2 + lt * bt2 - zw[2], zt2 - lt * bt2 - zw[3]]
+    np.testing.assert_allclose(train.secondary.of(u), np.stack(secondary, axis=-1), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(train.primary.of(u), np.stack(primary, axis=-1), rtol=0, atol=1e-15)
+    # and the same suspensions, stretched, give the spring forces K u of the car's matrices: the sum of
+    # k·stroke·(dstroke/du) over the suspensions is K u (the strokes span exactly what the springs do)
+    car = car_matrices(cars[0])
+    u1 = u[0, 0, :10]
+    force = np.zeros(10)
+    for strokes, k in ((train.secondary, cars[0].secondary_stiffness_n_per_m),
+                       (train.primary, cars[0].primary_stiffness_n_per_m)):
+        for j in range(len(strokes)):
+            if strokes.upper_z[j] >= 10:
+                continue
+            grad = np.zeros(10)
+            grad[strokes.upper_z[j]] += 1.0
+            grad[strokes.upper_pitch[j]] += strokes.lever_m[j]
+            grad[strokes.lower_z[j]] -= 1.0
+            force += k * (grad @ u1) * grad
+    np.testing.assert_allclose(force, car.stiffness @ u1, rtol=1e-12, atol=1e-6)

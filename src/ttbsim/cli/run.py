@@ -13,8 +13,9 @@ from rich.table import Table
 
 from ttbsim.channels import PEAKS
 from ttbsim.cli.common import console, handle_errors, naming
+from ttbsim.constants import GRAVITY_M_S2
 from ttbsim.errors import TtbsimError
-from ttbsim.indicators.limits import LIMITS, limits_on
+from ttbsim.indicators.limits import LIMITS, limits_on, not_judged, run_has_earthquake
 from ttbsim.io.atomic import check_output
 from ttbsim.io.hdf5 import write_result
 from ttbsim.pipeline import run
@@ -34,6 +35,9 @@ def peaks_table(result: Result, raw: bool = False) -> Table:
     from ttbsim.channels import CHANNEL, PEAK
 
     s = result.solver
+    sc = result.scenario
+    quake = run_has_earthquake(sc)
+    pga = sc.earthquake.amplitude_g * GRAVITY_M_S2
     title = f"peaks over {s['window_start_s']:.2f} s <= t <= {s['window_end_s']:.2f} s"
     if not result.success:
         title += f" (up to the failure at t = {result.time_s[-1]:.2f} s)"
@@ -48,8 +52,20 @@ def peaks_table(result: Result, raw: bool = False) -> Table:
         value = float(values[i])
         checks = []
         for lim in limits_on(p.name, LIMITS):
+            why = not_judged(lim, quake, sc.damping.ratio, "girder" in sc.damping.layers)
+            if why is not None:
+                if lim.situation == "traffic" and quake and p.channel == "bridge/midspan_acceleration":
+                    text = f"{value / pga:.2f} × PGA (information)"  # the girder's amplification, no verdict
+                elif quake:
+                    text = f"no verdict ({lim.situation} check)"
+                else:
+                    text = f"no verdict (needs {lim.damping_ratio_at_most:.0%} girder damping)"
+                if text not in checks:
+                    checks.append(text)
+                continue
             flag = " [red]exceeded[/]" if lim.exceeded_by(value) else ""
-            checks.append(f"{lim.value * p.display_scale:g} {lim.short}{flag}")
+            shown = f"any: {lim.short}" if lim.value == 0 else f"{lim.value * p.display_scale:g} {lim.short}"
+            checks.append(f"{shown}{' (informative)' if lim.situation == 'comfort' else ''}{flag}")
         per = CHANNEL[p.channel].per
         label = p.label if p.evaluated or f"{p.name}_evaluated" not in PEAK else f"{p.label} (raw)"
         shown = f"{value:.0f}" if p.reduction == "lift_off_count" else f"{value * p.display_scale:.3f}"
@@ -68,6 +84,15 @@ def evaluation_note(result: Result) -> str:
     order = next((v["filter_order"] for v in rules.values()), 4)
     return (f"peaks as the standards evaluate them (Butterworth, order {order}, zero phase): " + "; ".join(parts)
             + "; --raw adds the every-step peaks")
+
+
+def situation_note(result: Result) -> str:
+    """One line on which limits give a verdict in this run's design situation (ttbsim.indicators.limits)."""
+    if run_has_earthquake(result.scenario):
+        return ("under earthquake only running safety is judged (wheel unloading, contact loss; a planar model "
+                "cannot tell flange climb); traffic and comfort limits are checks of normal running")
+    return ("without earthquake: running safety, traffic serviceability (EN 1990 A2 with 1 % girder damping, "
+            "EN 1991-2 §6.4.6) and ride comfort (informative) are judged")
 
 
 @handle_errors
@@ -105,6 +130,7 @@ def run_command(
                   highlight=False)
     console.print(peaks_table(result, raw))
     console.print(evaluation_note(result), highlight=False)
+    console.print(situation_note(result), highlight=False)
     if not result.success:
         console.print(f"wrote {out} (incomplete: status failed, histories up to the failing step)", highlight=False)
         raise TtbsimError(result.message)

@@ -1,7 +1,23 @@
 """The limits ttbsim checks indicators against: one registry, used by the run table, the sweep table
-and the report. Each limit names its peak indicator (ttbsim.channels.PEAKS), its value in SI units
-and its source. The limits apply to the evaluated peaks (filtered as the standards filter them,
-ttbsim.indicators.evaluation); :func:`on_raw` moves a set of limits onto the raw peaks.
+and the report. Each limit names its peak indicator (ttbsim.channels.PEAKS), its value in SI units,
+its source and its design situation. The limits apply to the evaluated peaks (filtered as the
+standards filter them, ttbsim.indicators.evaluation); :func:`on_raw` moves a set of limits onto the
+raw peaks.
+
+A limit is judged only in its own design situation (:data:`SITUATIONS`, :func:`not_judged`):
+
+- *running safety*: the wheel unloading ladder and contact loss, in every run, with or without
+  earthquake. A vertical planar model unloads both wheels of an axle together: the load reduction
+  ratio is an unloading indicator (GB 5599's allowable unloading), not flange climb or derailment,
+  which need the lateral model.
+- *traffic serviceability*: checks of normal running (EN 1990 A2 deck acceleration, the vertical
+  wheel–rail force). Judged on runs without earthquake only; the deck acceleration moreover only with
+  the girder damping EN 1991-2 §6.4.6 prescribes for it (:data:`EN1991_2_DAMPING_RATIO`). Under an
+  earthquake the deck acceleration measures the girder's amplification of the ground motion: shown as
+  information (a value and a multiple of the PGA), never as a verdict.
+- *ride comfort* (informative): the car-body acceleration limits and Sperling, for normal running
+  (Sperling is defined for stationary signals). Judged on runs without earthquake only, and then as
+  information on comfort, not safety.
 
 The Chinese standards' texts were not available to this project: the values tagged "background
 knowledge, to be checked" come from ../shared/PARAMETERS.md §5 and must be checked against the
@@ -20,6 +36,16 @@ from ttbsim.errors import TtbsimError
 
 TO_BE_CHECKED = "background knowledge, to be checked"
 
+#: The design situations a limit belongs to, with the words a table or report uses for each.
+SITUATIONS = {
+    "running-safety": "running safety",
+    "traffic": "traffic serviceability (without earthquake)",
+    "comfort": "ride comfort (informative, without earthquake)",
+}
+#: The girder damping ratio EN 1991-2 §6.4.6 (Table 6.6) gives for prestressed concrete spans of 20 m and
+#: more, with which the EN 1990 A2 deck acceleration is checked (background knowledge, to be checked).
+EN1991_2_DAMPING_RATIO = 0.01
+
 
 @dataclass(frozen=True)
 class Limit:
@@ -30,6 +56,9 @@ class Limit:
     label: str       # what the limit is on, for sentences and table headers
     short: str       # the standard, for narrow tables
     source: str      # standard and clause, or TO_BE_CHECKED
+    situation: str = "running-safety"  # a key of SITUATIONS
+    #: the girder damping ratio the check is defined with: judged only on runs with at most this damping
+    damping_ratio_at_most: float | None = None
 
     @property
     def indicator(self) -> Peak:
@@ -54,20 +83,72 @@ class Limit:
         return value > self.value
 
 
+
+def run_has_earthquake(scenario) -> bool:
+    """Whether a run (a ttbsim.scenario.schema.Scenario) is under earthquake: a record and an amplitude."""
+    return scenario.earthquake.record != "none" and scenario.earthquake.amplitude_g > 0
+
+
+def not_judged(limit: Limit, earthquake: bool, damping_ratio: float, girder_damped: bool = True) -> str | None:
+    """Why ``limit`` gives no verdict on a run (None: it does), from the run's design situation: with or
+    without earthquake, and its girder damping ratio (``girder_damped``: the Rayleigh damping is on
+    the girder layer)."""
+    if limit.situation == "running-safety":
+        return None
+    if earthquake:
+        return "not judged under earthquake: a check of " + SITUATIONS[limit.situation].split(" (")[0]
+    if limit.damping_ratio_at_most is not None and not (
+            girder_damped and damping_ratio <= limit.damping_ratio_at_most + 1e-12):
+        return (f"not judged: needs the girder damping of EN 1991-2 §6.4.6 ({limit.damping_ratio_at_most:.0%}), "
+                f"this run has {damping_ratio:.0%}" + ("" if girder_damped else " off the girder"))
+    return None
+
+
 LIMITS: tuple[Limit, ...] = (
+    # running safety: the wheel-unloading ladder (both wheels of an axle together in a planar model) and
+    # contact loss
     Limit("load_reduction_ratio_max_evaluated", 0.6, "wheel load reduction ratio", "GB 5599",
-          f"GB 5599-85 allowable limit 0.60; TB 10621-2014 bridge checks use 0.6 ({TO_BE_CHECKED})"),
-    Limit("carbody_acceleration_max_abs_evaluated", 1.3, "car-body vertical acceleration", "TB 10621",
-          f"TB 10621-type comfort limit 1.3 m/s² (0.13 g) ({TO_BE_CHECKED})"),
-    Limit("carbody_acceleration_max_abs_evaluated", 2.5, "car-body vertical acceleration", "GB 5599",
-          f"GB 5599-type allowable car-body vibration 2.5 m/s² ({TO_BE_CHECKED})"),
+          f"GB 5599-85 allowable wheel unloading 0.60; TB 10621-2014 bridge checks use 0.6 ({TO_BE_CHECKED})"),
+    Limit("load_reduction_ratio_max_evaluated", 0.65, "wheel load reduction ratio", "GB 5599 danger",
+          f"GB 5599-85 danger limit 0.65 ({TO_BE_CHECKED})"),
+    Limit("load_reduction_ratio_max_evaluated", 0.8, "wheel load reduction ratio", "GB/T 5599-2019",
+          f"GB/T 5599-2019 dynamic (instantaneous) unloading 0.80 ({TO_BE_CHECKED})"),
+    Limit("wheel_lift_off_count", 0.0, "wheel contact loss (lift-off events)", "contact loss",
+          "LRR = 1: the axle force reaches zero and the wheels leave the rail (a definition, not a standard's "
+          "limit; the lift height decides what follows, which needs the flange height)"),
+    # traffic serviceability: checks of normal running, without earthquake
     Limit("wheel_rail_force_max_evaluated", 340e3, "wheel–rail force (axle)", "TB 10761",
-          f"170 kN per wheel, TB 10761-type vertical wheel–rail force limit, 2 wheels per axle ({TO_BE_CHECKED})"),
-    Limit("sperling_index", 2.5, "Sperling index (vertical)", "GB 5599 excellent",
-          f"GB 5599 ride grades: below 2.5 excellent, 2.5–2.75 good, 2.75–3.0 acceptable ({TO_BE_CHECKED})"),
+          f"170 kN per wheel, TB 10761-type vertical wheel–rail force limit, 2 wheels per axle ({TO_BE_CHECKED})",
+          "traffic"),
     Limit("midspan_acceleration_max_abs_evaluated", 5.0, "bridge deck vertical acceleration", "EN 1990 A2",
-          f"EN 1990 Annex A2 (A2.4.4.2.1), 5 m/s² for direct-fastened (ballastless) track ({TO_BE_CHECKED})"),
+          f"EN 1990 Annex A2 (A2.4.4.2.1), 5 m/s² for direct-fastened (ballastless) track, with the girder damping "
+          f"of EN 1991-2 §6.4.6 (1 % for prestressed concrete spans of 20 m and more) ({TO_BE_CHECKED})",
+          "traffic", EN1991_2_DAMPING_RATIO),
+    # ride comfort, informative: for normal running
+    Limit("carbody_acceleration_max_abs_evaluated", 1.3, "car-body vertical acceleration", "TB 10621",
+          f"TB 10621-type comfort limit 1.3 m/s² (0.13 g) ({TO_BE_CHECKED})", "comfort"),
+    Limit("carbody_acceleration_max_abs_evaluated", 2.5, "car-body vertical acceleration", "GB 5599",
+          f"GB 5599-type allowable car-body vibration 2.5 m/s² ({TO_BE_CHECKED})", "comfort"),
+    Limit("sperling_index", 2.5, "Sperling index (vertical)", "GB 5599 excellent",
+          f"GB 5599 ride grades: below 2.5 excellent, 2.5–2.75 good, 2.75–3.0 acceptable; for stationary "
+          f"signals ({TO_BE_CHECKED})", "comfort"),
 )
+
+
+def safety(limits: list[Limit] | tuple[Limit, ...]) -> list[Limit]:
+    """The running-safety limits of a set: what thresholds and fragilities under earthquake are fitted for."""
+    return [lim for lim in limits if lim.situation == "running-safety"]
+
+
+def with_raw_unloading(limits: list[Limit] | tuple[Limit, ...]) -> list[Limit]:
+    """``limits`` with each evaluated wheel-unloading limit followed by the same limit on the raw peak: the
+    evaluation's low-pass moves the unloading thresholds, so a report shows both."""
+    out = []
+    for lim in limits:
+        out.append(lim)
+        if lim.indicator.evaluated and raw_of(lim.indicator).name == "load_reduction_ratio_max":
+            out.append(replace(lim, peak=raw_of(lim.indicator).name, label=f"{lim.label} (raw)"))
+    return out
 
 
 def on_raw(limits: list[Limit] | tuple[Limit, ...]) -> list[Limit]:
@@ -89,14 +170,15 @@ def _peak_of(key: object) -> str | None:
 
 
 #: The fields of a [[limit]] table of a limits file.
-LIMIT_FIELDS = frozenset({"key", "value", "label", "source"})
+LIMIT_FIELDS = frozenset({"key", "value", "label", "source", "situation"})
 
 
 def load_limits(path: Path | None, lrr_limit: float | None = None) -> list[Limit]:
     """The registry, replaced by a TOML file's ``[[limit]]`` tables, the LRR value by ``lrr_limit``.
 
     A table has ``key`` (a peak indicator, or its summary column), ``value`` (SI units) and
-    optionally ``label`` and ``source``.
+    optionally ``label``, ``source`` and ``situation`` (a key of SITUATIONS; default: that of the
+    registry's limit on the same indicator, else running safety).
     """
     limits = list(LIMITS)
     if path is not None:
@@ -126,13 +208,25 @@ def load_limits(path: Path | None, lrr_limit: float | None = None) -> list[Limit
             base = next((lim for lim in LIMITS if lim.peak == peak), None)
             label = str(t.get("label", base.label if base else PEAK[peak].label))
             source = str(t.get("source", "user-defined"))
-            limits.append(Limit(peak, float(value), label, source, source))
+            situation = t.get("situation", base.situation if base else "running-safety")
+            if situation not in SITUATIONS:
+                raise TtbsimError(f"--limits '{path}', limit {i + 1}: situation '{situation}' is none of "
+                                  f"{', '.join(SITUATIONS)}")
+            limits.append(Limit(peak, float(value), label, source, source, situation,
+                                base.damping_ratio_at_most if base else None))
         if not limits:
             raise TtbsimError(f"--limits '{path}' defines no [[limit]] table")
-    if lrr_limit is not None:  # on the LRR whichever peak (evaluated or raw) the limits use
+    if lrr_limit is not None:  # the ladder on the LRR becomes this one value, whichever peak the limits use
         if not (math.isfinite(lrr_limit) and lrr_limit > 0):
             raise TtbsimError(f"--lrr-limit {lrr_limit} is not a finite number > 0; give e.g. 0.6")
         text = f"--lrr-limit {lrr_limit:g}"
-        limits = [replace(lim, value=lrr_limit, short=text, source=text)
-                  if raw_of(lim.indicator).name == "load_reduction_ratio_max" else lim for lim in limits]
+        out, seen = [], set()
+        for lim in limits:
+            if raw_of(lim.indicator).name == "load_reduction_ratio_max":
+                if lim.peak in seen:
+                    continue
+                seen.add(lim.peak)
+                lim = replace(lim, value=lrr_limit, short=text, source=text)
+            out.append(lim)
+        limits = out
     return limits

@@ -64,7 +64,10 @@ class Recorder:
         widths = {ch.per: sl.stop - sl.start for ch in channels if ch.pick is not None
                   for sl in [table.slices[ch.name]]}
         for ch in channels:
-            width = None if ch.per is None else widths[ch.per]  # a derived channel: as wide as its kind
+            if not ch.stored:
+                continue
+            # a derived channel: as wide as a picked one of its kind, or as the model says
+            width = None if ch.per is None else widths[ch.per] if ch.per in widths else context.width(ch.per)
             self.histories[ch.name] = np.zeros((n_out, batch_size) if width is None else (n_out, batch_size, width))
         self.peaks: dict[str, np.ndarray] = {}
         self.steps = -1  # the last step recorded

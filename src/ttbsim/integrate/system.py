@@ -274,6 +274,8 @@ class CoupledSystem:
             return np.arange(self.train.n_wheelsets, dtype=np.int64)
         if at == "midspan":
             return np.asarray(self.tb.midspan_dofs(), dtype=np.int64)
+        if at == "vehicle":
+            return np.arange(self.train.n_dofs, dtype=np.int64)
         raise ValueError(f"unknown index set '{at}'")
 
     def pick_table(self, channels: tuple[Channel, ...]) -> PickTable:
@@ -374,8 +376,11 @@ class CoupledSystem:
         """The picked columns of ``state`` (B, n_picks), as the engines record them each step."""
         arrays = (state.u_b, state.v_b, state.a_b, state.u_v, state.v_v, state.a_v, state.force_n)
         out = np.empty((state.force_n.shape[1], table.width))
-        for c in range(table.width):
-            value = arrays[table.source[c]][table.index[c]]
-            out[:, c] = value + ground_m_s2 if table.absolute[c] else value
+        for source in np.unique(table.source):
+            for absolute in (False, True):
+                cols = np.flatnonzero((table.source == source) & (table.absolute == absolute))
+                if len(cols):
+                    value = arrays[source][table.index[cols]].T
+                    out[:, cols] = value + ground_m_s2[:, None] if absolute else value
         return out
 

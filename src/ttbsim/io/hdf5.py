@@ -12,7 +12,7 @@ Layout of one run (a sweep writes the same layout in one group per job):
                                       filter_type, filter_order, cutoff_hz, phase, input, source
 Every dataset has ``units`` and ``description`` and, where it has one, ``positive``. The dimensions
 are HDF5 dimension scales, in every group that uses them (hard links to one dataset, no copies):
-``time`` (the root's ``time``), and ``car``, ``wheelset``, ``span`` (1 = the first, front to back),
+``time`` (the root's ``time``), and ``car``, ``bogie``, ``wheelset``, ``span`` (1 = the first, front to back),
 so that ``xarray.open_dataset(path, engine="h5netcdf", group="train")`` has named dimensions with
 their coordinates (``Result.to_xarray`` builds the same in memory). A failed run's
 file holds its histories up to the failing step and the peaks of the window part it reached.
@@ -34,6 +34,7 @@ from ttbsim.io.atomic import atomic_path
 from ttbsim.result import Result
 
 INDEX_DESCRIPTION = {"car": "car number, front to back (1 = the leading car)",
+                     "bogie": "bogie number over the whole train, front to back (1 = the leading car's front bogie)",
                      "wheelset": "wheelset number over the whole train, front to back (1 = the leading wheelset)",
                      "span": "span number along the bridge (1 = the first)"}
 

@@ -6,12 +6,16 @@ positive when the front goes down, so a point at lever arm a ahead of a body's c
 z + a*beta. Units: kg, kg m^2, N/m, N s/m, m.
 
 The matrices are assembled from point-to-point connections (spring and damper in parallel between
-body A at lever arm a and body B at lever arm b), so every car type uses the same few lines.
+body A at lever arm a and body B at lever arm b), so every car type uses the same few lines. The
+same connections give the suspensions' strokes: the relative displacement across a suspension,
+positive when it is compressed (the upper body's point moves down against the lower body),
+measured from the static state (the cars are statically determinate on their wheelsets, so the
+static strokes do not depend on where the wheels stand).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -52,19 +56,78 @@ def _connection(a: str, lever_a: float, b: str, lever_b: float) -> tuple[np.ndar
     return np.array(dofs), np.array(t)
 
 
+@dataclass(frozen=True)
+class Suspension:
+    """One suspension: body ``upper`` at lever arm ``lever_m`` above body ``lower``'s centre."""
+
+    kind: str        # "secondary" (car body <-> bogie) or "primary" (bogie <-> wheelset)
+    upper: str
+    lever_m: float
+    lower: str
+    stiffness_n_per_m: float
+    damping_ns_per_m: float
+
+
+def suspensions(v: Vehicle) -> list[Suspension]:
+    """One car's suspensions, front to back within each kind: two secondary (values per bogie), four
+    primary (values per wheelset)."""
+    lc, lt = v.bogie_half_distance_m, v.wheelbase_half_m
+    ks, cs = v.secondary_stiffness_n_per_m, v.secondary_damping_ns_per_m
+    kp, cp = v.primary_stiffness_n_per_m, v.primary_damping_ns_per_m
+    return [Suspension("secondary", "car", lc, "bogie1", ks, cs), Suspension("secondary", "car", -lc, "bogie2", ks, cs),
+            Suspension("primary", "bogie1", lt, "w1", kp, cp), Suspension("primary", "bogie1", -lt, "w2", kp, cp),
+            Suspension("primary", "bogie2", lt, "w3", kp, cp), Suspension("primary", "bogie2", -lt, "w4", kp, cp)]
+
+
+@dataclass(frozen=True)
+class Strokes:
+    """The strokes of a set of suspensions from a train's DOF vector: for suspension i,
+    u[upper_z[i]] + lever_m[i] * u[upper_pitch[i]] - u[lower_z[i]] (compression positive, m).
+
+    Written out entry by entry, not as a matrix product, so that every batch column is computed
+    with the same operations whatever the batch (bitwise equal to its single run)."""
+
+    upper_z: np.ndarray
+    upper_pitch: np.ndarray
+    lever_m: np.ndarray
+    lower_z: np.ndarray
+
+    @classmethod
+    def none(cls) -> Strokes:
+        """No suspension (the moving-force train)."""
+        empty = np.zeros(0, dtype=np.int64)
+        return cls(empty, empty, np.zeros(0), empty)
+
+    def __len__(self) -> int:
+        return len(self.upper_z)
+
+    def of(self, u: np.ndarray) -> np.ndarray:
+        """Strokes of displacements ``u`` (..., n_dofs): shape (..., len(self))."""
+        return u[..., self.upper_z] + self.lever_m * u[..., self.upper_pitch] - u[..., self.lower_z]
+
+
+def strokes_of(vehicles: list[Vehicle], kind: str) -> Strokes:
+    """The strokes of every suspension of ``kind`` over the train, cars front to back."""
+    upper_z, upper_pitch, lever, lower_z = [], [], [], []
+    for i, v in enumerate(vehicles):
+        base = i * DOFS_PER_CAR
+        for s in suspensions(v):
+            if s.kind != kind:
+                continue
+            za, pa = _BODIES[s.upper]  # the upper body pitches (car body, bogie); the lower is met at its centre
+            zb = _BODIES[s.lower][0]
+            upper_z.append(base + za)
+            upper_pitch.append(base + pa)
+            lever.append(s.lever_m)
+            lower_z.append(base + zb)
+    ints = [np.asarray(a, dtype=np.int64) for a in (upper_z, upper_pitch, lower_z)]
+    return Strokes(ints[0], ints[1], np.asarray(lever, dtype=float), ints[2])
+
+
 def car_matrices(v: Vehicle) -> CarMatrices:
     """Assemble one car's matrices from its suspension connections."""
-    lc, lt = v.bogie_half_distance_m, v.wheelbase_half_m
-    connections = [
-        # secondary: car body at +-lc <-> bogie centres (values per bogie)
-        ("car", lc, "bogie1", 0.0, v.secondary_stiffness_n_per_m, v.secondary_damping_ns_per_m),
-        ("car", -lc, "bogie2", 0.0, v.secondary_stiffness_n_per_m, v.secondary_damping_ns_per_m),
-        # primary: bogie at +-lt <-> wheelsets (values per wheelset)
-        ("bogie1", lt, "w1", 0.0, v.primary_stiffness_n_per_m, v.primary_damping_ns_per_m),
-        ("bogie1", -lt, "w2", 0.0, v.primary_stiffness_n_per_m, v.primary_damping_ns_per_m),
-        ("bogie2", lt, "w3", 0.0, v.primary_stiffness_n_per_m, v.primary_damping_ns_per_m),
-        ("bogie2", -lt, "w4", 0.0, v.primary_stiffness_n_per_m, v.primary_damping_ns_per_m),
-    ]
+    connections = [(s.upper, s.lever_m, s.lower, 0.0, s.stiffness_n_per_m, s.damping_ns_per_m)
+                   for s in suspensions(v)]
     k = np.zeros((DOFS_PER_CAR, DOFS_PER_CAR))
     c = np.zeros_like(k)
     for a, la, b, lb, stiff, damp in connections:
@@ -123,6 +186,8 @@ class Train:
     carbody_dofs: np.ndarray
     wheelset_dofs: np.ndarray
     length_m: float
+    secondary: Strokes = field(default_factory=Strokes.none)  # per bogie, front to back over the train
+    primary: Strokes = field(default_factory=Strokes.none)    # per wheelset (its axle boxes), front to back
 
     @property
     def n_cars(self) -> int:
@@ -178,4 +243,6 @@ def build_train(vehicles: list[Vehicle], front_wheelset_x_m: float) -> Train:
         carbody_dofs=base + CARBODY_Z,
         wheelset_dofs=(base[:, None] + WHEELSET_Z[None, :]).ravel(),
         length_m=float(centres[0] - centres[-1] + 0.5 * (vehicles[0].length_m + vehicles[-1].length_m)),
+        secondary=strokes_of(vehicles, "secondary"),
+        primary=strokes_of(vehicles, "primary"),
     )

@@ -1,5 +1,11 @@
 """``ttbsim report``: a sweep file → report.md, self-contained report.html, CSVs and PNG figures.
 
+Each limit is judged in its design situation (ttbsim.indicators.limits): the thresholds and the
+fragility under earthquake are those of the running-safety limits (wheel unloading, on the evaluated
+and the raw peaks side by side, and contact loss); the traffic and comfort limits are judged on the
+jobs without earthquake only; under earthquake the deck acceleration and the suspension strokes are
+information (figures, and the deck acceleration as a multiple of the PGA).
+
 Thresholds use the peaks over the whole train (every car, every wheelset) in each job's analysis
 window — the conservative reading for a design review; peaks.csv also has the first car and first
 wheelset that the paper plots. Thresholds are per record (and irregularity seed and speed, on those
@@ -26,13 +32,14 @@ import numpy as np
 from pydantic import ValidationError
 
 from ttbsim import __version__
-from ttbsim.channels import CHANNEL
+from ttbsim.channels import CHANNEL, PEAK
+from ttbsim.constants import GRAVITY_M_S2
 from ttbsim.convergence import proof_rows
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.spectra import SPECTRA
 from ttbsim.fragility import N_BOOTSTRAP, describe
 from ttbsim.indicators.evaluation import evaluations
-from ttbsim.indicators.limits import Limit
+from ttbsim.indicators.limits import SITUATIONS, Limit, not_judged, safety
 from ttbsim.io.atomic import atomic_path, write_text
 from ttbsim.io.hdf5 import open_hdf5
 from ttbsim.io.sweep import read_summary
@@ -254,11 +261,11 @@ def build_report(sweep: str | Path, out_dir: str | Path | None = None, limits: l
     thresholds.csv, fragility.csv, peaks.csv and the figures; ``limits`` default to
     ttbsim.indicators.limits.LIMITS; the fragility's probabilities are given at ``at_g`` (default: each
     tested amplitude), its intervals from ``n_bootstrap`` resamples of the records."""
-    from ttbsim.indicators.limits import LIMITS
+    from ttbsim.indicators.limits import LIMITS, with_raw_unloading
 
     sweep = Path(sweep)
     out_dir = Path(out_dir) if out_dir is not None else sweep.with_name(sweep.stem + "-report")
-    limits = list(LIMITS) if limits is None else limits
+    limits = with_raw_unloading(LIMITS) if limits is None else limits
     data = load_sweep(sweep)
     missing = sorted({lim.key for lim in limits if data.rows and lim.key not in data.rows[0]})
     if missing:
@@ -287,8 +294,9 @@ def build_report(sweep: str | Path, out_dir: str | Path | None = None, limits: l
 
 def _build(data: SweepData, out_dir: Path, limits: list[Limit], history_jobs: list[str] | None,
            at_g: list[float] | None, n_bootstrap: int) -> list[Path]:
-    thresholds = compute_thresholds(data, limits)
-    fragilities = compute_fragilities(data.rows, limits, data.speeds(), BASELINE, at_g, n_bootstrap)
+    judged = safety(limits)  # under earthquake: the running-safety limits alone
+    thresholds = compute_thresholds(data, judged)
+    fragilities = compute_fragilities(data.rows, judged, data.speeds(), BASELINE, at_g, n_bootstrap)
     records = data.records()
     colours = record_colours(records)
     files: list[Path] = []
@@ -318,13 +326,23 @@ def _build(data: SweepData, out_dir: Path, limits: list[Limit], history_jobs: li
         label = f"{peak.label} over the train, {'evaluated' if peak.evaluated else 'raw'}{unit}"
         for speed in speeds:
             curves = _peak_curves(data, key, speed)
-            lims = [lim for lim in limits if lim.key == key]
+            lims = [lim for lim in judged if lim.key == key]  # the others are information under earthquake
             at = "" if len(speeds) == 1 else f" at {speed:g} km/h"
             median = " (median over the irregularity seeds)" if len(data.seeds()) > 1 else ""
             name = peak.short if len(speeds) == 1 else f"{peak.short}-{speed:g}kmh"
             figures.append((label + at, peaks_figure(out_dir / f"{name}.png", curves, lims, label, peak.display_scale,
                                                      colours, f"{label} against amplitude{at}{median}")))
-    for i, lim in enumerate(limits):
+    for peak in (PEAK[name] for name in INFORMATION_PEAKS):  # suspension travel: information, no limit yet
+        if not data.rows or peak.summary not in data.rows[0]:
+            continue
+        label = f"{peak.label} over the train, raw, {peak.display_unit}"
+        for speed in speeds:
+            at = "" if len(speeds) == 1 else f" at {speed:g} km/h"
+            name = peak.short if len(speeds) == 1 else f"{peak.short}-{speed:g}kmh"
+            figures.append((label + at, peaks_figure(out_dir / f"{name}.png", _peak_curves(data, peak.summary, speed),
+                                                     [], label, peak.display_scale, colours,
+                                                     f"{label} against amplitude{at}")))
+    for i, lim in enumerate(judged):
         own = [r for r in fragilities if r.limit is lim]
         title = f"fragility: P({lim.label} > {lim.shown()}) against PGA"
         figures.append((title, fragility_figure(out_dir / f"fragility-{i + 1}-{lim.indicator.short}.png", own, title)))
@@ -340,7 +358,7 @@ def _build(data: SweepData, out_dir: Path, limits: list[Limit], history_jobs: li
     # text
     failed = [r for r in data.rows if r["status"] != "done"]
     missing = json.loads(str(data.attrs.get("missing_records", "[]")))
-    report = Report(data, limits, thresholds, fragilities, figures, failed, missing, at_g is not None)
+    report = Report(data, judged, thresholds, fragilities, figures, failed, missing, at_g is not None, limits)
     write_text(out_dir / "report.md", _markdown(report))
     write_text(out_dir / "report.html", _html(report))
     files += [out_dir / "report.md", out_dir / "report.html"]
@@ -359,6 +377,7 @@ class Report:
     failed: list[dict]
     missing: list[str]
     explicit_at: bool
+    all_limits: list[Limit]  # the judged ones (running safety) and those judged without earthquake only
 
     def conclusions(self) -> list[str]:
         """One sentence per limit (per limit and speed, the fragility's, when there are several seeds or
@@ -450,16 +469,37 @@ def _evaluation_lines(data: SweepData, limits: list[Limit]) -> list[tuple[str, s
     return out
 
 
+#: Peaks the report plots against amplitude as information (no limit is judged on them yet).
+INFORMATION_PEAKS = ("secondary_stroke_max", "secondary_stroke_min", "primary_stroke_max", "primary_stroke_min")
+
+#: What a vertical planar model can and cannot conclude (MODEL.md §8 in docs/), said in every report.
+SCOPE = (
+    "The model is vertical and planar: both wheels of an axle unload together, and there is no lateral "
+    "motion, flange contact or wheel climb. It can show wheel unloading (the load reduction ratio against "
+    "the ladder of the standards), contact loss (the axle force at zero) and how long the wheels are off "
+    "the rail; it cannot show flange climb or lateral derailment, so no result below is a derailment "
+    "verdict. The suspensions are linear, without travel limits: where the strokes (figures) exceed a "
+    "real suspension's travel to its stops, the results there are outside the model's validity. Traffic "
+    "(EN 1990 A2, wheel–rail force) and comfort limits are checks of normal running: they are judged on "
+    "the jobs without earthquake only.")
+
+
+def _situation_of(data: SweepData, lim: Limit) -> str | None:
+    """Why ``lim`` gives no verdict on the sweep's jobs without earthquake (None: it does)."""
+    sc = data.scenario
+    return not_judged(lim, False, float(sc["damping"]["ratio"]), "girder" in sc["damping"]["layers"])
+
+
 def _baseline_lines(data: SweepData, limits: list[Limit]) -> list[list[str]]:
     """Per limit: the no-earthquake jobs' value and whether the irregularity alone exceeds it (over the
-    seeds and speeds, their range and how many exceed)."""
+    seeds and speeds, their range and how many exceed), where the limit is judged without earthquake."""
     bases = data.baselines()
     if not bases:
         return []
     rows = []
     done = [b for b in bases if b["status"] == "done"]
     for lim in limits:
-        head = f"{lim.label} > {lim.shown()}"
+        head = f"{lim.label} > {lim.shown()} ({SITUATIONS[lim.situation]})"
         if not done:
             rows.append([head, "", f"the baseline did not finish: {bases[0]['message']}"])
             continue
@@ -474,21 +514,49 @@ def _baseline_lines(data: SweepData, limits: list[Limit]) -> list[list[str]]:
         def shown(v: float) -> str:
             return f"{v * p.display_scale:.3g}"
 
+        why = _situation_of(data, lim)
         if len(values) == 1:
             value = values[0]
             verdict = ("exceeded by the irregularity alone" if lim.exceeded_by(value)
-                       else f"within it ({value / lim.value:.0%} of the limit)")
-            rows.append([head, f"{shown(value)} {unit}".strip(), verdict])
+                       else f"within it ({value / lim.value:.0%} of the limit)" if lim.value > 0 else "within it")
+            rows.append([head, f"{shown(value)} {unit}".strip(), why or verdict])
             continue
         over = sum(lim.exceeded_by(v) for v in values)
         text = f"{shown(min(values))}–{shown(max(values))} {unit}".strip() + f" over {len(values)} jobs"
         verdict = (f"exceeded by the irregularity alone in {over} of {len(values)}" if over else
-                   f"within it in all {len(values)} (at most {max(values) / lim.value:.0%} of the limit)")
-        rows.append([head, text, verdict])
+                   f"within it in all {len(values)}" + (f" (at most {max(values) / lim.value:.0%} of the limit)"
+                                                         if lim.value > 0 else ""))
+        rows.append([head, text, why or verdict])
     not_done = len(bases) - len(done)
     if not_done and done:
         rows.append(["", "", f"{not_done} of {len(bases)} jobs without earthquake did not finish"])
     return rows
+
+
+def _information_lines(data: SweepData) -> list[str]:
+    """Under earthquake, what is information and not a verdict: the deck acceleration as a multiple of
+    the PGA, and the largest suspension strokes."""
+    quake = [r for r in data.rows if r["record"] != BASELINE and r["status"] == "done"
+             and float(r["amplitude_g"]) > 0]
+    out = []
+    key = "midspan_acceleration_max_evaluated_m_s2"
+    if quake and key in quake[0]:
+        ratio = np.array([float(r[key]) / (float(r["amplitude_g"]) * GRAVITY_M_S2) for r in quake])
+        ratio = ratio[np.isfinite(ratio)]
+        if len(ratio):
+            out.append(f"deck (girder midspan) acceleration, evaluated: {np.min(ratio):.2f}–{np.max(ratio):.2f} × PGA "
+                       f"over {len(ratio)} jobs (median {np.median(ratio):.2f}): the girder's amplification of the "
+                       "ground motion, not a check of EN 1990 A2 (a traffic check, judged without earthquake)")
+    for name, what in (("secondary_stroke", "secondary"), ("primary_stroke", "primary")):
+        cols = (f"{name}_max_m", f"{name}_min_m")
+        if quake and all(c in quake[0] for c in cols):
+            compr = max(float(r[cols[0]]) for r in quake)
+            ext = min(float(r[cols[1]]) for r in quake)
+            worst = max(quake, key=lambda r: max(float(r[cols[0]]), -float(r[cols[1]])))
+            out.append(f"{what} suspension stroke: up to {1e3 * compr:.1f} mm in compression and {-1e3 * ext:.1f} mm "
+                       f"in extension from the static state (largest in {worst['job']}); the suspension is linear, "
+                       "without stops")
+    return out
 
 
 def _scenario_axes(data: SweepData) -> list[tuple[str, str]]:
@@ -511,6 +579,8 @@ def _ranges(values: list[int]) -> str:
     return ", ".join(out)
 
 
+TITLE = "Wheel unloading and contact loss under vertical earthquakes (running safety)"
+
 FRAGILITY_METHOD = (
     "Every finished job at a speed is one trial at its PGA (records × irregularity seeds); the probability "
     "of exceeding a limit is fitted by P(a) = p0 + (1 − p0) Φ(ln(a/θ)/β) by maximum likelihood on the binomial "
@@ -522,16 +592,17 @@ FRAGILITY_METHOD = (
 
 def _markdown(rp: Report) -> str:
     data, limits = rp.data, rp.limits
-    lines = ["# Derailment and comfort thresholds under vertical earthquakes", "", *_header(data), "",
+    lines = ["# " + TITLE, "", *_header(data), "", "## What this model can conclude", "", SCOPE, "",
              "## Scenario", ""]
     lines += [f"- **{k}**: {v}" for k, v in _scenario_lines(data) + _scenario_axes(data)]
     lines += ["", "## How the indicators are evaluated", ""]
-    lines += [f"- **{k}**: {v}" for k, v in _evaluation_lines(data, limits)]
-    baseline = _baseline_lines(data, limits)
+    lines += [f"- **{k}**: {v}" for k, v in _evaluation_lines(data, rp.all_limits)]
+    baseline = _baseline_lines(data, rp.all_limits)
     if baseline:
         finished = any(b["status"] == "done" for b in data.baselines())
         lines += ["", "## Without earthquake (the baseline)", "",
-                  "The sweep's jobs without earthquake: what the track irregularity alone does. "
+                  "The sweep's jobs without earthquake: what the track irregularity alone does, and the only "
+                  "jobs on which the traffic and comfort limits are judged. "
                   + ("They are each record's point at 0 g in the thresholds, and the floor of the fragility curves."
                      if finished else "None finished, so the thresholds have no point at 0 g."),
                   "", "| limit | without earthquake | |", "|---|---|---|"]
@@ -541,8 +612,12 @@ def _markdown(rp: Report) -> str:
         lines += ["", "## Time step", "", _sentence(_time_step_text(data)) + ".", "",
                   "| time step | largest change | indicator | agrees | wall time |", "|---|---|---|---|---|"]
         lines += ["| " + " | ".join(row) + " |" for row in proof_rows]
-    lines += ["", "## Conclusions", ""]
+    lines += ["", "## Conclusions (running safety under earthquake)", ""]
     lines += [f"- {c}" for c in rp.conclusions()]
+    information = _information_lines(data)
+    if information:
+        lines += ["", "## Information under earthquake (no verdict)", ""]
+        lines += [f"- {_sentence(x)}." for x in information]
     lines += ["", "## Fragility", "", FRAGILITY_METHOD.format(n=_n_bootstrap(rp)), ""]
     if not data.multi:
         lines += [f"- {c}" for c in rp.fragility_sentences()] + [""]
@@ -556,8 +631,8 @@ def _markdown(rp: Report) -> str:
     header = ["record", *[f"{lim.label} > {lim.shown()}" for lim in limits]]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(row) + " |" for row in threshold_rows(data, limits, rp.thresholds)]
-    lines += ["", "Limits and their sources:", ""]
-    lines += [f"- {lim.label} {lim.shown()}: {lim.source}" for lim in limits]
+    lines += ["", "Limits, their design situations and sources:", ""]
+    lines += [f"- {lim.label} {lim.shown()} ({SITUATIONS[lim.situation]}): {lim.source}" for lim in rp.all_limits]
     lines += ["", "## Figures", ""]
     lines += [f"![{label}]({path.name})" for label, path in rp.figures]
     lines += ["", "## Failed or missing jobs", ""]
@@ -588,13 +663,13 @@ def _html(rp: Report) -> str:
              "body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}"
              "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:.25em .6em}"
              "img{max-width:100%}</style></head><body>",
-             "<h1>Derailment and comfort thresholds under vertical earthquakes</h1>",
-             f"<p>{e(_header(data)[0])}</p><h2>Scenario</h2><ul>"]
+             f"<h1>{e(TITLE)}</h1>", f"<p>{e(_header(data)[0])}</p>",
+             f"<h2>What this model can conclude</h2><p>{e(SCOPE)}</p><h2>Scenario</h2><ul>"]
     parts += [f"<li><b>{e(k)}</b>: {e(v)}</li>" for k, v in _scenario_lines(data) + _scenario_axes(data)]
     parts.append("</ul><h2>How the indicators are evaluated</h2><ul>")
-    parts += [f"<li><b>{e(k)}</b>: {e(v)}</li>" for k, v in _evaluation_lines(data, limits)]
+    parts += [f"<li><b>{e(k)}</b>: {e(v)}</li>" for k, v in _evaluation_lines(data, rp.all_limits)]
     parts.append("</ul>")
-    baseline = _baseline_lines(data, limits)
+    baseline = _baseline_lines(data, rp.all_limits)
     if baseline:
         parts.append("<h2>Without earthquake (the baseline)</h2>")
         parts.append(_html_table(["limit", "without earthquake", ""], baseline))
@@ -602,8 +677,12 @@ def _html(rp: Report) -> str:
     if proof_rows:
         parts.append(f"<h2>Time step</h2><p>{e(_sentence(_time_step_text(data)))}.</p>")
         parts.append(_html_table(["time step", "largest change", "indicator", "agrees", "wall time"], proof_rows))
-    parts.append("<h2>Conclusions</h2><ul>")
+    parts.append("<h2>Conclusions (running safety under earthquake)</h2><ul>")
     parts += [f"<li>{e(c)}</li>" for c in rp.conclusions()]
+    information = _information_lines(data)
+    if information:
+        parts.append("</ul><h2>Information under earthquake (no verdict)</h2><ul>")
+        parts += [f"<li>{e(_sentence(x))}.</li>" for x in information]
     parts.append(f"</ul><h2>Fragility</h2><p>{e(FRAGILITY_METHOD.format(n=_n_bootstrap(rp)))}</p>")
     if not data.multi:
         parts.append("<ul>" + "".join(f"<li>{e(c)}</li>" for c in rp.fragility_sentences()) + "</ul>")
@@ -612,7 +691,8 @@ def _html(rp: Report) -> str:
     parts.append(_html_table(["record", *[f"{lim.label} > {lim.shown()}" for lim in limits]],
                              threshold_rows(data, limits, rp.thresholds)))
     parts.append("<ul>")
-    parts += [f"<li>{e(lim.label)} {e(lim.shown())}: {e(lim.source)}</li>" for lim in limits]
+    parts += [f"<li>{e(lim.label)} {e(lim.shown())} ({e(SITUATIONS[lim.situation])}): {e(lim.source)}</li>"
+              for lim in rp.all_limits]
     parts.append("</ul><h2>Figures</h2>")
     for label, path in rp.figures:
         b64 = base64.b64encode(path.read_bytes()).decode()
