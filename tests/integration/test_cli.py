@@ -43,7 +43,27 @@ def quickstart_file(tmp_path_factory) -> Path:
     assert result.exit_code == 0, result.output + result.stderr
     assert "2834 DOFs" in result.stdout
     assert "load reduction ratio" in result.stdout
+    # under earthquake the EN 1990 A2 deck check (traffic) gives no verdict: the deck acceleration is shown as a
+    # multiple of the PGA, and the comfort limits are not judged either
+    row = next(line for line in result.stdout.splitlines() if "midspan acc." in line)
+    assert "EN 1990 A2" not in row and "exceeded" not in row and "× PGA (information)" in row
+    value = float(row.split("|a|")[1].split()[0])
+    assert float(row.split("× PGA")[0].split()[-1]) == pytest.approx(value / (0.2 * 9.81), abs=0.006)
+    assert "no verdict (comfort check)" in result.stdout and "0.6 GB 5599" in result.stdout
     return out
+
+
+def test_a_run_without_earthquake_at_1_percent_damping_judges_the_deck_acceleration(tmp_path: Path) -> None:
+    """EN 1990 A2 is a traffic check: judged without earthquake, with the girder damping of EN 1991-2 §6.4.6."""
+    base = [*SHORT, "--set", 'earthquake.record="none"', "--set", "earthquake.amplitude_g=0.0"]
+    result = invoke("run", "-o", str(tmp_path / "a.h5"), *base, "--set", "damping.ratio=0.01")
+    assert result.exit_code == 0, result.output + result.stderr
+    row = next(line for line in result.stdout.splitlines() if "midspan acc." in line)
+    assert "5 EN 1990 A2" in row and float(row.split("|a|")[1].split()[0]) > 0  # the verdict, beside its value
+    assert "1.3 TB 10621 (informative)" in result.stdout  # comfort: judged without earthquake, as information
+    result = invoke("run", "-o", str(tmp_path / "b.h5"), *base)  # the default 5 %: not the check's damping
+    row = next(line for line in result.stdout.splitlines() if "midspan acc." in line)
+    assert "EN 1990 A2" not in row and "no verdict (needs 1% girder damping)" in row
 
 
 def test_quickstart_writes_every_dataset_and_attribute(quickstart_file: Path) -> None:
