@@ -472,7 +472,7 @@ def _evaluation_lines(data: SweepData, limits: list[Limit]) -> list[tuple[str, s
 #: Peaks the report plots against amplitude as information (no limit is judged on them yet).
 INFORMATION_PEAKS = ("secondary_stroke_max", "secondary_stroke_min", "primary_stroke_max", "primary_stroke_min")
 
-#: What a vertical planar model can and cannot conclude (MODEL.md §8 in docs/), said in every report.
+#: What a vertical planar model can and cannot conclude, said in every report.
 SCOPE = (
     "The model is vertical and planar: both wheels of an axle unload together, and there is no lateral "
     "motion, flange contact or wheel climb. It can show wheel unloading (the load reduction ratio against "
