@@ -17,8 +17,10 @@ Z = (K - ω²M + iωC)^-1 (-M 1 A). What the 2-DOF model leaves out stays well b
   itself small against the secondary one at the car body's bounce;
 - Newmark's period error at ω dt = 0.013 is (ω dt)²/12 ~ 1e-5.
 The transient decays with the bounce mode's damping (about 0.3 of critical, time constant 0.6 s):
-after 8 s it is below e^-13 of its start. A wrong lever, sign or DOF in the stroke map, or a ground
-force on the wrong DOFs, fails by far more than 1 %.
+after 8 s it is below e^-13 of its start. A sign error fails by 200 %, and the car body's ground
+force 5 % off fails (seen). What this test cannot see: the levers (a symmetric car does not pitch) and
+the bogies' share, whose mass is an eighth of the car body's (their ground force 20 % off moves the
+stroke by less than 1 %, seen); the stroke map's DOFs and levers are tests/unit/test_vehicle.py's.
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ from ttbsim.channels import PEAKS
 from ttbsim.cli.common import console, handle_errors, naming
 from ttbsim.constants import GRAVITY_M_S2
 from ttbsim.errors import TtbsimError
-from ttbsim.indicators.limits import LIMITS, limits_on, not_judged, run_has_earthquake
+from ttbsim.indicators.limits import EN1991_2_DAMPING_RATIO, LIMITS, limits_on, not_judged, run_has_earthquake
 from ttbsim.io.atomic import check_output
 from ttbsim.io.hdf5 import write_result
 from ttbsim.pipeline import run
@@ -91,8 +91,8 @@ def situation_note(result: Result) -> str:
     if run_has_earthquake(result.scenario):
         return ("under earthquake only running safety is judged (wheel unloading, contact loss; a planar model "
                 "cannot tell flange climb); traffic and comfort limits are checks of normal running")
-    return ("without earthquake: running safety, traffic serviceability (EN 1990 A2 with 1 % girder damping, "
-            "EN 1991-2 §6.4.6) and ride comfort (informative) are judged")
+    return (f"without earthquake: running safety, traffic serviceability (EN 1990 A2 with "
+            f"{EN1991_2_DAMPING_RATIO:.0%} girder damping, EN 1991-2 §6.4.6) and ride comfort (informative) are judged")
 
 
 @handle_errors

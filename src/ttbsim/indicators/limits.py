@@ -33,6 +33,7 @@ from pathlib import Path
 
 from ttbsim.channels import PEAK, Peak, peak_units, raw_of
 from ttbsim.errors import TtbsimError
+from ttbsim.scenario.schema import Scenario
 
 TO_BE_CHECKED = "background knowledge, to be checked"
 
@@ -83,9 +84,8 @@ class Limit:
         return value > self.value
 
 
-
-def run_has_earthquake(scenario) -> bool:
-    """Whether a run (a ttbsim.scenario.schema.Scenario) is under earthquake: a record and an amplitude."""
+def run_has_earthquake(scenario: Scenario) -> bool:
+    """Whether a run is under earthquake: a record and an amplitude."""
     return scenario.earthquake.record != "none" and scenario.earthquake.amplitude_g > 0
 
 
