@@ -7,7 +7,7 @@
 Needs the test extra (``pip install -e ".[test]"``): the analytic cases reuse the oracles of
 tests/validation, so the formulas live in one place. Writes into ``-o DIR``: validation.json (every
 number), validation.md (the tables, rendered from the JSON), figures/*.png, and the HDF5 files of
-the runs. docs/validation.md is this script's output (``--docs``); regenerate it, don't edit it.
+the runs. docs/explanation/validation.md is this script's output (``--docs``); regenerate it, don't edit it.
 
 Cases (paper section → stage): DOF counts and the static axle load (§3) → ``fixed_points``;
 Frýba, girder and ring frequencies, Winkler (PARAMETERS.md §6) → ``analytic``; Figure 7 and
@@ -503,8 +503,9 @@ def pct(x: float) -> str:
     return "—" if x != x else f"{100 * x:+.1f} %"
 
 
-def render(res: dict) -> str:
-    """docs/validation.md from the JSON: every number below is read from ``res``."""
+def render(res: dict, figures: str = "figures") -> str:
+    """docs/explanation/validation.md from the JSON: every number below is read from ``res``; ``figures``
+    is the figures' folder relative to the page (``../figures`` in docs/)."""
     L: list[str] = []
     meta = res["meta"]
     L += ["# Validation: the paper side by side", "",
@@ -796,9 +797,9 @@ def render(res: dict) -> str:
               f"raw one by {max(abs(r['quake']['lrr_max_raw'] - base_row['quake']['lrr_max_raw']) for r in other):.3f}."
               , ""]
     L += [
-          "## Figures", "", "Written by the script to `figures/` next to this file:", ""]
+          "## Figures", "", f"Written by the script to `{figures}/`:", ""]
     for png in res["figures"]:
-        L.append(f"- [{png}](figures/{png})")
+        L.append(f"- [{png}]({figures}/{png})")
     L.append("")
     return "\n".join(L)
 
@@ -809,7 +810,8 @@ def main() -> None:
                         help="folder of the PEER records (default ../shared/records)")
     parser.add_argument("-j", "--jobs", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("-o", "--output", type=Path, default=Path("reproduce-out"), help="folder to write")
-    parser.add_argument("--docs", action="store_true", help="also write docs/validation.md, .json and figures")
+    parser.add_argument("--docs", action="store_true",
+                        help="also write docs/explanation/validation.{md,json} and docs/figures")
     parser.add_argument("--sensitivity-duration", type=float, default=12.0, help="seconds per sensitivity run")
     parser.add_argument("--only", default="", help="comma list of stages to rerun into the existing -o DIR "
                         "(fixed_points, analytic, modes, no_quake, spans, sensitivity, elcentro, sweep, sweep_band); "
@@ -869,8 +871,8 @@ def main() -> None:
         (docs / "figures").mkdir(parents=True, exist_ok=True)
         for png in res["figures"]:
             shutil.copy(out / "figures" / png, docs / "figures" / png)
-        shutil.copy(out / "validation.json", docs / "validation.json")
-        (docs / "validation.md").write_text(render(res))
+        shutil.copy(out / "validation.json", docs / "explanation" / "validation.json")
+        (docs / "explanation" / "validation.md").write_text(render(res, figures="../figures"))
     print(f"wrote {out / 'validation.json'} and {out / 'validation.md'}", flush=True)
 
 

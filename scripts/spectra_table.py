@@ -1,4 +1,4 @@
-"""The table of docs/irregularity.md: every spectrum of the library with its band and RMS values.
+"""The table of docs/explanation/irregularity.md: every spectrum of the library with its band and RMS values.
 
     python scripts/spectra_table.py
 

@@ -15,12 +15,13 @@ first use, so ``import ttbsim`` stays light (and ``ttbsim.report`` and ``ttbsim.
 packages they are: no function is named after a module).
 """
 
-from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
+from importlib import import_module as _import_module
+from importlib.metadata import PackageNotFoundError as _PackageNotFoundError
+from importlib.metadata import version as _version
 
 try:
-    __version__ = version("ttbsim")
-except PackageNotFoundError:  # running from a source tree that is not installed
+    __version__ = _version("ttbsim")
+except _PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
 #: public name -> the module that defines it
@@ -49,5 +50,10 @@ __all__ = ["__version__", *_API]
 
 def __getattr__(name: str):
     if name in _API:
-        return getattr(import_module(_API[name]), name)
+        return getattr(_import_module(_API[name]), name)
     raise AttributeError(f"module 'ttbsim' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    """The module's own names and the public API that ``__getattr__`` loads on first use."""
+    return sorted({n for n in globals() if not n.startswith("_")} | set(_API) | {"__version__"})

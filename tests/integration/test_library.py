@@ -1,20 +1,14 @@
-"""ttbsim as a library: the public API, files that xarray opens with named dimensions, the README's
-example run as written, BLAS held to one thread inside a run."""
+"""ttbsim as a library: the public API, files that xarray opens with named dimensions, BLAS held to one
+thread inside a run (the README's and the documentation's examples: tests/integration/test_docs.py)."""
 
 from __future__ import annotations
 
-import os
-import re
-import subprocess
-import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
-import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-SHARED = ROOT.parent / "shared" / "records"
 
 
 def test_the_public_names_are_functions_not_modules() -> None:
@@ -24,6 +18,22 @@ def test_the_public_names_are_functions_not_modules() -> None:
                  "build_report", "converge", "load_scenario", "scenario_modes", "read_record"):
         assert callable(getattr(ttbsim, name)), name
         assert not isinstance(getattr(ttbsim, name), type(ttbsim)), f"ttbsim.{name} is a module"
+
+
+def test_dir_lists_the_public_api_before_it_is_loaded() -> None:
+    """``dir(ttbsim)`` shows the names ``__getattr__`` loads lazily (in a fresh interpreter, where none
+    is loaded yet), and every name of ``__all__`` resolves."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", "import ttbsim; print(' '.join(dir(ttbsim)))"],
+                          capture_output=True, text=True, check=True)
+    listed = set(done.stdout.split())
+    assert {"run", "Scenario", "converge", "run_sweep_file", "build_report", "__version__"} <= listed
+    import ttbsim
+
+    assert set(ttbsim.__all__) <= listed
+    assert all(getattr(ttbsim, name) is not None for name in ttbsim.__all__)
 
 
 def test_a_run_file_opens_in_xarray_with_named_dimensions_and_its_time(tmp_path: Path) -> None:
@@ -76,22 +86,3 @@ def test_blas_is_held_to_one_thread_inside_a_run_and_restored_after() -> None:
     assert after == before
 
 
-@pytest.mark.skipif(not SHARED.is_dir(), reason="needs ../shared/records (the Kobe record)")
-def test_the_readme_python_example_runs_as_written(tmp_path: Path) -> None:
-    """The README's "Python API" block, run from a folder where configs/ is the repository's (its
-    paths are relative to the repository root); matplotlib draws off screen."""
-    text = (ROOT / "README.md").read_text()
-    section = text.split("## Python API", 1)[1]
-    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
-    (tmp_path / "configs").symlink_to(ROOT / "configs")
-    script = tmp_path / "example.py"
-    script.write_text(code)
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, env=env)
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert "done" in done.stdout and "baseline" in done.stdout and "kobe1995" in done.stdout
-    import ttbsim
-
-    table = ttbsim.read_sweep(tmp_path / "kobe-8s.h5")
-    assert list(table.index) == ["baseline_0g", "kobe1995_0.2g", "kobe1995_0.4g"]
-    assert (table["status"] == "done").all()

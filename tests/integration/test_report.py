@@ -36,6 +36,42 @@ def sweep_file(case: Path, tmp_path: Path) -> Path:
     return out
 
 
+def assert_html_says_what_the_markdown_means(page: str) -> None:
+    """No Markdown syntax is left in the HTML's text: code spans became <code>, bold <strong>, tables
+    <table>; the text outside <code> holds no backtick, no ``**`` and no table row."""
+    from html.parser import HTMLParser
+
+    class Text(HTMLParser):
+        def __init__(self) -> None:
+            super().__init__()
+            self.depth, self.outside, self.tags = 0, [], set()
+
+        def handle_starttag(self, tag, attrs):
+            self.tags.add(tag)
+            self.depth += tag == "code"
+
+        def handle_endtag(self, tag):
+            self.depth -= tag == "code"
+
+        def handle_data(self, data):
+            if not self.depth:
+                self.outside.append(data)
+
+    parser = Text()
+    parser.feed(page)
+    text = "".join(parser.outside)
+    assert {"code", "strong", "table", "h2", "li", "img"} <= parser.tags
+    assert "`" not in text and "**" not in text and "|---" not in text, [
+        line for line in text.splitlines() if "`" in line or "**" in line or "|---" in line][:3]
+
+
+def test_the_html_check_finds_stray_markdown() -> None:
+    """The check above fails on the former HTML, which escaped the Markdown's text as it was."""
+    with pytest.raises(AssertionError):
+        assert_html_says_what_the_markdown_means(
+            "<h2>x</h2><ul><li>report of `s.h5`</li></ul><table></table><strong>a</strong><code>b</code><img>")
+
+
 def test_report_files_thresholds_and_failures(sweep_file: Path, tmp_path: Path) -> None:
     out = tmp_path / "rep"
     result = runner.invoke(app, ["report", str(sweep_file), "-o", str(out), "--lrr-limit", "0.3"])
@@ -45,7 +81,8 @@ def test_report_files_thresholds_and_failures(sweep_file: Path, tmp_path: Path) 
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     assert (out / "lrr.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     html = (out / "report.html").read_text()
-    assert "data:image/png;base64," in html and "<img src='lrr.png'" not in html  # self-contained
+    assert "data:image/png;base64," in html and 'src="lrr.png"' not in html  # self-contained
+    assert_html_says_what_the_markdown_means(html)
     md = (out / "report.md").read_text()
     assert "C_0.2g" in md and "failed" in md  # failed jobs are listed as such
     # thresholds.csv equals an independent computation from the sweep's summary

@@ -17,7 +17,7 @@ and its source. The library (:data:`SPECTRA`):
     Chinese literature (PARAMETERS.md §4.1), not one a standard fixes.
 
 The US FRA track classes are not in the library: their constants (A_v per class, W_c, k) were not
-found in two independent sources this project could read (see docs/irregularity.md).
+found in two independent sources this project could read (see docs/explanation/irregularity.md).
 
 Conversions: S(W) dW = S(f) df with W = 2 pi f, so S_W(W) = S_f(W / 2 pi) / (2 pi); mm^2 = 1e-6 m^2.
 """

@@ -56,7 +56,7 @@ def vectorising() -> Iterator[None]:
     """LLVM's SLP vectoriser on while the kernel compiles (numba leaves it off by default).
 
     The kernel's batch substitutions hold a group of columns in locals (kernel.LANES); only the SLP
-    vectoriser packs those into vector operations (about 3.5 times faster: docs/kernel.md). numba
+    vectoriser packs those into vector operations (about 3.5 times faster: docs/explanation/kernel.md). numba
     reads the setting each time it builds an
     optimisation pipeline, so switching it on around the call scopes it to what compiles inside —
     the kernel, on its first call — and leaves the rest of the process's numba code as it was. It

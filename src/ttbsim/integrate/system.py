@@ -51,7 +51,7 @@ CHUNK_STEPS = 1024
 #: otherwise that step's Newton takes the whole D. The residual keeps the whole D, so the forces
 #: converge to the same root; an iteration contracts the error by a factor of the order of this
 #: limit besides Newton's own square, so the last update still bounds the error as it does with
-#: the whole Jacobian (docs/kernel.md: the couplings measured, ~2e-6 at 5e-4 s, and the runs compared).
+#: the whole Jacobian (docs/explanation/kernel.md: the couplings measured, ~2e-6 at 5e-4 s, and the runs compared).
 JACOBIAN_COUPLING_LIMIT = 1e-3
 
 

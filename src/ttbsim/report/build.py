@@ -457,8 +457,9 @@ def _build(data: SweepData, out_dir: Path, limits: list[Limit], history_jobs: li
     missing = json.loads(str(data.attrs.get("missing_records", "[]")))
     report = Report(data, judged, thresholds, fragilities, figures, failed, missing, at_g is not None, limits, idas,
                     im, design or [])
-    write_text(out_dir / "report.md", _markdown(report))
-    write_text(out_dir / "report.html", _html(report))
+    markdown = _markdown(report)
+    write_text(out_dir / "report.md", markdown)
+    write_text(out_dir / "report.html", _html(markdown, report.figures))
     files += [out_dir / "report.md", out_dir / "report.html"]
     return files
 
@@ -863,74 +864,22 @@ def _n_bootstrap(rp: Report) -> int:
     return max((r.fragility.n_bootstrap for r in rp.fragilities), default=N_BOOTSTRAP) or N_BOOTSTRAP
 
 
-def _html_table(header: list[str], rows: list[list[str]]) -> str:
-    e = html.escape
-    out = "<table><tr>" + "".join(f"<th>{e(h)}</th>" for h in header) + "</tr>"
-    out += "".join("<tr>" + "".join(f"<td>{e(c)}</td>" for c in row) + "</tr>" for row in rows)
-    return out + "</table>"
+#: The HTML report's page around the rendered Markdown.
+HTML_PAGE = ("<!doctype html><html><head><meta charset='utf-8'><title>ttbsim report</title><style>"
+             "body{{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}}"
+             "table{{border-collapse:collapse}}td,th{{border:1px solid #bbb;padding:.25em .6em}}"
+             "img{{max-width:100%}}</style></head><body>\n{body}</body></html>\n")
 
 
-def _html(rp: Report) -> str:
-    data, limits = rp.data, rp.limits
-    e = html.escape
-    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>ttbsim report</title><style>"
-             "body{font-family:sans-serif;max-width:60em;margin:2em auto;line-height:1.4}"
-             "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:.25em .6em}"
-             "img{max-width:100%}</style></head><body>",
-             f"<h1>{e(TITLE)}</h1>", f"<p>{e(_header(data)[0])}</p>",
-             f"<h2>What this model can conclude</h2><p>{e(scope(_has_stops(data)))}</p><h2>Scenario</h2><ul>"]
-    parts += [f"<li><b>{e(k)}</b>: {e(v)}</li>" for k, v in _scenario_lines(data) + _scenario_axes(data)]
-    parts.append("</ul><h2>How the indicators are evaluated</h2><ul>")
-    parts += [f"<li><b>{e(k)}</b>: {e(v)}</li>" for k, v in _evaluation_lines(data, rp.all_limits)]
-    parts.append("</ul>")
-    baseline = _baseline_lines(data, rp.all_limits)
-    if baseline:
-        parts.append("<h2>Without earthquake (the baseline)</h2>")
-        parts.append(_html_table(["limit", "without earthquake", ""], baseline))
-    proof_rows = _time_step_rows(data)
-    if proof_rows:
-        parts.append(f"<h2>Time step</h2><p>{e(_sentence(_time_step_text(data)))}.</p>")
-        parts.append(_html_table(["time step", "largest change", "indicator", "agrees", "wall time"], proof_rows))
-    parts.append("<h2>Conclusions (running safety under earthquake)</h2><ul>")
-    parts += [f"<li>{e(c)}</li>" for c in rp.conclusions()]
-    information = _information_lines(data)
-    if information:
-        parts.append("</ul><h2>Information under earthquake (no verdict)</h2><ul>")
-        parts += [f"<li>{e(_sentence(x))}.</li>" for x in information]
-    parts.append("</ul><h2>IDA: each record's intensity at first exceedance</h2>")
-    parts.append(f"<p>{e(ida_report.METHOD)}</p><p>{e(_events_text(data))}.</p>")
-    if _periods_text(data):
-        parts.append(f"<p>{e(_periods_text(data))}</p>")
-    parts.append("<ul>" + "".join(f"<li>{e(ida_report.sentence(r, rp.im))}</li>" for r in rp.idas) + "</ul>")
-    parts.append(_html_table(*_ida_table(rp)))
-    header, ranking = ida_report.ranking_rows(rp.idas)
-    if len(ranking) > 1 and len(header) > 1:
-        parts.append("<h3>Which intensity measure predicts</h3><p>Efficiency: β of ln IM* (the Arias intensity's "
-                     "halved), the smallest in bold; sufficiency: the slope of the residual of ln IM* on ln SF, "
-                     "the scale factor to the fitted median, with its p-value (Luco &amp; Cornell 2007).</p>")
-        parts.append(_html_table(header, [[c.replace("**", "") for c in row] for row in ranking]))
-    method = e(FRAGILITY_METHOD.format(n=_n_bootstrap(rp)))
-    parts.append(f"<h2>Fragility on the stripes (maximum likelihood)</h2><p>{method}</p>")
-    parts += [f"<p>{e(x)}</p>" for x in _design_lines(rp)]
-    if not data.multi:
-        parts.append("<ul>" + "".join(f"<li>{e(c)}</li>" for c in rp.fragility_sentences()) + "</ul>")
-    parts.append(_html_table(*rp.fragility_table()))
-    parts.append("<h2>Thresholds</h2>")
-    parts.append(_html_table(["record", *[f"{lim.label} > {lim.shown()}" for lim in limits]],
-                             threshold_rows(data, limits, rp.thresholds)))
-    parts.append("<ul>")
-    parts += [f"<li>{e(lim.label)} {e(lim.shown())} ({e(SITUATIONS[lim.situation])}): {e(lim.source)}</li>"
-              for lim in rp.all_limits]
-    parts.append("</ul><h2>Figures</h2>")
-    for label, path in rp.figures:
+def _html(markdown: str, figures: list[tuple[str, Path]]) -> str:
+    """report.md rendered as CommonMark with tables (markdown-it-py, which rich already depends on), so that
+    the HTML says what the Markdown means; raw HTML in the text is escaped, and the figures are embedded
+    as data URIs, so the page stands alone."""
+    from markdown_it import MarkdownIt
+
+    renderer = MarkdownIt("commonmark", {"html": False}).enable("table")
+    body = renderer.render(markdown)
+    for _, path in figures:
         b64 = base64.b64encode(path.read_bytes()).decode()
-        parts.append(f"<figure><img alt='{e(label)}' src='data:image/png;base64,{b64}'>"
-                     f"<figcaption>{e(label)}</figcaption></figure>")
-    parts.append("<h2>Failed or missing jobs</h2><ul>")
-    parts += [f"<li>record not on disk, not run: {e(m)}</li>" for m in rp.missing]
-    parts += [f"<li><code>{e(str(r['job']))}</code>: {e(str(r['status']))} — {e(str(r['message']))}</li>"
-              for r in rp.failed]
-    if not rp.failed and not rp.missing:
-        parts.append("<li>None: every job of the sweep finished.</li>")
-    parts.append("</ul></body></html>")
-    return "\n".join(parts)
+        body = body.replace(f'src="{html.escape(path.name)}"', f'src="data:image/png;base64,{b64}"')
+    return HTML_PAGE.format(body=body)

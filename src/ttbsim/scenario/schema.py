@@ -30,6 +30,19 @@ from pydantic import (
 from ttbsim.excitation.spectra import SPECTRA
 from ttbsim.scenario import builtin
 
+#: A field name's unit suffix -> the unit it stands for, longest suffix first (the one place a scenario
+#: field's unit is read from; ``ttbsim schema`` and the documentation's schema page use it).
+FIELD_UNITS: tuple[tuple[str, str], ...] = (
+    ("_ns_per_m2", "N s/m^2"), ("_n_per_m2", "N/m^2"), ("_ns_per_m", "N s/m"), ("_n_per_m", "N/m"),
+    ("_kg_per_m", "kg/m"), ("_kg_m2", "kg m^2"), ("_m4", "m^4"), ("_pa", "Pa"), ("_kmh", "km/h"),
+    ("_hz", "Hz"), ("_kg", "kg"), ("_n", "N"), ("_m", "m"), ("_s", "s"), ("_g", "g"),
+)
+
+
+def unit_of_field(name: str) -> str:
+    """The unit a scenario field's name carries (``speed_kmh`` -> ``km/h``), or "" where it carries none."""
+    return next((unit for suffix, unit in FIELD_UNITS if name.endswith(suffix)), "")
+
 
 class _Component(BaseModel):
     # every float of a scenario is finite: inf or nan in a speed, a duration, a modulus or a stiffness
@@ -63,14 +76,22 @@ class _FromPreset(_Component):
 
 
 class Simulation(_Component):
-    duration_s: PositiveFloat = 15.0
-    time_step_s: PositiveFloat = 1.0e-4
-    #: Histories keep every n-th step; peaks are taken over every step.
-    output_every: PositiveInt = 10
-    discard_initial_s: NonNegativeFloat = 1.0
-    settle_after_entry_s: NonNegativeFloat = 1.0
-    newmark_gamma: float = Field(0.5, ge=0.5, le=1.0)
-    newmark_beta: float = Field(0.25, gt=0.0, le=0.5)
+    duration_s: PositiveFloat = Field(
+        15.0, description="Length of the run from its start (the train's start on the approach or on the bridge).")
+    time_step_s: PositiveFloat = Field(
+        1.0e-4, description=(
+            "Newmark time step; prove it for a study with `ttbsim converge` or a sweep's `--time-step auto`."))
+    output_every: PositiveInt = Field(
+        10, description="Histories keep every n-th step; peaks are taken over every step.")
+    discard_initial_s: NonNegativeFloat = Field(1.0, description="The analysis window never opens before this time.")
+    settle_after_entry_s: NonNegativeFloat = Field(
+        1.0, description="The analysis window opens this long after the last wheelset is on the bridge.")
+    newmark_gamma: float = Field(
+        0.5, ge=0.5, le=1.0, description=(
+            "Newmark's gamma (0.5: no numerical damping); 2 beta >= gamma >= 0.5 keeps the scheme "
+            "unconditionally stable."))
+    newmark_beta: float = Field(
+        0.25, gt=0.0, le=0.5, description="Newmark's beta (0.25 with gamma 0.5: the average-acceleration rule).")
 
     @model_validator(mode="after")
     def _unconditionally_stable(self) -> "Simulation":
@@ -84,72 +105,96 @@ class Simulation(_Component):
 
 
 class Train(_Component):
-    model: Literal["sprung", "moving-force"] = "sprung"
-    start: Literal["approach", "on-bridge"] = "approach"
-    speed_kmh: PositiveFloat = 300.0
-    cars: list[str] = Field(default_factory=lambda: list(builtin.ICE3_TRAIN), min_length=1)
-    approach_length_m: NonNegativeFloat = 200.0
-    #: "vehicle": the suspensions meet the bump stops their vehicle sets carry; "none": linear
-    #: suspensions without travel limits.
-    bump_stops: Literal["vehicle", "none"] = "vehicle"
+    model: Literal["sprung", "moving-force"] = Field(
+        "sprung", description=(
+            "'sprung': cars of 10 DOFs on Hertz contact; 'moving-force': constant axle loads, no vehicle "
+            "DOFs."))
+    start: Literal["approach", "on-bridge"] = Field(
+        "approach", description=(
+            "'approach': from rest on the rigid approach; 'on-bridge': the whole train on the bridge in "
+            "static equilibrium."))
+    speed_kmh: PositiveFloat = Field(300.0, description="Constant running speed.")
+    cars: list[str] = Field(
+        default_factory=lambda: list(builtin.ICE3_TRAIN), min_length=1, description=(
+            "The cars from front to back, each a built-in vehicle (ICE3-motor, ICE3-trailer) or a "
+            "[vehicles.NAME] table."))
+    approach_length_m: NonNegativeFloat = Field(
+        200.0, description="Length of rigid track before the first span with start = 'approach'.")
+    bump_stops: Literal["vehicle", "none"] = Field(
+        "vehicle", description=(
+            "'vehicle': the suspensions meet the bump stops their vehicles carry; 'none': linear suspensions "
+            "without travel limits."))
 
 
 class BeamLayer(_Component):
-    elastic_modulus_pa: PositiveFloat
-    second_moment_m4: PositiveFloat
-    mass_kg_per_m: PositiveFloat
+    elastic_modulus_pa: PositiveFloat = Field(description="Young's modulus of the layer.")
+    second_moment_m4: PositiveFloat = Field(
+        description="Second moment of area of the layer's cross-section (both rails together for the rail).")
+    mass_kg_per_m: PositiveFloat = Field(description="Mass per metre of the layer (both rails together for the rail).")
 
 
 class Fastener(_Component):
     """Both rails' fasteners at one station."""
 
-    stiffness_n_per_m: PositiveFloat
-    damping_ns_per_m: NonNegativeFloat
+    stiffness_n_per_m: PositiveFloat = Field(description="Vertical stiffness of both rails' fasteners at one station.")
+    damping_ns_per_m: NonNegativeFloat = Field(description="Viscous damping of both rails' fasteners at one station.")
 
 
 class Mortar(_Component):
     """The CA-mortar layer under the slab, per metre of track (both halves)."""
 
-    stiffness_n_per_m2: PositiveFloat
-    damping_ns_per_m2: NonNegativeFloat
+    stiffness_n_per_m2: PositiveFloat = Field(
+        description="Vertical stiffness of the CA-mortar layer per metre of track, lumped at the girder nodes.")
+    damping_ns_per_m2: NonNegativeFloat = Field(
+        description="Viscous damping of the CA-mortar layer per metre of track.")
 
 
 class Bearing(_Component):
     """One girder end."""
 
-    stiffness_n_per_m: PositiveFloat
-    damping_ns_per_m: NonNegativeFloat
+    stiffness_n_per_m: PositiveFloat = Field(description="Vertical stiffness of the bearings at one girder end.")
+    damping_ns_per_m: NonNegativeFloat = Field(description="Viscous damping of the bearings at one girder end.")
 
 
 class Track(_FromPreset):
     SETS = builtin.TRACK_SETS
-    preset: Literal["CRTS-II-32m"] = "CRTS-II-32m"
-    element_length_m: PositiveFloat
-    rail: BeamLayer
-    fastener: Fastener
-    slab: BeamLayer
-    mortar: Mortar
+    preset: Literal["CRTS-II-32m"] = Field(
+        "CRTS-II-32m", description="The built-in track set whose values fill every field not given.")
+    element_length_m: PositiveFloat = Field(description="Length of a rail and slab element, the fastener spacing.")
+    rail: BeamLayer = Field(description="The rail layer (Euler-Bernoulli beam).")
+    fastener: Fastener = Field(description="The fasteners between rail and slab.")
+    slab: BeamLayer = Field(description="The slab layer (Euler-Bernoulli beam).")
+    mortar: Mortar = Field(description="The CA-mortar layer between slab and girder.")
 
 
 
 class Bridge(_FromPreset):
     SETS = builtin.BRIDGE_SETS
-    preset: Literal["CRTS-II-32m"] = "CRTS-II-32m"
-    model: Literal["closed-loop", "conventional"] = "closed-loop"
-    n_spans: PositiveInt = 9
-    elements_per_span: int = Field(ge=2)
-    girder: BeamLayer
-    bearing: Bearing
+    preset: Literal["CRTS-II-32m"] = Field(
+        "CRTS-II-32m", description="The built-in bridge set whose values fill every field not given.")
+    model: Literal["closed-loop", "conventional"] = Field(
+        "closed-loop", description=(
+            "'closed-loop': rail and slab of n_spans closed into a ring by one pseudo-element; "
+            "'conventional': an open line with abutments and rigid approach."))
+    n_spans: PositiveInt = Field(9, description="Number of simply supported spans.")
+    elements_per_span: int = Field(
+        ge=2, description="Girder elements per span; the span is elements_per_span x track.element_length_m long.")
+    girder: BeamLayer = Field(description="The girder layer (Euler-Bernoulli beam), simply supported on each span.")
+    bearing: Bearing = Field(description="The bearings at each girder end.")
 
 
 
 class Damping(_Component):
     """Rayleigh damping C = alpha*M + beta*K on the element matrices of the chosen layers."""
 
-    ratio: float = Field(0.05, ge=0.0, lt=1.0)
-    #: Two frequencies at which the ratio is met; default: the girder's first two bending modes.
-    frequencies_hz: tuple[PositiveFloat, PositiveFloat] | None = None
-    layers: list[Literal["rail", "slab", "girder"]] = Field(default_factory=lambda: ["girder"])
+    ratio: float = Field(0.05, ge=0.0, lt=1.0, description="Rayleigh damping ratio met at the two frequencies.")
+    frequencies_hz: tuple[PositiveFloat, PositiveFloat] | None = Field(
+        None, description=(
+            "The two frequencies at which the ratio is met; default the girder's first two bending "
+            "frequencies."))
+    layers: list[Literal["rail", "slab", "girder"]] = Field(
+        default_factory=lambda: ["girder"], description=(
+            "The layers whose element matrices carry the Rayleigh damping C = alpha M + beta K."))
 
     @model_validator(mode="after")
     def _distinct(self) -> "Damping":
@@ -162,13 +207,18 @@ class Damping(_Component):
 class Contact(_Component):
     """The wheel–rail law (ttbsim.contact.laws.LAWS): ``model`` and ``separation`` name one law."""
 
-    model: Literal["hertz", "hertz-linearized"] = "hertz"
-    #: Whether the wheel lifts off at zero compression (the nonlinear Hertz law always does).
-    separation: bool = True
-    tread: Literal["worn", "conical"] = "worn"
-    #: Newton on the contact forces stops when every axle force changes by less than this.
-    newton_tolerance_n: PositiveFloat = 1.0e-3
-    max_iterations: PositiveInt = 50
+    model: Literal["hertz", "hertz-linearized"] = Field(
+        "hertz", description=(
+            "The wheel-rail law: 'hertz' (nonlinear, F = (delta/G)^1.5) or 'hertz-linearized' (its tangent at"
+            " the static load)."))
+    separation: bool = Field(
+        True, description="Whether the wheel lifts off at zero compression (the nonlinear Hertz law always does).")
+    tread: Literal["worn", "conical"] = Field(
+        "worn", description="The tread's Hertz coefficient G after Zhai: 'worn' (abrasion type) or 'conical'.")
+    newton_tolerance_n: PositiveFloat = Field(
+        1.0e-3, description="The contact Newton stops when every axle force changes by less than this.")
+    max_iterations: PositiveInt = Field(
+        50, description="The contact Newton's iterations a step at most; a step that needs more fails the run.")
 
     @model_validator(mode="after")
     def _a_law(self) -> "Contact":
@@ -184,16 +234,22 @@ class Irregularity(_Component):
     over a band of wavelengths, by default the band in which the spectrum is defined; with no
     spectrum given, the track's own (``CRTS-II-32m``: ``china-ballastless``, TB/T 3352-2014)."""
 
-    spectrum: Literal["china-ballastless", "german-low", "german-high", "none", "harmonic", "file"] | None = None
-    seed: NonNegativeInt = 0
-    #: Harmonic profile r(x) = amplitude * cos(2*pi*x / wavelength).
-    amplitude_m: NonNegativeFloat = 0.0
-    wavelength_m: PositiveFloat = 20.0
-    #: Two columns: distance along the line m, irregularity m (positive = rail top lower).
-    file: str | None = None
-    #: The band of a random profile; default: the spectrum's own (china-ballastless 2-200 m).
-    min_wavelength_m: PositiveFloat | None = None
-    max_wavelength_m: PositiveFloat | None = None
+    spectrum: Literal["china-ballastless", "german-low", "german-high", "none", "harmonic", "file"] | None = Field(
+        None, description=(
+            "The vertical profile: a random sample of a spectrum ('china-ballastless' TB/T 3352-2014, "
+            "'german-low', 'german-high'), 'none', 'harmonic' or 'file'; default the track's own."))
+    seed: NonNegativeInt = Field(0, description="Seed of a random profile's sample (same spectrum, another sample).")
+    amplitude_m: NonNegativeFloat = Field(
+        0.0, description="Amplitude of the harmonic profile r(x) = amplitude cos(2 pi x / wavelength).")
+    wavelength_m: PositiveFloat = Field(20.0, description="Wavelength of the harmonic profile.")
+    file: str | None = Field(
+        None, description=(
+            "A profile file of two columns: distance along the line (m) and irregularity (m, positive: rail "
+            "top lower)."))
+    min_wavelength_m: PositiveFloat | None = Field(
+        None, description="Shortest wavelength of a random profile; default the spectrum's own band.")
+    max_wavelength_m: PositiveFloat | None = Field(
+        None, description="Longest wavelength of a random profile; default the spectrum's own band.")
 
     @model_validator(mode="after")
     def _consistent(self) -> "Irregularity":
@@ -214,14 +270,20 @@ class Irregularity(_Component):
 class Indicators(_Component):
     """How the evaluated peaks are filtered (ttbsim.indicators.evaluation); 0 switches a filter off."""
 
-    #: Low-pass of the wheel–rail force (and so of the load reduction ratio), Hz (EN 14363 / UIC 518).
-    force_lowpass_hz: NonNegativeFloat = 20.0
-    #: Band of the car-body acceleration, Hz.
-    carbody_highpass_hz: NonNegativeFloat = 0.4
-    carbody_lowpass_hz: NonNegativeFloat = 10.0
-    #: Low-pass of the girder's midspan (deck) acceleration, Hz; default max(30, 1.5 f1, f3) of the girder.
-    deck_lowpass_hz: NonNegativeFloat | None = None
-    filter_order: int = Field(4, ge=1, le=8)
+    force_lowpass_hz: NonNegativeFloat = Field(
+        20.0, description=(
+            "Low-pass of the wheel-rail force and the load reduction ratio for their evaluated peaks (EN "
+            "14363 / UIC 518); 0: off."))
+    carbody_highpass_hz: NonNegativeFloat = Field(
+        0.4, description="High-pass edge of the car-body acceleration's band for its evaluated peak; 0: off.")
+    carbody_lowpass_hz: NonNegativeFloat = Field(
+        10.0, description="Low-pass edge of the car-body acceleration's band for its evaluated peak; 0: off.")
+    deck_lowpass_hz: NonNegativeFloat | None = Field(
+        None, description=(
+            "Low-pass of the girder's midspan acceleration for its evaluated peak; default max(30 Hz, 1.5 f1,"
+            " f3) of the girder (EN 1990 A2)."))
+    filter_order: int = Field(
+        4, ge=1, le=8, description="Order of the Butterworth filters (run forward and backward: zero phase).")
 
     @model_validator(mode="after")
     def _band(self) -> "Indicators":
@@ -233,17 +295,24 @@ class Indicators(_Component):
 
 
 class Earthquake(_Component):
-    #: A path, "none", or "synthetic" (the seeded stochastic record made by ttbsim).
-    record: str = "none"
-    amplitude_g: NonNegativeFloat = 0.0
-    start_s: Union[NonNegativeFloat, Literal["train-on-bridge"]] = "train-on-bridge"
-    format: Literal["auto", "at2", "v2", "two-column", "one-column"] = "auto"
-    unit: Literal["g", "m/s2"] = "g"
-    record_time_step_s: PositiveFloat | None = None
-    synthetic_seed: NonNegativeInt = 0
-    #: A record whose header names a horizontal component: "refuse" (the model is vertical) or "run" it
-    #: as the vertical excitation, on purpose.
-    horizontal_component: Literal["refuse", "run"] = "refuse"
+    record: str = Field(
+        "none", description=(
+            "A record file (PEER .AT2, CSMIP .V2, text columns), 'none', or 'synthetic' (a seeded stochastic "
+            "vertical record); a relative path is taken from the scenario file's folder."))
+    amplitude_g: NonNegativeFloat = Field(0.0, description="The record is scaled to this peak ground acceleration.")
+    start_s: Union[NonNegativeFloat, Literal["train-on-bridge"]] = Field(
+        "train-on-bridge", description=(
+            "When the record starts: a time from the run's start, or 'train-on-bridge' (when the last "
+            "wheelset is on the bridge)."))
+    format: Literal["auto", "at2", "v2", "two-column", "one-column"] = Field(
+        "auto", description="The record's file format; 'auto' tells it from the file.")
+    unit: Literal["g", "m/s2"] = Field("g", description="Unit of a text record's accelerations.")
+    record_time_step_s: PositiveFloat | None = Field(None, description="Sample interval of a one-column text record.")
+    synthetic_seed: NonNegativeInt = Field(0, description="Seed of the synthetic record.")
+    horizontal_component: Literal["refuse", "run"] = Field(
+        "refuse", description=(
+            "A record whose header names a horizontal component: 'refuse' it (the model is vertical) or 'run'"
+            " it as the vertical excitation, on purpose."))
 
 
 class BumpStop(_Component):
@@ -251,32 +320,40 @@ class BumpStop(_Component):
     per bogie for the secondary, per wheelset for the primary suspension): beyond a clearance the stop
     pushes back with k e (1 + (e / e_h)^2), e the deflection past the clearance (ttbsim.model.stops)."""
 
-    compression_clearance_m: PositiveFloat
-    extension_clearance_m: PositiveFloat
-    stiffness_n_per_m: PositiveFloat
-    hardening_deflection_m: PositiveFloat
-    source: str = "user-defined"
+    compression_clearance_m: PositiveFloat = Field(
+        description="Free travel in compression from the static state before the stop.")
+    extension_clearance_m: PositiveFloat = Field(
+        description="Free travel in extension from the static state before the stop.")
+    stiffness_n_per_m: PositiveFloat = Field(description="The stop's initial stiffness k in S = k e (1 + (e/e_h)^2).")
+    hardening_deflection_m: PositiveFloat = Field(
+        description="The deflection e_h past the clearance at which the stop's force has doubled over the linear k e.")
+    source: str = Field("user-defined", description="Where the clearances and the law come from.")
 
 
 class Vehicle(_Component):
     """A 10-DOF car; suspension values are 2D totals (per wheelset / per bogie)."""
 
-    carbody_mass_kg: PositiveFloat
-    carbody_pitch_inertia_kg_m2: PositiveFloat
-    bogie_mass_kg: PositiveFloat
-    bogie_pitch_inertia_kg_m2: PositiveFloat
-    wheelset_mass_kg: PositiveFloat
-    primary_stiffness_n_per_m: PositiveFloat
-    primary_damping_ns_per_m: NonNegativeFloat
-    secondary_stiffness_n_per_m: PositiveFloat
-    secondary_damping_ns_per_m: NonNegativeFloat
-    bogie_half_distance_m: PositiveFloat
-    wheelbase_half_m: PositiveFloat
-    length_m: PositiveFloat
-    wheel_radius_m: PositiveFloat
-    #: The bump stops of the secondary and primary suspensions (None: the vehicle set has none).
-    secondary_stop: BumpStop | None = None
-    primary_stop: BumpStop | None = None
+    carbody_mass_kg: PositiveFloat = Field(description="Car-body mass.")
+    carbody_pitch_inertia_kg_m2: PositiveFloat = Field(description="Car-body pitch moment of inertia.")
+    bogie_mass_kg: PositiveFloat = Field(description="Mass of one bogie frame.")
+    bogie_pitch_inertia_kg_m2: PositiveFloat = Field(description="Pitch moment of inertia of one bogie frame.")
+    wheelset_mass_kg: PositiveFloat = Field(description="Mass of one wheelset.")
+    primary_stiffness_n_per_m: PositiveFloat = Field(
+        description="Primary suspension stiffness per wheelset (both axle boxes).")
+    primary_damping_ns_per_m: NonNegativeFloat = Field(
+        description="Primary suspension damping per wheelset (both axle boxes).")
+    secondary_stiffness_n_per_m: PositiveFloat = Field(
+        description="Secondary suspension stiffness per bogie (both air springs).")
+    secondary_damping_ns_per_m: NonNegativeFloat = Field(
+        description="Secondary suspension damping per bogie (both air springs).")
+    bogie_half_distance_m: PositiveFloat = Field(description="Half the distance between the car's bogie pivots.")
+    wheelbase_half_m: PositiveFloat = Field(description="Half a bogie's wheelbase.")
+    length_m: PositiveFloat = Field(description="Length of the car; the cars' centres are half the two lengths apart.")
+    wheel_radius_m: PositiveFloat = Field(description="Wheel rolling radius (it sets the Hertz coefficient).")
+    secondary_stop: BumpStop | None = Field(
+        None, description="The secondary suspension's bump stops, per bogie (none: no stops).")
+    primary_stop: BumpStop | None = Field(
+        None, description="The primary suspension's bump stops, per wheelset (none: no stops).")
 
     @model_validator(mode="after")
     def _geometry(self) -> "Vehicle":
@@ -299,17 +376,24 @@ def girder_frequencies_hz(bridge: Bridge, element_length_m: float, n: int = 2) -
 
 
 class Scenario(_Component):
-    title: str = ""
-    simulation: Simulation = Field(default_factory=Simulation)
-    train: Train = Field(default_factory=Train)
-    bridge: Bridge = Field(default_factory=lambda: Bridge.model_validate({}))
-    track: Track = Field(default_factory=lambda: Track.model_validate({}))
-    damping: Damping = Field(default_factory=Damping)
-    contact: Contact = Field(default_factory=Contact)
-    irregularity: Irregularity = Field(default_factory=Irregularity)
-    earthquake: Earthquake = Field(default_factory=Earthquake)
-    indicators: Indicators = Field(default_factory=Indicators)
-    vehicles: dict[str, Vehicle] = Field(default_factory=dict)
+    title: str = Field("", description="A title for tables and reports.")
+    simulation: Simulation = Field(
+        default_factory=Simulation, description="Duration, time step, output and the analysis window.")
+    train: Train = Field(default_factory=Train, description="The train and its running.")
+    bridge: Bridge = Field(
+        default_factory=lambda: Bridge.model_validate({}), description=(
+            "The bridge: closed loop or conventional, spans, girder, bearings."))
+    track: Track = Field(
+        default_factory=lambda: Track.model_validate({}), description=(
+            "The track on the bridge: rail, fasteners, slab, mortar."))
+    damping: Damping = Field(default_factory=Damping, description="Rayleigh damping of the track-bridge.")
+    contact: Contact = Field(default_factory=Contact, description="The wheel-rail contact law.")
+    irregularity: Irregularity = Field(default_factory=Irregularity, description="The vertical track irregularity.")
+    earthquake: Earthquake = Field(
+        default_factory=Earthquake, description="The vertical ground motion, uniform at every support.")
+    indicators: Indicators = Field(default_factory=Indicators, description="How the evaluated peaks are filtered.")
+    vehicles: dict[str, Vehicle] = Field(
+        default_factory=dict, description="Vehicles by name: a built-in one's fields overridden, or a new vehicle.")
 
     @model_validator(mode="before")
     @classmethod

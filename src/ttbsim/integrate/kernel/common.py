@@ -30,7 +30,7 @@ def _vectors_512_bits() -> bool:
 
 #: Rows of a lane substitution block (kernel.substitution): eight where a lane group is one 512-bit
 #: register of 32, four where it is two 256-bit registers of 16 (AVX2: eight rows would need all
-#: sixteen for the sums alone, and half of them spill). Measured on both: docs/kernel.md. The
+#: sixteen for the sums alone, and half of them spill). Measured on both: docs/explanation/kernel.md. The
 #: results are the same bitwise either way.
 BLOCK_ROWS = 8 if _vectors_512_bits() else 4
 U0, U1, U2, U3, U4, U5, U6, U7, U8 = (np.uint64(k) for k in range(9))

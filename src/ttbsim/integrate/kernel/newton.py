@@ -154,7 +154,7 @@ def _times(a, x, out, tag, bounds):
 @jit
 def _factor_lanes(a, ok, bounds):
     """_factor for a lane group (a (n, n, LANES)): left-looking too, four entries of a row at a time,
-    each lane vector summed in registers (faster than right-looking: docs/kernel.md)."""
+    each lane vector summed in registers (faster than right-looking: docs/explanation/kernel.md)."""
     z = U0
     for r in range(a.shape[0]):
         lo, n = bounds[0, r], bounds[1, r]
@@ -195,7 +195,7 @@ def _factor(a, ok, tag, bounds):
     Every entry gets a[r, j] - sum over i < r (in r's block) of U[i, r] U[i, j], i ascending, then
     the scaling by 1 / U[r, r]; the loops differ by width, the arithmetic not. Both widths are
     left-looking, four entries of a row at a time, each summed in registers (right-looking, whose
-    row updates are too short to vectorise, and LAPACK's dpotrf were slower: docs/kernel.md; a lane
+    row updates are too short to vectorise, and LAPACK's dpotrf were slower: docs/explanation/kernel.md; a lane
     group: _factor_lanes).
     """
     if len(tag) == 1:
@@ -284,7 +284,7 @@ def jacobian_bounds(flex, blocks, limit, whole, scale):
     forces converge to the same root, F = f(delta0 - D F); only the step's matrix drops the
     couplings, and an iteration then contracts its error by a factor of the order of ``limit``
     besides Newton's own square (in the diagonal's scale the dropped part of I + S D S has no row
-    sum above ``limit``, and the blocks' own couplings are weak: docs/kernel.md). A non-finite or
+    sum above ``limit``, and the blocks' own couplings are weak: docs/explanation/kernel.md). A non-finite or
     non-positive diagonal gives ``whole``, and the Newton reports it.
     """
     n = flex.shape[0]

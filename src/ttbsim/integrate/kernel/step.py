@@ -21,7 +21,7 @@ another order: M p + C q row by row in the permuted order, M and C entry by entr
 flexibility's upper triangle mirrored; a multiplication by 1/U[j, j] where LAPACK divides; the
 Newton update through a Cholesky factor of our own). tests/integration/test_kernel.py says how far
 that goes and why. The arguments are named tuples (below); what was measured, and why each choice
-was made: docs/kernel.md.
+was made: docs/explanation/kernel.md.
 """
 
 from __future__ import annotations
@@ -140,13 +140,13 @@ def mass_damping_times(ell_j, ell_m, ell_c, pq, m_iota, ground, out, off):
     ground (width,): one column, or whole lane groups (see ttbsim.integrate.kernel.substitution),
     the lanes summed in locals, two rows side by side (each row's sum a chain of dependent
     additions: two chains fill each other's waits; 46–51 -> 38 µs for a lane group on the AVX2 host,
-    docs/kernel.md). Every lane gets the one-column path's operations in its order.
+    docs/explanation/kernel.md). Every lane gets the one-column path's operations in its order.
 
     M and C are stored row by row on the union of their patterns, padded to the longest row (ELL:
     ell_j[i, k] the column, ell_m and ell_c the values; padding entries point at row i with zero
     values, which add exactly nothing): every row has the same trip count, so no branch at a
     row's end is mispredicted (faster than CSR here, where rows
-    hold 4 to 7 entries: docs/kernel.md).
+    hold 4 to 7 entries: docs/explanation/kernel.md).
     """
     n, length = ell_j.shape
     width = pq.shape[1]

@@ -7,7 +7,7 @@ other's waits), in axpy form on the factor scaled by 1/U[j, j] for one column, i
 eight rows (and two lane groups) at a time for a batch. The closure's rows (station 0's rail and
 slab, which the pseudo-element joins to the last station) are a dense border of four columns, solved
 between the chain's forward and backward passes (``_closure``). Why each choice was made, with its
-measurements: docs/kernel.md.
+measurements: docs/explanation/kernel.md.
 """
 
 from __future__ import annotations
@@ -127,7 +127,7 @@ def _lanes_block(coef, z, u, j, g, e, row, put, minus):
     j gathers from, but for the block's own rows before it;
     each of those is loaded once for all eight (an eighth of the loads a row), and the eight sums
     are eight independent chains (one row's u subtractions in order are a chain of their latency:
-    docs/kernel.md has the measurements). The block's own rows, its nearest terms, come last, in order. row,
+    docs/explanation/kernel.md has the measurements). The block's own rows, its nearest terms, come last, in order. row,
     put and minus: the helpers of one lane group or two (row8 or row16, ...)."""
     o = u + j
     s0 = row(z, o, g)
@@ -259,7 +259,7 @@ def _lanes_chain(coef, z, u, start, count, g, below, wide, block):
     """count rows of a band pass for the lane group g.. (and g + LANES.. if wide), from row start
     down (below) or up: the t-th gathers from the min(u, t) rows before it in the chain; past the
     first u, ``block`` (8 or 4) at a time. (The row functions are called, not inlined: inlined at
-    every call site they compile far longer and cost no less at run time; docs/kernel.md.)"""
+    every call site they compile far longer and cost no less at run time; docs/explanation/kernel.md.)"""
     t = U0
     while t < count:
         j = start + t if below else start - t
@@ -295,7 +295,7 @@ def _chains_lanes(rows, cols, inv_diag, z, u, m, first, last, forward, block):
     Rows that are zero on entry (before first, after last) give nothing, so they are left out as
     the axpy form skips them. The row blocks give the vector units enough independent work, so T
     and B are not interleaved here (interleaving was slower, with eight-row blocks on AVX-512 and
-    four-row blocks on AVX2: docs/kernel.md).
+    four-row blocks on AVX2: docs/explanation/kernel.md).
     """
     n = np.uint64(z.shape[0]) - u - u
     b0 = m + u
@@ -464,7 +464,7 @@ def _closure(closure, closure_sep, n0, z, zc, u, lo, hi, work):
 def solve_in_blocks(factor, z, first, last, work, block):
     """two_ended_solve with the lane substitutions' block height given (8 or 4; another number: a
     row at a time). Every block height gives each row the same operations in the same order, so
-    the same result bitwise; only the speed differs (docs/kernel.md)."""
+    the same result bitwise; only the speed differs (docs/explanation/kernel.md)."""
     m_, rows, cols, inv_diag = factor.m, factor.rows, factor.cols, factor.inv_diag
     border_t, border_b, sep = factor.border_t, factor.border_b, factor.sep
     if z.shape[1] != 1 and z.shape[1] % LANES != 0:

@@ -1,0 +1,194 @@
+"""The reference pages that are generated from the code, so that they cannot drift from it.
+
+At ``builder-inited`` this writes, into ``docs/reference/generated/`` (not kept in git):
+
+- ``cli.md``: every command of ``ttbsim``, its usage, its help and its parameters, read from the
+  typer application's click commands;
+- ``schema.md``: every field of a scenario file, by its dotted path, with type, default, unit and
+  description, read from the pydantic models (``ttbsim.scenario.schema``);
+- ``channels.md``: the HDF5 histories and peak indicators, read from ``ttbsim.channels``;
+- ``limits.md``: the limits registry, read from ``ttbsim.indicators.limits``.
+
+Each ``*_markdown()`` function returns the page's text, so that a test can read the same page
+without building the site (``tests/unit/test_docs.py``).
+"""
+
+from __future__ import annotations
+
+import types
+import typing
+from pathlib import Path
+
+GENERATED = Path(__file__).resolve().parent.parent / "reference" / "generated"
+
+
+def _cell(text: object) -> str:
+    """One Markdown table cell: pipes escaped, newlines folded."""
+    return " ".join(str(text).split()).replace("|", "\\|")
+
+
+def _code(text: object) -> str:
+    return f"`{text}`" if str(text) else ""
+
+
+# --- the command line ---------------------------------------------------------------------------
+
+def cli_markdown() -> str:
+    import typer
+    from typer._click.core import Context  # typer carries its own click
+
+    from ttbsim.cli.main import app
+
+    group = typer.main.get_command(app)
+    ctx = Context(group, info_name="ttbsim")
+    lines = ["# Command line", "",
+             "Generated from the `ttbsim` application itself (`ttbsim COMMAND --help` prints the same).", ""]
+    for name in group.list_commands(ctx):
+        command = group.get_command(ctx, name)
+        sub = Context(command, info_name=name, parent=ctx)
+        usage = command.get_usage(sub).removeprefix("Usage: ")
+        lines += [f"## `ttbsim {name}`", "", "```text", usage, "```", "",
+                  " ".join((command.help or "").split()), ""]
+        rows = [command_row for param in command.params
+                if (command_row := param.get_help_record(sub)) is not None and param.name != "help"]
+        if rows:
+            lines += ["| parameter | meaning |", "|---|---|",
+                      *(f"| `{_cell(what)}` | {_cell(meaning)} |" for what, meaning in rows), ""]
+    return "\n".join(lines)
+
+
+# --- the scenario schema ------------------------------------------------------------------------
+
+def _models(annotation: object) -> list[type]:
+    """The pydantic models an annotation holds (directly, in a union, a list or a dict's values)."""
+    from pydantic import BaseModel
+
+    found: list[type] = []
+    stack = [annotation]
+    while stack:
+        a = stack.pop()
+        if isinstance(a, type) and issubclass(a, BaseModel):
+            found.append(a)
+        stack.extend(typing.get_args(a))
+    return found
+
+
+def _type_name(annotation: object) -> str:
+    origin = typing.get_origin(annotation)
+    if origin is typing.Literal:
+        return " | ".join(f'"{a}"' if isinstance(a, str) else str(a) for a in typing.get_args(annotation))
+    if origin in (typing.Union, types.UnionType):
+        return " | ".join(_type_name(a) for a in typing.get_args(annotation))
+    if origin is typing.Annotated:
+        return _type_name(typing.get_args(annotation)[0])
+    if origin is not None:
+        args = ", ".join(_type_name(a) for a in typing.get_args(annotation))
+        return f"{getattr(origin, '__name__', str(origin))}[{args}]"
+    if annotation is type(None):
+        return "none"
+    return getattr(annotation, "__name__", str(annotation))
+
+
+def schema_rows() -> list[tuple[str, str, str, str, str]]:
+    """(dotted path, type, default, unit, description) of every field of a scenario file, a vehicle's
+    fields under ``vehicles.NAME``."""
+    from pydantic_core import PydanticUndefined
+
+    from ttbsim.scenario.schema import Scenario, unit_of_field
+
+    rows: list[tuple[str, str, str, str, str]] = []
+
+    def walk(model: type, prefix: str) -> None:
+        for name, field in model.model_fields.items():
+            path = prefix + name
+            nested = _models(field.annotation)
+            if typing.get_origin(field.annotation) is dict:
+                path_below = path + ".NAME."
+            else:
+                path_below = path + "."
+            if nested:
+                default = ""
+            elif field.default_factory is not None:
+                default = repr(field.default_factory()).replace("'", '"')
+            elif field.default is PydanticUndefined:
+                default = "from the preset" if "preset" in model.model_fields else "required"
+            else:
+                default = repr(field.default).replace("'", '"')
+            kind = "table" if nested else _type_name(field.annotation)
+            unit = unit_of_field(name) or ("-" if kind in ("float", "int") else "")
+            rows.append((path, kind, default, unit, field.description or ""))
+            for sub in dict.fromkeys(nested):
+                walk(sub, path_below)
+
+    walk(Scenario, "")
+    return rows
+
+
+def schema_markdown() -> str:
+    lines = ["# Scenario schema", "",
+             "Every key of a scenario file, generated from the pydantic models of `ttbsim.scenario.schema` "
+             "(`ttbsim schema` prints the JSON schema of the same models, `ttbsim check FILE` a file fully "
+             "resolved). Units are SI, or the unit a field's name carries (`speed_kmh`, `amplitude_g`); "
+             "`-` marks a number without unit. A table's rows follow it; a vehicle's fields are those of "
+             "`vehicles.NAME`, its bump stops those of `vehicles.NAME.secondary_stop` and `primary_stop`.", "",
+             "| key | type | default | unit | meaning |", "|---|---|---|---|---|"]
+    for path, kind, default, unit, description in schema_rows():
+        lines.append(f"| `{path}` | {_cell(kind)} | {_cell(default)} | {_cell(unit)} | {_cell(description)} |")
+    return "\n".join(lines) + "\n"
+
+
+# --- the output channels and peaks --------------------------------------------------------------
+
+def channels_markdown() -> str:
+    from ttbsim.channels import CHANNEL, CHANNELS, PEAKS, TIME, peak_units
+
+    lines = ["# Output channels and peak indicators", "",
+             "Generated from `ttbsim.channels`, the one list the engines, the recorder, the HDF5 writer, "
+             "the run table, the sweep summary and the report derive from.", "",
+             "## Histories", "", "| HDF5 dataset | columns per | units | positive | meaning |",
+             "|---|---|---|---|---|", f"| `{TIME[0]}` | | {TIME[1]} | | {TIME[2]} |"]
+    for c in CHANNELS:
+        if c.stored:
+            lines.append(f"| `{c.name}` | {c.per or ''} | {_cell(c.units)} | {c.positive or ''} | "
+                         f"{_cell(c.description)} |")
+    lines += ["", "## Peaks", "",
+              "`peaks/<name>` in a run's file, one value per column of its channel; the sweep summary "
+              "holds the worst over the train or bridge (and the first car's or wheelset's).", "",
+              "| name | of | reduction | filtered | units | summary columns |", "|---|---|---|---|---|---|"]
+    for p in PEAKS:
+        summary = ", ".join(_code(s) for s in (p.summary, p.summary_first) if s)
+        lines.append(f"| `{p.name}` | `{CHANNEL[p.channel].name}` | {p.reduction} | "
+                     f"{'evaluated' if p.evaluated else 'raw'} | {_cell(peak_units(p))} | {summary} |")
+    return "\n".join(lines) + "\n"
+
+
+def limits_markdown() -> str:
+    from ttbsim.indicators.limits import LIMITS, SITUATIONS
+
+    lines = ["# Limits", "",
+             "Generated from the registry `ttbsim.indicators.limits.LIMITS`, which the run table, the sweep "
+             "table and the report check. A limit is judged only in its design situation "
+             "([Reports](../../how-to/reports.md)); `ttbsim report --limits FILE.toml` replaces the registry.", "",
+             "| situation | indicator | limit | source |", "|---|---|---|---|"]
+    for limit in LIMITS:
+        lines.append(f"| {SITUATIONS[limit.situation]} | `{limit.key}` ({_cell(limit.label)}) | "
+                     f"{_cell(limit.shown())} | {_cell(limit.source)} |")
+    return "\n".join(lines) + "\n"
+
+
+PAGES = {"cli.md": cli_markdown, "schema.md": schema_markdown, "channels.md": channels_markdown,
+         "limits.md": limits_markdown}
+
+
+def write_pages(app=None) -> None:  # noqa: ARG001 (Sphinx passes the application)
+    GENERATED.mkdir(parents=True, exist_ok=True)
+    for name, make in PAGES.items():
+        path = GENERATED / name
+        text = make()
+        if not path.is_file() or path.read_text() != text:  # unchanged pages keep their time: no rebuild
+            path.write_text(text)
+
+
+def setup(app):
+    app.connect("builder-inited", write_pages)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}
