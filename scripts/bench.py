@@ -10,6 +10,11 @@
     python scripts/bench.py --stops            # issue 30: the bump stops' cost, Kobe KJMA 0.2 and 1.0 g, stops
                                                # at their defaults vs train.bump_stops = "none"
     python scripts/bench.py --all              # all of them
+    python scripts/bench.py --save docs/benchmarks   # any of the above, also written to a file there
+
+``--save DIR`` writes the printed lines to ``DIR/DATE-COMMIT.jsonl`` as well; the documentation's
+benchmarks page is generated from the files of docs/benchmarks/, each with its CPU, vector extension,
+date and commit (the first line).
 
 Every case: 8-car ICE-3 at 300 km/h, nonlinear Hertz contact, the default irregularity (TB/T 3352-2014),
 dt = 1e-4 s, one core per run (BLAS threads pinned to 1 before numpy loads). The per-step cases start
@@ -304,6 +309,16 @@ def vector_extension() -> str:
     return platform.machine()
 
 
+def commit() -> str:
+    """The repository's commit, with "+changes" where the package's sources differ from it."""
+    def git(*args: str) -> str:
+        done = subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True)
+        return done.stdout.strip() if done.returncode == 0 else ""
+
+    head = git("rev-parse", "--short", "HEAD") or "unknown"
+    return head + ("+changes" if git("status", "--porcelain", "--", "src") else "")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=5000, help="time steps per per-step case (default 5000)")
@@ -324,43 +339,59 @@ def main() -> None:
                         help="keep the --fragility sweep and report in DIR (default: a temporary folder)")
     parser.add_argument("--records", type=Path, default=ROOT.parent / "shared" / "records",
                         help="folder of the PEER records (default ../shared/records)")
+    parser.add_argument("--save", type=Path, default=None, metavar="DIR",
+                        help="also write the lines to DIR/DATE-COMMIT.jsonl (docs/benchmarks for the docs' page)")
     args = parser.parse_args()
     record = args.records / "ELCENTRO1940_ELC-UP.AT2"
-    print(json.dumps({"machine": platform.machine(), "cpu": cpu_name(), "vector_extension": vector_extension(),
-                      "cpus": os.cpu_count(), "python": platform.python_version(), "numba": numba.__version__,
-                      "date": time.strftime("%Y-%m-%d")}), flush=True)
+    header = {"machine": platform.machine(), "cpu": cpu_name(), "vector_extension": vector_extension(),
+              "cpus": os.cpu_count(), "python": platform.python_version(), "numba": numba.__version__,
+              "date": time.strftime("%Y-%m-%d"), "commit": commit(), "command": " ".join(sys.argv[1:])}
+    saved = None
+    if args.save is not None:
+        args.save.mkdir(parents=True, exist_ok=True)
+        saved = (args.save / f"{header['date']}-{header['commit']}.jsonl").open("a")
+
+    def emit(row: dict[str, object]) -> None:
+        line = json.dumps(row)
+        print(line, flush=True)
+        if saved is not None:
+            saved.write(line + "\n")
+            saved.flush()
+
+    emit(header)
     rows = [per_step_case("closed-loop-9", "closed-loop", 9, args.steps),
             per_step_case("closed-loop-9", "closed-loop", 9, args.steps, engine="reference"),
             per_step_case("conventional-115", "conventional", 115, args.steps)]
     for row in rows:
-        print(json.dumps(row), flush=True)
+        emit(row)
     ratio = rows[0]["steps_per_s"] / rows[2]["steps_per_s"]
-    print(json.dumps({"case": "figure 4: cost per step, conventional-115 / closed-loop-9", "value": round(ratio, 2),
-                      "dof_ratio": round(rows[2]["dofs"] / rows[0]["dofs"], 2), "target": 14,
-                      "compiled_vs_reference_9_span": round(rows[0]["steps_per_s"] / rows[1]["steps_per_s"], 2)}),
-          flush=True)
+    emit({"case": "figure 4: cost per step, conventional-115 / closed-loop-9", "value": round(ratio, 2),
+          "dof_ratio": round(rows[2]["dofs"] / rows[0]["dofs"], 2), "target": 14,
+          "compiled_vs_reference_9_span": round(rows[0]["steps_per_s"] / rows[1]["steps_per_s"], 2)})
     if args.elcentro or args.all:
-        print(json.dumps(elcentro_case(record)), flush=True)
+        emit(elcentro_case(record))
     if args.batch or args.all:
         for row in batch_case(record, args.batch_duration):
-            print(json.dumps(row), flush=True)
+            emit(row)
     if args.conventional_45 or args.all:
-        print(json.dumps(conventional_45_case(record)), flush=True)
+        emit(conventional_45_case(record))
     if args.sweep or args.all:
         for row in sweep_case(2, args.records):
-            print(json.dumps(row), flush=True)
+            emit(row)
     if args.converged is not None:
-        print(json.dumps(elcentro_case(record, args.converged)), flush=True)
+        emit(elcentro_case(record, args.converged))
         for row in converged_sweep_case(2, args.records, args.converged):
-            print(json.dumps(row), flush=True)
+            emit(row)
     if args.stops or args.all:
         for row in stops_case(args.records):
-            print(json.dumps(row), flush=True)
+            emit(row)
     if args.fragility:
         for row in fragility_case(2, args.keep):
-            print(json.dumps(row), flush=True)
+            emit(row)
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(json.dumps({"case": "peak memory of this process", "value_mib": round(peak_mib, 1)}), flush=True)
+    emit({"case": "peak memory of this process", "value_mib": round(peak_mib, 1)})
+    if saved is not None:
+        saved.close()
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ number), validation.md (the tables, rendered from the JSON), figures/*.png, and 
 the runs. docs/explanation/validation.md is this script's output (``--docs``); regenerate it, don't edit it.
 
 Cases (paper section → stage): DOF counts and the static axle load (§3) → ``fixed_points``;
-Frýba, girder and ring frequencies, Winkler (PARAMETERS.md §6) → ``analytic``; Figure 7 and
+Frýba, girder and ring frequencies, Winkler (docs/explanation/parameters.md §6) → ``analytic``; Figure 7 and
 Table 4 (closed loops of 5/7/9/11 spans vs a conventional bridge) → ``spans``; Table 3 (first
 frequencies) → ``modes``; Figure 9 (first car displacement, first wheelset force, no earthquake) →
 ``no_quake``; Table 5 and Figures 11–13 (El Centro 0.4 g, 9-span loop vs 115-span bridge) →
@@ -513,7 +513,8 @@ def render(res: dict, figures: str = "figures") -> str:
           f"{meta['machine']}, {meta['cpus']} cores, total {meta['total_wall_min']:.0f} min); the numbers are in "
           "[validation.json](validation.json). Do not edit by hand: rerun the script. The paper is "
           "`../shared/paper/closed-loop-ttb-paper.txt`; it does not print its parameter tables, so ttbsim runs "
-          "the sourced set of `../shared/PARAMETERS.md` and differences are expected. Each table says by how much "
+          "the sourced set of `docs/explanation/parameters.md` and differences are expected. Each table says by how "
+          "much "
           "and, as far as we can tell, why.", ""]
     fp = res["fixed_points"]
     L += ["## DOF counts and static axle load (§3, §4.1)", "", "| quantity | paper | ttbsim | difference | why |",
@@ -523,10 +524,12 @@ def render(res: dict, figures: str = "figures") -> str:
           f"| DOFs, 115-span bridge | 35270 | {fp['dofs_conventional-115']} | "
           f"{fp['dofs_conventional-115'] - 35270} | |",
           f"| static axle load, motor car | 156.8 kN | {fp['static_axle_load_motor_n'] / 1e3:.2f} kN | "
-          f"{pct(rel(fp['static_axle_load_motor_n'], 156.8e3))} | g = 9.81 (MODEL.md) against the paper's 9.8 |",
+          f"{pct(rel(fp['static_axle_load_motor_n'], 156.8e3))} | g = 9.81 (docs/explanation/model.md) against the "
+          f"paper's 9.8 |",
           f"| static axle load, trailer | — | {fp['static_axle_load_trailer_n'] / 1e3:.2f} kN | | |", ""]
     an = res["analytic"]
-    L += ["## Analytic cases (PARAMETERS.md §6; tests/validation holds each to a stated tolerance)", "",
+    L += ["## Analytic cases (docs/explanation/parameters.md §6; tests/validation holds each to a stated "
+          "tolerance)", "",
           "| case | reference | ttbsim | difference |", "|---|---|---|---|"]
     for c in an["fryba"]:
         L.append(f"| Frýba undamped DAF, α = {c['alpha']:.4f} | {c['daf_series']:.4f} "
@@ -564,11 +567,13 @@ def render(res: dict, figures: str = "figures") -> str:
     L += ["", f"Recommended by ttbsim: {sp['recommended_spans']} spans (the paper: 9). The 5-span loop is "
           "shorter than the train and superposes its own vibration on each lap, as the paper says. Our "
           f"reference peak is {pct(rel(sp['loops']['9']['peak_reference_m'], 0.91e-3))} from the paper's: "
-          "the girder, bearing and track values are PARAMETERS.md's sourced estimates, not the paper's "
+          "the girder, bearing and track values are docs/explanation/parameters.md's sourced estimates, not the "
+          "paper's "
           "(unpublished) Table 2. "
           + (f"The 9-span error, {pct(sp['loops']['9']['peak_error'])}, is larger than the paper's < 0.2 %: on "
              "the ring the entry impact lands on the ring's free first node and the spans behind the train are "
-             "still ringing when it comes round (MODEL.md §3.2)." if abs(sp['loops']['9']['peak_error']) > 0.002
+             "still ringing when it comes round (docs/explanation/model.md §3.2)."
+             if abs(sp['loops']['9']['peak_error']) > 0.002
              else "The 9-span error is within the paper's 0.2 %."), ""]
     md = res["modes"]
     L += ["## Table 3: first five frequencies (§3)", "", "The paper gives no values, only that they are similar.", "",
@@ -641,7 +646,8 @@ def render(res: dict, figures: str = "figures") -> str:
           "history and evaluated (the paper: 0.1 %): the closed loop does what it is for. Against the paper, the "
           f"car-body acceleration is {pct(rel(lo['carbody_acc_max'], 1.82))} (max) and "
           f"{pct(rel(abs(lo['carbody_acc_min']), 1.74))} (min, in magnitude): the record is scaled to the same PGA, "
-          "so the difference is in the train's vertical response (PARAMETERS.md §1's ICE-3 suspension, the "
+          "so the difference is in the train's vertical response (docs/explanation/parameters.md §1's ICE-3 "
+          "suspension, the "
           "paper's Table 1 is not printed; Sensitivity) and in the record itself (PEER RSN 6, El Centro Array #9, "
           f"UP; the paper does not name its station or component). The force range of the history, "
           f"{lo['force_min_n'] / 1e3:.0f}–{lo['force_max_n'] / 1e3:.0f} kN against the paper's 114–202 kN, and the "
@@ -676,7 +682,7 @@ def render(res: dict, figures: str = "figures") -> str:
                   for a in (0.1, 0.2, 0.4) if a in amps]
         L += ["", f"Car-body accelerations (raw, which is what the paper plots) are {pct(min(diffs))} to "
               f"{pct(max(diffs))} from the paper's: the paper's car-body suspension and the Kobe record's station "
-              "are not given; ttbsim uses the ICE-3 set of PARAMETERS.md §1 and the record of "
+              "are not given; ttbsim uses the ICE-3 set of docs/explanation/parameters.md §1 and the record of "
               "records/manifest.toml (Sensitivity: the suspension's share). The evaluated car-body peak "
               f"(band-pass 0.4–10 Hz) is {min(ratios):.2f}–{max(ratios):.2f} of the raw one.", ""]
     base = sw.get("baseline")
@@ -784,7 +790,7 @@ def render(res: dict, figures: str = "figures") -> str:
           "that moves it by that order"
           + (", though no single value halved or doubled closes the gap" if spread(suspension, "carbody_car1_m_s2")
              < abs(gap / (1 + gap)) else "")
-          + " (PARAMETERS.md §1 gives the ICE-3 set we run, with its sources).", ""]
+          + " (docs/explanation/parameters.md §1 gives the ICE-3 set we run, with its sources).", ""]
     if german is not None:
         n0, ng = base_row["no_quake"], german["no_quake"]
         L += [f"The wheel–rail force and the LRR, and with them the derailment thresholds, are the irregularity "

@@ -7,7 +7,9 @@ At ``builder-inited`` this writes, into ``docs/reference/generated/`` (not kept 
 - ``schema.md``: every field of a scenario file, by its dotted path, with type, default, unit and
   description, read from the pydantic models (``ttbsim.scenario.schema``);
 - ``channels.md``: the HDF5 histories and peak indicators, read from ``ttbsim.channels``;
-- ``limits.md``: the limits registry, read from ``ttbsim.indicators.limits``.
+- ``limits.md``: the limits registry, read from ``ttbsim.indicators.limits``;
+- ``benchmark-runs.md``: the runs of ``scripts/bench.py --save docs/benchmarks``, one table per file
+  of ``docs/benchmarks/``, newest first, each under its CPU, vector extension, date and commit.
 
 Each ``*_markdown()`` function returns the page's text, so that a test can read the same page
 without building the site (``tests/unit/test_docs.py``).
@@ -176,8 +178,41 @@ def limits_markdown() -> str:
     return "\n".join(lines) + "\n"
 
 
+BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+def _figure(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, list):
+        return ", ".join(_figure(v) for v in value)
+    return str(value)
+
+
+def benchmarks_markdown(folder: Path = BENCHMARKS) -> str:
+    """One section per run file (JSON lines: the header with the machine, then one line per case)."""
+    import json
+
+    lines = ["# Benchmark runs", ""]
+    files = sorted(folder.glob("*.jsonl"), reverse=True)
+    if not files:
+        return "\n".join(lines + ["No run is recorded yet: `python scripts/bench.py --save docs/benchmarks`.", ""])
+    for path in files:
+        rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+        head, cases = rows[0], rows[1:]
+        lines += [f"## {head['date']}: {head['cpu']}, {head['vector_extension']}, commit {head['commit']}", "",
+                  f"`python scripts/bench.py {head.get('command', '')}`".replace(" `", "`"), "",
+                  f"{head['cpus']} CPUs, {head['machine']}, Python {head['python']}, numba {head['numba']}; "
+                  f"file `docs/benchmarks/{path.name}`.", "", "| case | figures |", "|---|---|"]
+        for case in cases:
+            figures = "; ".join(f"{k} {_figure(v)}" for k, v in case.items() if k != "case")
+            lines.append(f"| {_cell(case['case'])} | {_cell(figures)} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 PAGES = {"cli.md": cli_markdown, "schema.md": schema_markdown, "channels.md": channels_markdown,
-         "limits.md": limits_markdown}
+         "limits.md": limits_markdown, "benchmark-runs.md": benchmarks_markdown}
 
 
 def write_pages(app=None) -> None:  # noqa: ARG001 (Sphinx passes the application)

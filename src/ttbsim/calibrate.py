@@ -4,12 +4,12 @@ On a loop of N spans the train comes round every L_ring = N * pitch; its span 1 
 spans 1, N+1, 2N+1, … of a long conventional bridge (the paper's §3 argument). While the train's
 front wheelset is on lap k (x_front in [k L_ring, (k+1) L_ring)), the loop's span-1 midspan history
 is compared with the reference's span kN+1: the *equivalent* history stitches those spans together.
-Errors are over the analysis window (MODEL.md §8), relative to the reference:
+Errors are over the analysis window (docs/explanation/model.md §8), relative to the reference:
     peak error  = (max|w_loop| - max|w_eq|) / max|w_eq|
     RMS error   = rms(w_loop - w_eq) / max|w_eq|
 and likewise for the first wheelset's peak force and the first car's peak acceleration.
 The closed loop is valid only when a span's vibration has died out before the train re-enters
-(MODEL.md §3.2): the ring must exceed the train, and the free vibration left behind decays as
+(docs/explanation/model.md §3.2): the ring must exceed the train, and the free vibration left behind decays as
 exp(-xi w1 t), so after a decay distance v ln(1/tol) / (xi w1) it is below ``tol`` of its amplitude.
 """
 

@@ -1,6 +1,6 @@
 """What a run records: the output channels and the peak indicators, each listed once.
 
-Conventions (MODEL.md §1, §8): SI units; z, displacements and accelerations positive downward;
+Conventions (docs/explanation/model.md §1, §8): SI units; z, displacements and accelerations positive downward;
 wheel–rail force positive in compression; accelerations of the car body and the girder absolute
 (relative + ground). A history is (n,) or (n, width), ``per`` naming what its columns are:
 ``car`` (front to back), ``bogie`` (front to back over the whole train: a car's front bogie, then its

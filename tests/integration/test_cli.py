@@ -266,7 +266,7 @@ def test_every_config_validates_and_the_small_ones_run(tmp_path: Path) -> None:
 
 def test_modes_lists_the_girder_family_and_compares_spans() -> None:
     # 3-span loop against a 3-span conventional bridge: the first family of girder bending modes
-    # near 5.5 Hz (PARAMETERS.md §7: 5.535-5.537 Hz for 9 spans with the [S1] values)
+    # near 5.5 Hz (docs/explanation/parameters.md §7: 5.535-5.537 Hz for 9 spans with the [S1] values)
     result = invoke("modes", "--set", "bridge.n_spans=3", "-n", "4", "--compare-spans", "3")
     assert result.exit_code == 0, result.stderr
     rows = [ln.split() for ln in result.stdout.splitlines() if ln.strip()[:1].isdigit()]

@@ -51,6 +51,18 @@ def test_the_readme_check_would_catch_what_it_forbids() -> None:
         assert re.search(pattern, samples[what]), what
 
 
+def test_the_code_cites_the_documentation_not_the_workplace() -> None:
+    """The model, the parameters and the product are stated in docs/, which the code cites; no file of the
+    package, the tests or the scripts cites the workplace's specification files."""
+    files = [p for d in ("src", "tests", "scripts") for p in (ROOT / d).rglob("*.py") if p.name != "test_docs.py"]
+    assert len(files) > 50
+    cited = [f"{p.relative_to(ROOT)}" for p in files
+             if re.search(r"\b(MODEL|PARAMETERS|PRODUCT)\.md\b", p.read_text(encoding="utf-8"))]
+    assert not cited
+    for page in ("model.md", "parameters.md"):
+        assert (DOCS / "explanation" / page).is_file()
+
+
 def _examples(page: Path) -> str:
     return "\n".join(re.findall(r"```python\n(.*?)```", page.read_text(), re.S))
 

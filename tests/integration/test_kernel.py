@@ -40,7 +40,7 @@ ONE_STEP_TOLERANCE = 1e-12
 
 
 def tolerance(name: str) -> float:
-    """MODEL.md §7: accelerations, displacements (a suspension's stroke and a wheel's lift are ones),
+    """docs/explanation/model.md §7: accelerations, displacements (a suspension's stroke and a wheel's lift are ones),
     forces and ratios."""
     if any(k in name for k in ("acceleration", "mtvv", "vdv")):  # MTVV and VDV: of the car-body acceleration
         return ACCELERATION_TOLERANCE

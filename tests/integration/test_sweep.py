@@ -47,7 +47,7 @@ def test_results_do_not_depend_on_workers_or_batching(case: Path, tmp_path: Path
     # the amplitudes really change the answer (else the comparison below proves nothing)
     lrr = np.array([r.peaks["load_reduction_ratio_max"] for r in rows])
     assert len(set(np.round(lrr, 6))) > 1
-    # batched jobs are integrated as columns with the very arithmetic of a single run; MODEL.md §7
+    # batched jobs are integrated as columns with the very arithmetic of a single run; docs/explanation/model.md §7
     # asks 1e-9 relative, we get it bitwise
     _assert_same_summary(_summary(one), _summary(two), rtol=1e-9)
     with h5py.File(one) as a, h5py.File(two) as b:

@@ -1,4 +1,5 @@
-"""Wheel–rail contact laws (MODEL.md §4, PARAMETERS.md §3): the Hertz constants, each law of the
+"""Wheel–rail contact laws (docs/explanation/model.md §4, docs/explanation/parameters.md §3): the Hertz constants,
+each law of the
 table ttbsim.contact.laws.LAWS, and the contract the compiled Newton relies on (slope >= 0)."""
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ def contact_force(compression_m, g):
     return hertz_axle(np.asarray(compression_m, dtype=float), g, 0.0)[0] / WHEELS_PER_AXLE
 
 R = 0.43  # m, wheel radius [S7]
-P0_WHEEL = 78.4e3  # N, static wheel load of PARAMETERS.md §3 (156.8 kN axle / 2)
+P0_WHEEL = 78.4e3  # N, static wheel load of docs/explanation/parameters.md §3 (156.8 kN axle / 2)
 P0_AXLE = 2 * P0_WHEEL
 
 
@@ -39,7 +40,7 @@ def g_conical(r: float) -> float:
 def test_contact_coefficient_formulas_and_table_values():
     np.testing.assert_allclose(contact_coefficient("worn", R), g_worn(R), rtol=1e-14)
     np.testing.assert_allclose(contact_coefficient("conical", R), g_conical(R), rtol=1e-14)
-    # PARAMETERS.md §3 prints 4 significant digits: half a unit of the last is 1.2e-4 relative
+    # docs/explanation/parameters.md §3 prints 4 significant digits: half a unit of the last is 1.2e-4 relative
     assert contact_coefficient("worn", R) == pytest.approx(4.253e-8, rel=1.2e-4)
     assert contact_coefficient("conical", R) == pytest.approx(5.182e-8, rel=1.2e-4)
     # vectorised over wheel radii
@@ -73,7 +74,7 @@ def test_axle_stiffness_is_two_wheels_not_the_axle_load_in_the_wheel_formula(mod
     k = c.tangent_stiffness_n_per_m(np.array([P0_AXLE]))[0]
     assert WHEELS_PER_AXLE == 2
     assert k == pytest.approx(2 * 1.5 * P0_WHEEL ** (1 / 3) / g, rel=1e-12)
-    assert k == pytest.approx(k_axle, rel=3.5e-4)  # PARAMETERS.md §3, per axle column
+    assert k == pytest.approx(k_axle, rel=3.5e-4)  # docs/explanation/parameters.md §3, per axle column
     # the pitfall: the wheel formula fed with the axle load is 2^(2/3) = 1.587 times too soft
     wrong = 1.5 * P0_AXLE ** (1 / 3) / g
     assert k / wrong == pytest.approx(2 ** (2 / 3), rel=1e-12)

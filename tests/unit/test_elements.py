@@ -13,7 +13,7 @@ from scipy.linalg import null_space
 
 from ttbsim.model.elements import beam_consistent_mass, beam_stiffness, hermite_shape, spring
 
-EI = 1.3254e7  # N m^2, both rails of PARAMETERS.md §2 (any positive value would do)
+EI = 1.3254e7  # N m^2, both rails of docs/explanation/parameters.md §2 (any positive value would do)
 MU = 121.28  # kg/m, both rails
 LENGTHS = [0.64, 1.0, 3.7]  # m; 0.64 is the model's element, the others catch l-power slips
 

@@ -40,7 +40,8 @@ def test_the_scenario_chooses_the_rules_and_zero_means_raw() -> None:
     rules = evaluations(scenario_from_dict({}))
     assert rules["force"].kind == "lowpass" and rules["force"].cutoffs_hz == (20.0,)
     assert rules["carbody"].kind == "bandpass" and rules["carbody"].cutoffs_hz == (0.4, 10.0)
-    # EN 1990 A2: max(30 Hz, 1.5 f1, f3); the bare 32 m girder's f3 = 9 f1 = 53.1 Hz (PARAMETERS.md §6b)
+    # EN 1990 A2: max(30 Hz, 1.5 f1, f3); the bare 32 m girder's f3 = 9 f1 = 53.1 Hz (docs/explanation/parameters.md
+    # §6b)
     assert rules["deck"].cutoffs_hz[0] == pytest.approx(53.10, rel=1e-3)
     assert deck_lowpass_hz(scenario_from_dict({"indicators": {"deck_lowpass_hz": 40.0}})) == 40.0
     raw = evaluations(scenario_from_dict({"indicators": {"force_lowpass_hz": 0.0, "carbody_highpass_hz": 0.0,

@@ -1,4 +1,4 @@
-"""Layout.locate: which rail element a wheel is on, and where in it (MODEL.md §3.1, §3.2).
+"""Layout.locate: which rail element a wheel is on, and where in it (docs/explanation/model.md §3.1, §3.2).
 
 On the closed loop a wheel at travelled distance x >= 0 is at x mod L_ring, the pseudo-element
 (the last rail element, from the last station back to station 0) included; on the conventional

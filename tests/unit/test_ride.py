@@ -1,4 +1,4 @@
-"""Sperling index against the values of PARAMETERS.md §5 (computed from the GB 5599 formula)."""
+"""Sperling index against the values of docs/explanation/parameters.md §5 (computed from the GB 5599 formula)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ def test_single_line(a: float, f: float, expected: float) -> None:
 
 @pytest.mark.parametrize("a, f", [(0.5, 1.0), (0.3, 2.0), (0.2, 10.0), (0.4, 25.0)])
 def test_the_g_form_agrees(a: float, f: float) -> None:
-    # GB 5599's equivalent form W = 7.08 (A^3 F / f)^(1/10) with A in g (PARAMETERS.md §5: 0.001)
+    # GB 5599's equivalent form W = 7.08 (A^3 F / f)^(1/10) with A in g (docs/explanation/parameters.md §5: 0.001)
     weight = 0.325 * f**2 if f < 5.9 else (400.0 / f**2 if f < 20.0 else 1.0)
     assert sperling_line(a, f) == pytest.approx(7.08 * ((a / 9.81) ** 3 * weight / f) ** 0.1, abs=2e-3)
 

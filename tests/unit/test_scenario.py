@@ -73,8 +73,8 @@ def test_unknown_car_names_the_choices():
     rejects({"train": {"cars": ["ICE4"]}}, "ICE4", "ICE3-motor", "ICE3-trailer")
 
 
-# -- built-in values against PARAMETERS.md ([S1] Zeng et al. 2014, Tables 1 and 2) ----------------
-# Typed from PARAMETERS.md §1 (vehicle, 2D totals: kp per wheelset, ks per bogie) and §2.
+# -- built-in values against docs/explanation/parameters.md ([S1] Zeng et al. 2014, Tables 1 and 2) ----------------
+# Typed from docs/explanation/parameters.md §1 (vehicle, 2D totals: kp per wheelset, ks per bogie) and §2.
 S1_TABLE_1 = {
     "ICE3-motor": {
         "carbody_mass_kg": 48_000, "carbody_pitch_inertia_kg_m2": 2.7e6, "bogie_mass_kg": 3_200,
@@ -82,7 +82,7 @@ S1_TABLE_1 = {
         "secondary_stiffness_n_per_m": 8.0e5, "secondary_damping_ns_per_m": 9.0e4,
         "primary_stiffness_n_per_m": 2.08e6, "primary_damping_ns_per_m": 6.0e4,
         "bogie_half_distance_m": 8.6875, "wheelbase_half_m": 1.25,
-        "length_m": 24.275,  # 2 (lc + a_o), a_o = 3.45 m (computed in PARAMETERS.md)
+        "length_m": 24.275,  # 2 (lc + a_o), a_o = 3.45 m (computed in docs/explanation/parameters.md)
         "wheel_radius_m": 0.43,  # [S7]
     },
     "ICE3-trailer": {
@@ -138,7 +138,7 @@ def test_builtin_values_equal_the_source_tables():
 
 
 def test_default_rayleigh_frequencies_are_the_bare_girder_modes():
-    """f_n = n^2 pi/(2 L^2) sqrt(EI/mu) with L = 32 m: 5.900 / 23.60 Hz (PARAMETERS.md §6b)."""
+    """f_n = n^2 pi/(2 L^2) sqrt(EI/mu) with L = 32 m: 5.900 / 23.60 Hz (docs/explanation/parameters.md §6b)."""
     f1, f2 = scenario_from_dict({}).damping.frequencies_hz
     root = math.sqrt(3.45e10 * 12.744 / 2.972e4)
     assert f1 == pytest.approx(math.pi / (2 * 32.0**2) * root, rel=1e-12)

@@ -1,4 +1,4 @@
-"""The 10-DOF car and the train layout (MODEL.md §2, PARAMETERS.md §1)."""
+"""The 10-DOF car and the train layout (docs/explanation/model.md §2, docs/explanation/parameters.md §1)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,8 @@ from ttbsim.model.vehicle import WHEELSET_Z, build_train, car_matrices, translat
 from ttbsim.scenario import builtin
 from ttbsim.scenario.schema import Vehicle
 
-G = 9.81  # m/s^2, MODEL.md §2 ("g = 9.81 throughout"); PARAMETERS.md uses 9.8 for its kN values
+G = 9.81  # m/s^2, docs/explanation/model.md §2 ("g = 9.81 throughout"); docs/explanation/parameters.md uses 9.8 for
+          # its kN values
 NAMES = ["ICE3-motor", "ICE3-trailer"]
 
 
@@ -88,14 +89,14 @@ def test_train_layout_as_model_md_states_it():
     assert builtin.ICE3_TRAIN == ["ICE3-motor"] + ["ICE3-trailer"] * 6 + ["ICE3-motor"]
     front = -200.0
     train = build_train(vehicles, front)
-    lc, lt, length = 8.6875, 1.25, 24.275  # PARAMETERS.md §1, [S1]; length 2*(lc + 3.45)
+    lc, lt, length = 8.6875, 1.25, 24.275  # docs/explanation/parameters.md §1, [S1]; length 2*(lc + 3.45)
     assert train.n_cars == 8 and train.n_wheelsets == 32 and train.n_dofs == 80
     assert train.wheelset_x0_m[0] == pytest.approx(front, abs=1e-12)
     centres = front - (lc + lt) - length * np.arange(8)  # equal cars: spacing (L_k + L_k+1)/2 = L
     expected = (centres[:, None] + np.array([lc + lt, lc - lt, -lc + lt, -lc - lt])[None, :]).ravel()
     np.testing.assert_allclose(train.wheelset_x0_m, expected, rtol=0, atol=1e-9)
     assert np.all(np.diff(train.wheelset_x0_m) < 0)  # numbered front to back
-    # adjacent axles of two coupled cars: L - 2 (lc + lt) = 4.40 m (PARAMETERS.md §1)
+    # adjacent axles of two coupled cars: L - 2 (lc + lt) = 4.40 m (docs/explanation/parameters.md §1)
     assert train.wheelset_x0_m[3] - train.wheelset_x0_m[4] == pytest.approx(4.40, abs=1e-9)
     assert train.length_m == pytest.approx(8 * 24.275, abs=1e-9)  # 194.2 m
     assert train.length_m == pytest.approx(194.2, abs=1e-9)
@@ -123,7 +124,7 @@ def test_car_spacing_with_cars_of_different_length():
 
 
 # Coupled 10-DOF frequencies on a rigid rail with linearised Hertz springs at the wheelsets,
-# PARAMETERS.md §1 (two decimals): body bounce, body pitch, then the two bogies' pairs.
+# docs/explanation/parameters.md §1 (two decimals): body bounce, body pitch, then the two bogies' pairs.
 FREQUENCIES_HZ = {
     "ICE3-trailer": [0.75, 0.83, 6.00, 6.00, 7.10, 7.10],  # bogie bounce 6.00, bogie pitch 7.10
     "ICE3-motor": [0.84, 0.97, 4.78, 4.78, 6.27, 6.27],  # bogie pitch 4.78, bogie bounce 6.27
@@ -149,7 +150,7 @@ def test_coupled_frequencies_on_rigid_rail(name):
 
 
 def test_simplified_frequency_formulas_of_parameters_md():
-    """PARAMETERS.md §0: trailer body bounce sqrt(2 k_eq/Mc)/2pi, k_eq = ks 2kp/(ks + 2kp) = 0.754 Hz;
+    """docs/explanation/parameters.md §0: trailer body bounce sqrt(2 k_eq/Mc)/2pi, k_eq = ks 2kp/(ks + 2kp) = 0.754 Hz;
     bogie bounce sqrt((ks + 2kp)/Mt)/2pi = 5.99 Hz; bogie pitch sqrt(2 kp lt^2/Jt)/2pi = 7.10 Hz.
     The eigenvalues of the car on a rigid rail (wheelsets held) must agree to 1 %."""
     v = vehicle("ICE3-trailer")

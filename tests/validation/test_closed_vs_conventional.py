@@ -1,4 +1,4 @@
-"""Closed loop against a conventional bridge on the first passage (MODEL.md §3.2).
+"""Closed loop against a conventional bridge on the first passage (docs/explanation/model.md §3.2).
 
 Two ICE3 motor cars (wheelset span 44.15 m) at 300 km/h, 10 m of rigid approach, no irregularity
 (so the approach start is an exact static equilibrium), 6 spans in both models: the ring is
@@ -62,7 +62,7 @@ def test_first_span_midspan_response_agrees(runs):
     b = runs["conventional"].histories["bridge/midspan_displacement"][:, 0]
     peak = np.abs(b).max()
     assert 0.8e-3 < peak < 1.2e-3  # a 2-car train on a 32 m span: about 1 mm
-    # peaks: MODEL.md §3.2 expects a first-passage bias of a few tenths of a per cent
+    # peaks: docs/explanation/model.md §3.2 expects a first-passage bias of a few tenths of a per cent
     assert np.abs(a).max() == pytest.approx(peak, rel=5e-3)
     # the whole history, through the passage and the free decay after it: 2.5 % of the peak.
     # The difference (measured 1.8 %) is the entry impact: on the ring's free first node the
@@ -93,7 +93,7 @@ def test_first_wheelset_force_agrees_once_every_wheelset_has_entered(runs):
 
 
 def test_entry_impact_on_the_ring_free_first_node(runs):
-    """MODEL.md §8: on the ring's free first node the ICE-3 at 300 km/h sees 0-256 kN at entry
+    """docs/explanation/model.md §8: on the ring's free first node the ICE-3 at 300 km/h sees 0-256 kN at entry
     (an independent model; the paper's 'mutation value (250 kN)'). 2 %: the other model ran at
     dt = 1e-4 s with its own solver; a 1e-4 s run of this one moves the peak by 0.02 %."""
     t = runs["closed-loop"].time_s

@@ -1,4 +1,4 @@
-"""Uniform vertical support excitation in relative coordinates (MODEL.md §6), on the bridge alone.
+"""Uniform vertical support excitation in relative coordinates (docs/explanation/model.md §6), on the bridge alone.
 
 A slow ground motion (0.5 Hz against the girder's 5.5 Hz) is quasi-static: the relative
 displacement is u(t) = -K^-1 M iota a_g(t) (the bridge "weighs" a_g/g of its own weight more or

@@ -1,5 +1,5 @@
 """A constant force crossing a simply supported girder: the model against Fryba's closed form
-(PARAMETERS.md §6a; Fryba, Vibration of Solids and Structures under Moving Loads, §1.3.2).
+(docs/explanation/parameters.md §6a; Fryba, Vibration of Solids and Structures under Moving Loads, §1.3.2).
 
 The model is the package's own three-layer track–bridge, reduced to a bare girder: one
 conventional span whose rail and slab carry 1e-6 kg/m and EI = 1 N m^2 (2e-12 of the girder's),
@@ -26,7 +26,7 @@ from ttbsim.model.track_bridge import build_track_bridge, rayleigh_coefficients
 from ttbsim.model.vehicle import Train
 from ttbsim.scenario.load import scenario_from_dict
 
-# [S1] girder, PARAMETERS.md §2 and §6a
+# [S1] girder, docs/explanation/parameters.md §2 and §6a
 E_GIRDER, I_GIRDER, MU = 3.45e10, 12.744, 2.972e4
 EI = E_GIRDER * I_GIRDER  # 4.397e11 N m^2
 L = 32.0  # m, 50 x 0.64 m
@@ -36,7 +36,7 @@ W0 = 2 * P * L**3 / (np.pi**4 * EI)  # Fryba's reference deflection, (96/pi^4) w
 OMEGA_1 = (np.pi / L) ** 2 * np.sqrt(EI / MU)  # rad/s
 F1_HZ = OMEGA_1 / (2 * np.pi)  # 5.900 Hz
 DT = 2e-4  # s, see the module docstring
-MODES = 41  # odd modes up to 41: the series is converged (PARAMETERS.md §6a)
+MODES = 41  # odd modes up to 41: the series is converged (docs/explanation/parameters.md §6a)
 
 
 def girder_only(speed_kmh: float, ratio: float = 0.0, frequencies_hz=None) -> dict:
@@ -121,7 +121,7 @@ def fryba_damped(v: float, t: np.ndarray, ratio_of) -> np.ndarray:
     """Midspan deflection during the passage, modal damping ratio xi_j = ratio_of(w_j), from rest:
         q = (F/D)[(w^2 - W^2) sin Wt - 2 xi w W cos Wt] + e^(-xi w t)[C cos wd t + E sin wd t],
     F = 2P/(mu L), D = (w^2 - W^2)^2 + (2 xi w W)^2, C = 2 xi w W F/D,
-    E = (F W/(D wd))(2 xi^2 w^2 - w^2 + W^2) (PARAMETERS.md §6a). Only under-damped modes are
+    E = (F W/(D wd))(2 xi^2 w^2 - w^2 + W^2) (docs/explanation/parameters.md §6a). Only under-damped modes are
     summed (Rayleigh damping over-damps j >= 11, whose static share is below 1e-4 of mode 1)."""
     f = 2 * P / (MU * L)
     out = np.zeros_like(t)
@@ -142,7 +142,7 @@ def fryba_damped(v: float, t: np.ndarray, ratio_of) -> np.ndarray:
 
 
 def test_oracle_constants():
-    assert W_ST == pytest.approx(0.2435e-3, rel=2e-4)  # PARAMETERS.md: 0.2435 mm
+    assert W_ST == pytest.approx(0.2435e-3, rel=2e-4)  # docs/explanation/parameters.md: 0.2435 mm
     assert F1_HZ == pytest.approx(5.900, abs=5e-4)
     assert W0 / W_ST == pytest.approx(96 / np.pi**4, rel=1e-12)
     # a static check of the series: a force crawling across (v -> 0) gives w_st at midspan
@@ -151,7 +151,7 @@ def test_oracle_constants():
     assert fryba_undamped(v, t)[0] == pytest.approx(W_ST, rel=1e-4)  # 41 modes: 1e-5 truncation
 
 
-# (speed parameter alpha = v / (2 f1 L), undamped DAF of the PARAMETERS.md table)
+# (speed parameter alpha = v / (2 f1 L), undamped DAF of the docs/explanation/parameters.md table)
 CASES = [
     pytest.param(300.0, 1.150, id="300kmh-alpha0.2207"),
     pytest.param(0.5 * 2 * F1_HZ * L * 3.6, 1.705, id="alpha0.5"),
@@ -168,7 +168,7 @@ def test_undamped_daf_against_fryba(speed_kmh, daf_table):
     daf = w[during].max() / W_ST
     grid = np.linspace(0.0, t_exit, 20_001)
     daf_series = fryba_undamped(v, grid).max() / W_ST
-    # the table (PARAMETERS.md §6a, 3 decimals, computed from the same series): 1 %
+    # the table (docs/explanation/parameters.md §6a, 3 decimals, computed from the same series): 1 %
     assert daf == pytest.approx(daf_table, rel=0.01)
     # the series itself: the FE girder's f1 is within 3e-5 of the analytic one and the Newmark
     # period error is 1e-4 for mode 3; measured 2e-4 of the peak, so 0.1 % (a 1 % slip fails)
@@ -179,7 +179,7 @@ def test_undamped_daf_against_fryba(speed_kmh, daf_table):
 
 def test_free_vibration_after_exit_at_alpha_half():
     """After the force leaves, mode 1 rings with amplitude 2 w0 a |cos(pi/(2a))| / (1 - a^2)
-    (PARAMETERS.md §6a): 1.333 w0 at a = 0.5. The higher modes add at most 0.3 % of that."""
+    (docs/explanation/parameters.md §6a): 1.333 w0 at a = 0.5. The higher modes add at most 0.3 % of that."""
     alpha = 0.5
     v = alpha * 2 * F1_HZ * L
     t_exit = L / v

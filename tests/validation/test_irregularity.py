@@ -1,5 +1,6 @@
 """Track irregularity: the spectra of the library, their sampled variance and PSD, and the
-properties of a profile that both bridge models rely on (MODEL.md §5, PARAMETERS.md §4).
+properties of a profile that both bridge models rely on (docs/explanation/model.md §5,
+docs/explanation/parameters.md §4).
 
 Every random spectrum is checked on one period of its sample (about 21 km on a 1 cm grid): its
 variance is the sum of a_k^2 / 2 over the period's lines exactly, and that sum is the midpoint rule
@@ -30,7 +31,7 @@ from ttbsim.excitation.spectra import (
 )
 from ttbsim.scenario.schema import Irregularity
 
-# PARAMETERS.md §4.1, German high-speed vertical profile (Guo et al. 2012)
+# docs/explanation/parameters.md §4.1, German high-speed vertical profile (Guo et al. 2012)
 A_V, W_C, W_R = 4.032e-7, 0.8246, 0.0206
 RANDOM = sorted(SPECTRA)
 
@@ -67,11 +68,13 @@ def test_band_integrals_are_the_tables():
     integral, _ = quad(s_german, lo, hi, epsabs=0, epsrel=1e-12, limit=200)
     assert german_band_variance_m2(1, 80) == pytest.approx(integral, rel=1e-9)
     assert SPECTRA["german-low"].variance_m2(1, 80) == pytest.approx(integral, rel=1e-8)
-    # PARAMETERS.md §4.1 table (3 significant digits): 2.07 mm (1-80 m), 2.57 mm (2-120 m); high 3.39 mm
+    # docs/explanation/parameters.md §4.1 table (3 significant digits): 2.07 mm (1-80 m), 2.57 mm (2-120 m); high
+    # 3.39 mm
     assert SPECTRA["german-low"].rms_m(1, 80) == pytest.approx(2.07e-3, rel=2.5e-3)
     assert SPECTRA["german-low"].rms_m(2, 120) == pytest.approx(2.57e-3, rel=2.5e-3)
     assert SPECTRA["german-high"].rms_m(1, 80) == pytest.approx(3.39e-3, rel=2.5e-3)
-    # TB/T 3352-2014 (PARAMETERS.md §4.3): sigma = 1.22 mm over 2-200 m, within 2 %; 0.72 mm over 2-120 m
+    # TB/T 3352-2014 (docs/explanation/parameters.md §4.3): sigma = 1.22 mm over 2-200 m, within 2 %; 0.72 mm over
+    # 2-120 m
     assert SPECTRA["china-ballastless"].rms_m(2, 200) == pytest.approx(1.22e-3, rel=0.02)
     assert SPECTRA["china-ballastless"].rms_m(2, 120) == pytest.approx(0.72e-3, rel=0.02)
 
@@ -80,7 +83,8 @@ def test_china_segments_join_at_their_switch_frequencies():
     for i, f in enumerate(CHINA_SWITCH_PER_M):
         left = CHINA_A[i] / f ** CHINA_N[i]
         right = CHINA_A[i + 1] / f ** CHINA_N[i + 1]
-        assert right / left == pytest.approx(1.0, abs=0.01), f  # PARAMETERS.md §4.3: 0.996, 1.001, 1.000
+        assert right / left == pytest.approx(1.0, abs=0.01), f  # docs/explanation/parameters.md §4.3: 0.996, 1.001,
+                                                                # 1.000
         assert china_ballastless_per_f(f) == pytest.approx(right, rel=1e-14)  # from f on, the next segment
 
 
@@ -179,7 +183,8 @@ def test_spectral_components_discretise_the_band():
 
 
 def test_the_fft_is_the_harmonic_sum():
-    """The inverse FFT evaluates sum_k a_k cos(W_k x + phi_k) at the grid points (PARAMETERS.md §4.2)."""
+    """The inverse FFT evaluates sum_k a_k cos(W_k x + phi_k) at the grid points (docs/explanation/parameters.md
+    §4.2)."""
     spectrum = SPECTRA["china-ballastless"]
     dx, values = random_period(spectrum, 2.0, 200.0, seed=2)
     k, a, phi = random_components(spectrum, 2.0, 200.0, 2, len(values), dx)
@@ -190,7 +195,7 @@ def test_the_fft_is_the_harmonic_sum():
 
 
 def test_profile_does_not_depend_on_the_stretch_sampled():
-    """Frequencies and phases depend on the seed and band only (MODEL.md §5): a long closed-loop
+    """Frequencies and phases depend on the seed and band only (docs/explanation/model.md §5): a long closed-loop
     run and a short conventional run see the same rail."""
     spec = Irregularity(spectrum="china-ballastless", seed=3)
     a = build_profile(spec, -250.0, 400.0)
@@ -268,7 +273,7 @@ def test_profile_file_is_interpolated_and_must_cover_the_run(tmp_path):
 
 def test_profile_outside_its_grid_is_an_error():
     """``Profile``'s docstring: 'Outside the grid: an error.' A wheel beyond the sampled stretch
-    must not read a silently extrapolated rail (MODEL.md §5: covering every x is required)."""
+    must not read a silently extrapolated rail (docs/explanation/model.md §5: covering every x is required)."""
     p = build_profile(Irregularity(spectrum="china-ballastless", seed=0), 0.0, 100.0)
     with pytest.raises(TtbsimError, match="build the profile over every x the wheels reach"):
         p(np.array([p.x_end_m + 5.0]))

@@ -1,4 +1,5 @@
-"""Static and modal fixed points of the track–bridge model (MODEL.md §3, PARAMETERS.md §0, §6, §7)."""
+"""Static and modal fixed points of the track–bridge model (docs/explanation/model.md §3,
+docs/explanation/parameters.md §0, §6, §7)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from ttbsim.model.track_bridge import GIRDER, RAIL, SLAB, build_track_bridge, do
 from ttbsim.pipeline import prepare
 from ttbsim.scenario.load import scenario_from_dict
 
-G = 9.81  # m/s^2 (MODEL.md §2)
+G = 9.81  # m/s^2 (docs/explanation/model.md §2)
 SHORT = {"duration_s": 0.01, "discard_initial_s": 0.0, "settle_after_entry_s": 0.0}
 
 
@@ -60,7 +61,7 @@ def test_moving_force_train_adds_no_dofs():
 @pytest.mark.parametrize("model", ["closed-loop", "conventional"])
 def test_springs_and_masses_add_up(model):
     """Rigid-layer probes (rotations zero, each layer moved as a whole) read the totals off the
-    assembled matrices: u^T K u is the sum of the springs the probe stretches (MODEL.md §3)."""
+    assembled matrices: u^T K u is the sum of the springs the probe stretches (docs/explanation/model.md §3)."""
     n_spans = 3
     tb = build_track_bridge(scenario_from_dict({"bridge": {"model": model, "n_spans": n_spans}}))
     n_st = 51 * n_spans
@@ -162,7 +163,7 @@ def test_static_state_is_a_fixed_point_of_the_stepper():
 
 
 def test_on_bridge_start_puts_the_last_wheelset_at_the_bridge_start():
-    """MODEL.md §7: with ``train.start = "on-bridge"`` the last wheelset starts at x = 0, the whole
+    """docs/explanation/model.md §7: with ``train.start = "on-bridge"`` the last wheelset starts at x = 0, the whole
     train on the bridge. Fails while ``prepare`` computes it as front - wheel span = -7.1e-15 m,
     which ``Layout.locate`` puts on the rigid approach (x < 0)."""
     sc = scenario_from_dict(on_bridge())
@@ -175,7 +176,7 @@ def test_on_bridge_start_puts_the_last_wheelset_at_the_bridge_start():
 
 def test_on_bridge_start_has_no_entry_impact():
     """The symptom of the misplaced last wheelset: it is on the rigid approach in the static solve
-    and on the rail one step later, an impact of ~70 kN that no physics asked for (MODEL.md §7:
+    and on the rail one step later, an impact of ~70 kN that no physics asked for (docs/explanation/model.md §7:
     'no entry impact'). Same check as the fixed point above, from the start ``prepare`` builds."""
     _, st = standing_still()
     assert_fixed_point(st)
@@ -207,11 +208,11 @@ def test_rail_on_discrete_fasteners_matches_zimmermann():
     k = 2 * 5.0e7 / le  # N/m^2, foundation modulus of the fastener pairs
     beta = (k / (4 * ei)) ** 0.25
     w0_continuous = p * beta / (2 * k)  # Zimmermann, infinite beam on a continuous Winkler bed
-    assert w0_continuous == pytest.approx(0.657e-3, rel=1e-3)  # PARAMETERS.md §6c
+    assert w0_continuous == pytest.approx(0.657e-3, rel=1e-3)  # docs/explanation/parameters.md §6c
 
     w_support, slab_max, u = rail_deflection_under_point_load(0.0, p)
     assert slab_max < 1e-9  # the slab is effectively rigid
-    # discrete supports, load over a fastener: 0.654 mm (PARAMETERS.md §6c; 1.5 % as quoted there)
+    # discrete supports, load over a fastener: 0.654 mm (docs/explanation/parameters.md §6c; 1.5 % as quoted there)
     assert w_support == pytest.approx(0.654e-3, rel=0.015)
     assert w_support == pytest.approx(w0_continuous, rel=0.015)
     # the nodes are the fasteners: the deflection decays like e^(-beta x)(cos + sin) on both sides
@@ -222,7 +223,7 @@ def test_rail_on_discrete_fasteners_matches_zimmermann():
 
 
 def test_rail_deflection_mid_bay():
-    """Load mid-bay: 0.663 mm (PARAMETERS.md §6c). The FE nodal values are exact for an EB beam
+    """Load mid-bay: 0.663 mm (docs/explanation/parameters.md §6c). The FE nodal values are exact for an EB beam
     loaded with work-equivalent nodal forces, but the cubic interpolation inside the loaded element
     misses the element's own bending under the load, the fixed-fixed deflection P le^3/(192 EI)
     (0.016 mm here). The beam's deflection under the load is the interpolation plus that term."""
@@ -258,7 +259,7 @@ def test_simply_supported_girder_frequencies():
     ei, mu, span = 3.45e10 * 12.744, 2.972e4, 32.0
     exact = np.array([n * n * np.pi / (2 * span**2) * np.sqrt(ei / mu) for n in (1, 2, 3)])
     np.testing.assert_allclose(exact, [5.900, 23.60, 53.10], rtol=1e-3)
-    # 50 Hermite elements with consistent mass: 3 decimals (PARAMETERS.md §6b); 0.1 %
+    # 50 Hermite elements with consistent mass: 3 decimals (docs/explanation/parameters.md §6b); 0.1 %
     np.testing.assert_allclose(f[:3], exact, rtol=1e-3)
     # they are girder modes: the girder layer holds all of the modal mass
     girder = np.zeros(tb.n_dofs, dtype=bool)
@@ -274,7 +275,7 @@ def test_simply_supported_girder_frequencies():
 
 def test_closed_loop_three_layer_first_frequency():
     """9-span ring, [S1] values, bearings 6e9 N/m: 9 clustered modes 5.535-5.537 Hz, the next
-    cluster from 19.37 Hz (PARAMETERS.md §7, computed). 0.5 %: their number came from an
+    cluster from 19.37 Hz (docs/explanation/parameters.md §7, computed). 0.5 %: their number came from an
     independent FE of the same layout."""
     f, modes, tb = lowest_frequencies_hz({}, k=12, sigma_hz=5.0)
     assert f[0] == pytest.approx(5.535, rel=5e-3)

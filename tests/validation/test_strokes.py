@@ -1,5 +1,5 @@
 """The secondary suspension's stroke under a harmonic base acceleration against the closed-form
-frequency response of the 2-DOF car (MODEL.md §2 and §6; issue "say only what the model can know").
+frequency response of the 2-DOF car (docs/explanation/model.md §2 and §6; issue "say only what the model can know").
 
 A symmetric car on a (nearly) rigid track–bridge under a uniform vertical ground acceleration
 a_g = A sin(ωt) bounces without pitching, its wheelsets riding with the ground. In relative

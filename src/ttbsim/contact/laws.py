@@ -1,4 +1,4 @@
-"""Vertical wheel–rail contact laws (MODEL.md §4): each defined once, here, for both engines.
+"""Vertical wheel–rail contact laws (docs/explanation/model.md §4): each defined once, here, for both engines.
 
 Compression delta = Zw - u_r(x) - r(x) (m, positive = wheel pressed into the rail); forces are
 positive in compression. Per wheel, Hertz: P = (delta / G)^(3/2) for delta > 0, else 0. A planar

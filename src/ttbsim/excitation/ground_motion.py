@@ -9,7 +9,7 @@ Conventions (stated once, here):
 - A PEER ``DWN`` component (sensor axis pointing down) is multiplied by −1 when read, so that it
   too is up-positive; its ``component`` then reads ``"DWN (sign flipped to up)"``.
 - Sample k is at record time k·dt, s (the first row of a two-column file is record time 0).
-- The model's vertical axis is positive **down** (MODEL.md §1). Up-positive becomes down-positive
+- The model's vertical axis is positive **down** (docs/explanation/model.md §1). Up-positive becomes down-positive
   in one place only: :func:`scaled_acceleration`, which gives the model its a_g(t).
 
 A malformed file raises :class:`RecordError` naming the file (and the line to blame, where there
@@ -568,7 +568,7 @@ def synthetic_record(seed: int = 0, duration_s: float = 20.0,
 # --------------------------------------------------------------------------------------- scaling
 def scaled_acceleration(record: GroundMotion, amplitude_g: float, start_s: float,
                         times_s: np.ndarray) -> np.ndarray:
-    """The model's ground acceleration a_g(t), positive **down**, m/s² (MODEL.md §6).
+    """The model's ground acceleration a_g(t), positive **down**, m/s² (docs/explanation/model.md §6).
 
     a_g(t) = −A·g·a(t − t0)/max|a|, with a the up-positive record linearly interpolated
     between its samples, and exactly 0 for t < t0 and t > t0 + duration. The minus sign is the

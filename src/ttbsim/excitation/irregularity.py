@@ -1,4 +1,4 @@
-"""Vertical track irregularity r(x), m, positive = rail top lower (MODEL.md §5).
+"""Vertical track irregularity r(x), m, positive = rail top lower (docs/explanation/model.md §5).
 
 x is the line coordinate of a wheel (x = 0 at the bridge start; on the closed loop the unwrapped
 travelled distance, never reduced modulo the ring), so both bridge models see the same profile.
@@ -7,7 +7,7 @@ A random profile is the spectral representation of its one-sided spectrum S (ttb
     r(x) = sum_k sqrt(2 S(W_k) dW) cos(W_k x + phi_k),   W_k = k dW inside the band,
 phi_k uniform on [0, 2 pi) from the seed (Shinozuka & Deodatis, Appl. Mech. Rev. 44(4), 1991). With
 W_k on the grid k dW, dW = 2 pi / P, the sum is periodic with period P exactly, and on the points
-x_n = n dx (P = M dx) it is one inverse FFT of M points (PARAMETERS.md §4.2's IFFT form, the same
+x_n = n dx (P = M dx) it is one inverse FFT of M points (docs/explanation/parameters.md §4.2's IFFT form, the same
 sum to rounding). The period is what keeps a sample from repeating within a run: P is at least
 PERIOD_M (20 km; a power of two of grid steps, 20 972 m on the 1 cm grid: 250 s at 300 km/h) and at
 least the stretch the wheels cover, so no wheel

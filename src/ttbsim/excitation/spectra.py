@@ -6,15 +6,15 @@ and its source. The library (:data:`SPECTRA`):
 ``china-ballastless``  TB/T 3352-2014, the Chinese spectrum of high-speed ballastless track (CRTS
     I/II slab track), vertical profile (高低): four power-law segments S(f) = A / f^n, f in 1/m, S
     in mm^2/(1/m), one-sided, switching at f = 0.0187, 0.0474, 0.1533 1/m; defined for
-    f = 0.005-0.5 1/m (wavelengths 2-200 m). Constants as ../shared/PARAMETERS.md §4.3 records them
+    f = 0.005-0.5 1/m (wavelengths 2-200 m). Constants as docs/explanation/parameters.md §4.3 records them
     from two public codes (zzh158shallow-tech/JBG_SDITT ``CHINA_BALLASTLESS_SPECTRA``, and a MATLAB
     ``PowerSpectrum_ChineseHighSpeed`` with identical constants); the standard's text itself was
     not available to this project.
 ``german-low`` / ``german-high``  the German high-speed spectrum, S(W) = A_v W_c^2 /
     ((W^2 + W_r^2)(W^2 + W_c^2)), W_c = 0.8246 rad/m, W_r = 0.0206 rad/m, A_v = 4.032e-7 (low
     interference) or 1.080e-6 m rad (high) (Guo, Xia, De Roeck & Liu, Comput. Struct. 112-113,
-    2012, 205-216; PARAMETERS.md §4.1). Its band, 1-80 m, is the one commonly used with it in the
-    Chinese literature (PARAMETERS.md §4.1), not one a standard fixes.
+    2012, 205-216; docs/explanation/parameters.md §4.1). Its band, 1-80 m, is the one commonly used with it in the
+    Chinese literature (docs/explanation/parameters.md §4.1), not one a standard fixes.
 
 The US FRA track classes are not in the library: their constants (A_v per class, W_c, k) were not
 found in two independent sources this project could read (see docs/explanation/irregularity.md).
@@ -32,12 +32,12 @@ from scipy.integrate import quad
 
 TWO_PI = 2.0 * np.pi
 
-# -- TB/T 3352-2014, vertical profile (PARAMETERS.md §4.3) ------------------------------------------
+# -- TB/T 3352-2014, vertical profile (docs/explanation/parameters.md §4.3) ------------------------------------------
 CHINA_SWITCH_PER_M = (0.0187, 0.0474, 0.1533)                     # 1/m
 CHINA_A = (1.0544e-5, 3.5588e-3, 1.9784e-2, 3.9488e-4)            # mm^2/(1/m) * (1/m)^n
 CHINA_N = (3.3891, 1.9271, 1.3643, 3.4516)
 
-# -- German high-speed spectrum (PARAMETERS.md §4.1) ------------------------------------------------
+# -- German high-speed spectrum (docs/explanation/parameters.md §4.1) ------------------------------------------------
 GERMAN_LOW_A_V = 4.032e-7   # m rad
 GERMAN_HIGH_A_V = 1.080e-6
 GERMAN_W_C = 0.8246         # rad/m
@@ -114,19 +114,21 @@ SPECTRA: dict[str, Spectrum] = {
         "china-ballastless", "TB/T 3352-2014 ballastless track, vertical profile", china_ballastless, (2.0, 200.0),
         "S(f) = A_i / f^n_i, f in 1/m, S in mm^2/(1/m); switches at f = 0.0187, 0.0474, 0.1533 1/m; "
         "A = 1.0544e-5, 3.5588e-3, 1.9784e-2, 3.9488e-4; n = 3.3891, 1.9271, 1.3643, 3.4516",
-        "TB/T 3352-2014 (constants via PARAMETERS.md §4.3: zzh158shallow-tech/JBG_SDITT and a public "
+        "TB/T 3352-2014 (constants via docs/explanation/parameters.md §4.3: zzh158shallow-tech/JBG_SDITT and a public "
         "MATLAB PowerSpectrum_ChineseHighSpeed agree; the standard's text not read)",
         tuple(TWO_PI * f for f in CHINA_SWITCH_PER_M)),
     "german-low": Spectrum(
         "german-low", "German high-speed spectrum, low interference", german, (1.0, 80.0),
         "S(W) = A_v W_c^2 / ((W^2 + W_r^2)(W^2 + W_c^2)), A_v = 4.032e-7 m rad, W_c = 0.8246, W_r = 0.0206 rad/m",
-        "Guo, Xia, De Roeck & Liu, Comput. Struct. 112-113 (2012) 205-216 (PARAMETERS.md §4.1); band 1-80 m "
+        "Guo, Xia, De Roeck & Liu, Comput. Struct. 112-113 (2012) 205-216 (docs/explanation/parameters.md §4.1); "
+        "band 1-80 m "
         "as commonly used with it"),
     "german-high": Spectrum(
         "german-high", "German high-speed spectrum, high interference", lambda w: german(w, GERMAN_HIGH_A_V),
         (1.0, 80.0),
         "S(W) = A_v W_c^2 / ((W^2 + W_r^2)(W^2 + W_c^2)), A_v = 1.080e-6 m rad, W_c = 0.8246, W_r = 0.0206 rad/m",
-        "Guo, Xia, De Roeck & Liu, Comput. Struct. 112-113 (2012) 205-216 (PARAMETERS.md §4.1); band 1-80 m "
+        "Guo, Xia, De Roeck & Liu, Comput. Struct. 112-113 (2012) 205-216 (docs/explanation/parameters.md §4.1); "
+        "band 1-80 m "
         "as commonly used with it"),
 }
 

@@ -15,7 +15,7 @@ raw ones (ttbsim.channels.PEAKS, names ending in ``_evaluated``). The rules, the
   read here), same filter type;
 - girder (deck) acceleration: low-pass at max(30 Hz, 1.5 f1, f3) of the girder, the frequencies
   EN 1990 Annex A2 says the deck acceleration check covers (background knowledge, to be checked;
-  PARAMETERS.md §5).
+  docs/explanation/parameters.md §5).
 
 How: the recorder keeps the mean of each block of ``simulation.output_every`` steps of these
 channels (a boxcar, which also stops what the stored rate would alias into the pass band: content

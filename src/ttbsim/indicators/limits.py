@@ -20,7 +20,7 @@ A limit is judged only in its own design situation (:data:`SITUATIONS`, :func:`n
   information on comfort, not safety.
 
 The Chinese standards' texts were not available to this project: the values tagged "background
-knowledge, to be checked" come from ../shared/PARAMETERS.md §5 and must be checked against the
+knowledge, to be checked" come from docs/explanation/parameters.md §5 and must be checked against the
 standard before a design decision. ``ttbsim report --limits FILE.toml`` replaces them.
 """
 

@@ -1,4 +1,4 @@
-"""Peak indicators (MODEL.md §8): the wheel load reduction ratio and reductions over a window.
+"""Peak indicators (docs/explanation/model.md §8): the wheel load reduction ratio and reductions over a window.
 
 LRR = (P0 - P) / P0 with P the axle force and P0 the static axle load (1 means the wheel has lifted
 off). The running reductions take a chunk of steps (k, B, width) at a time and keep the peak of

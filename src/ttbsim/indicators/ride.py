@@ -3,7 +3,7 @@
 A single harmonic of amplitude a (cm/s^2) at f (Hz) has
     W = 0.896 (a^3 F(f) / f)^(1/10),
 with the vertical weighting F(f) = 0.325 f^2 (0.5-5.9 Hz), 400/f^2 (5.9-20 Hz), 1 (above 20 Hz),
-and harmonics combine as W = (sum W_i^10)^(1/10) (PARAMETERS.md §5; grades: < 2.5 excellent,
+and harmonics combine as W = (sum W_i^10)^(1/10) (docs/explanation/parameters.md §5; grades: < 2.5 excellent,
 2.5-2.75 good, 2.75-3.0 acceptable).
 
 A random signal is not a set of harmonics, and applying the line formula to every FFT line makes

@@ -1,7 +1,7 @@
 """Banded Cholesky of a sparse SPD matrix after a bandwidth-reducing ordering.
 
 The ordering is reverse Cuthill–McKee (scipy.sparse.csgraph). On the closed loop it folds the ring
-(0, n-1, 1, n-2, …), so the pseudo-element does not destroy the band (MODEL.md §3.2). The factor is
+(0, n-1, 1, n-2, …), so the pseudo-element does not destroy the band (docs/explanation/model.md §3.2). The factor is
 computed once with LAPACK dpbtrf; each solve is one dpbtrs call on permuted vectors.
 
 The compiled loop factors the same matrix otherwise (:meth:`TwoEndedFactor.of_matrix`): the

@@ -1,4 +1,5 @@
-"""The reference engine: one Newmark step of the coupled system in numpy (MODEL.md §7), a step per call.
+"""The reference engine: one Newmark step of the coupled system in numpy (docs/explanation/model.md §7), a step per
+call.
 
 The equations and the condensation are those of ttbsim.integrate.system. This engine is written
 for reading and for holding the compiled loop (ttbsim.integrate.compiled) to account in the tests:

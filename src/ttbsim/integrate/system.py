@@ -1,4 +1,4 @@
-"""The coupled train–track–bridge system (MODEL.md §7): matrices, effective factors, the layout of the
+"""The coupled train–track–bridge system (docs/explanation/model.md §7): matrices, effective factors, the layout of the
 contact, and the static state every run starts from. No time stepping here: the engines
 (ttbsim.integrate.reference, ttbsim.integrate.compiled) integrate it.
 

@@ -1,4 +1,4 @@
-"""Result ↔ HDF5, with the names of ../shared/PRODUCT.md and the channels of ttbsim.channels.
+"""Result ↔ HDF5, with the names of docs/reference/hdf5.md and the channels of ttbsim.channels.
 
 Layout of one run (a sweep writes the same layout in one group per job):
     /                 attrs ttbsim_version, scenario (JSON), dofs, wall_time_s, solver (JSON),

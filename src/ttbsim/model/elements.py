@@ -1,6 +1,6 @@
 """Element matrices and shape functions of the 2-node Euler–Bernoulli (Hermite) beam.
 
-DOFs per node: (w, theta) with theta = dw/dx; w is positive downward (MODEL.md §1), x along the
+DOFs per node: (w, theta) with theta = dw/dx; w is positive downward (docs/explanation/model.md §1), x along the
 track. Units: EI in N m^2, length in m, mass per length in kg/m; matrices in N/m, N, N m (stiffness)
 and kg, kg m, kg m^2 (mass). Reference: Przemieniecki, Theory of Matrix Structural Analysis (1968),
 §5 and §11; the consistent mass matrix is the textbook m*l/420 form.

@@ -1,4 +1,4 @@
-"""Bump stops: the suspensions' travel limits and the stops' force law (MODEL.md §2).
+"""Bump stops: the suspensions' travel limits and the stops' force law (docs/explanation/model.md §2).
 
 A suspension's stroke s (m, compression positive, from the static state: ttbsim.model.vehicle) is
 free between -c_e and c_c, the clearances to the extension and compression stops. Beyond one, a

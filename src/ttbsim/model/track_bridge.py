@@ -1,6 +1,6 @@
-"""The three-layer track–bridge FE model: rail, slab, girder (MODEL.md §3).
+"""The three-layer track–bridge FE model: rail, slab, girder (docs/explanation/model.md §3).
 
-Geometry, exactly as MODEL.md states it: stations i = 0 … n_st − 1 at x_i = i·le, with
+Geometry, exactly as docs/explanation/model.md states it: stations i = 0 … n_st − 1 at x_i = i·le, with
 n_st = N·(E + 1) for N spans of E girder elements; every station has a rail, a slab and a girder
 node, each with (w, theta), w positive downward. Span s has girder nodes at stations
 s(E+1) … s(E+1)+E, bearings at its two end nodes, its midspan at station s(E+1) + E/2.
@@ -10,7 +10,7 @@ Natural DOF numbering: 6 per station, ``6*i + 2*layer + (0: w, 1: theta)`` with 
 1 slab, 2 girder. Solvers reorder for bandwidth; this module never does.
 
 The conventional and the closed-loop model share every line but two: the closed loop adds one
-rail and one slab element from the last station back to station 0 (the pseudo-element, MODEL.md
+rail and one slab element from the last station back to station 0 (the pseudo-element, docs/explanation/model.md
 §3.2), and the conventional model has abutment springs at both ends instead.
 Units: SI (N/m, N s/m, kg, m).
 """
@@ -85,7 +85,7 @@ class Layout:
     def locate(self, x_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Rail element, local coordinate xi in [0, 1] and on-bridge mask for line coordinates x.
 
-        On the closed loop a wheel at x >= 0 is at x mod L_ring (MODEL.md §3.2); off the bridge
+        On the closed loop a wheel at x >= 0 is at x mod L_ring (docs/explanation/model.md §3.2); off the bridge
         (approach x < 0, subgrade beyond the conventional bridge) the rail is rigid.
         """
         x = np.asarray(x_m, dtype=float)

@@ -1,4 +1,4 @@
-"""The 10-DOF planar car and the train (MODEL.md §2).
+"""The 10-DOF planar car and the train (docs/explanation/model.md §2).
 
 DOFs of one car, in this order: car body bounce Zc and pitch beta_c, front bogie Zt1, beta_t1,
 rear bogie Zt2, beta_t2, wheelsets Zw1..Zw4 (front to back). z is positive downward and pitch is

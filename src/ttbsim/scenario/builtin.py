@@ -1,6 +1,6 @@
 """Named, sourced parameter sets: the vehicles and the track–bridge set of the paper's case.
 
-Values are those of ``../shared/PARAMETERS.md`` (2D totals: suspension per wheelset / per bogie,
+Values are those of ``docs/explanation/parameters.md`` (2D totals: suspension per wheelset / per bogie,
 both rails lumped, fastener pair per station, CA layer per metre of both halves). The baseline is
 
     [S1] Zeng Z.-P., Yu Z.-W., Zhao Y.-G., Xu W.-T., Chen L.-K., Lou P., "Numerical Simulation of
@@ -8,7 +8,7 @@ both rails lumped, fastener pair per station, CA layer per metre of both halves)
     Shock and Vibration 2014, 304219, Tables 1 (vehicle) and 2 (track and bridge),
 
 whose motor car gives exactly the paper's static axle load (156.8 kN with g = 9.8 m/s^2) and whose
-layout gives exactly its DOF counts. Car length 2·(lc + a_o) with a_o = 3.45 m (PARAMETERS.md §1).
+layout gives exactly its DOF counts. Car length 2·(lc + a_o) with a_o = 3.45 m (docs/explanation/parameters.md §1).
 The wheel radius 0.43 m is from [S7] Huo & Dai, Shock and Vibration 2019, 2015465, Table 1.
 
 ``tests/unit/test_scenario.py`` checks every number here against the tables.
@@ -91,7 +91,7 @@ CRTS_II_TRACK: dict[str, object] = {
 }
 
 #: [S1] Table 2: 32 m simply supported box girder; bearing values read per girder end
-#: (PARAMETERS.md §2, an assumed reading). 50 elements of 0.64 m = 32.0 m per span.
+#: (docs/explanation/parameters.md §2, an assumed reading). 50 elements of 0.64 m = 32.0 m per span.
 CRTS_II_32M_BRIDGE: dict[str, object] = {
     "elements_per_span": 50,
     "girder": {"elastic_modulus_pa": 3.45e10, "second_moment_m4": 12.744, "mass_kg_per_m": 2.972e4},

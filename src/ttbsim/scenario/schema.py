@@ -1,8 +1,8 @@
 """The scenario: one closed, frozen pydantic model per physical component.
 
 Field names carry their unit (SI, or the unit named: ``speed_kmh``, ``amplitude_g``); conversion
-to SI happens once, where the model is built. The dotted paths are the public interface listed in
-``../shared/PRODUCT.md``. Variants are ``Literal`` fields with the default first.
+to SI happens once, where the model is built. The dotted paths are the public interface (the schema page
+of docs/reference, generated from these models). Variants are ``Literal`` fields with the default first.
 
 Resolution fills every default: a vehicle named in ``train.cars`` that is built in
 (``ICE3-motor``, ``ICE3-trailer``) is copied into ``vehicles`` with any overridden fields, the track
