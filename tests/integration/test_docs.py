@@ -80,7 +80,9 @@ def test_the_python_examples_run_as_written(page: Path, tmp_path: Path) -> None:
     (tmp_path / "configs").symlink_to(ROOT / "configs")
     script = tmp_path / "example.py"
     script.write_text(code)
-    env = {**os.environ, "MPLBACKEND": "Agg"}
+    # the package this suite tests, also where PYTHONPATH names it relative to the folder the suite runs in
+    path = os.pathsep.join(str(Path(p).resolve()) for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p)
+    env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": path}
     done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, env=env)
     assert done.returncode == 0, done.stderr[-3000:]
     assert "done" in done.stdout

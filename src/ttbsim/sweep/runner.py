@@ -41,17 +41,15 @@ from ttbsim.excitation.ground_motion import check_vertical, read_record
 from ttbsim.io.atomic import check_output, write_text
 from ttbsim.pipeline import TtbsimWarning, batch_signature, prepare, run_batch
 from ttbsim.result import Result
-from ttbsim.scenario.load import load_scenario, read_toml
+from ttbsim.scenario.load import load_scenario
 from ttbsim.scenario.schema import Scenario
 from ttbsim.sweep.records import record_metadata
 from ttbsim.sweep.spec import (
     DECIMATION,
     MAX_JOBS,
     RecordRef,
-    check_seeds,
-    check_speeds,
-    load_sweep_spec,
-    parse_amplitudes,
+    SweepSpec,
+    load_sweep,
     resolve_records,
     speed_tag,
 )
@@ -156,78 +154,40 @@ def _with_earthquake(sc: Scenario, record: str, amplitude_g: float) -> Scenario:
 SEEDLESS_SPECTRA = ("none", "harmonic", "file")
 
 
-def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | None = None,
-               histories: str | None = None, overrides: list[str] | None = None,
-               skip_missing: bool = False, time_step: str | None = None,
-               candidates_s: tuple[float, ...] | None = None, tolerance: float | None = None,
-               seeds: list[int] | None = None, speeds_kmh: list[float] | None = None) -> SweepPlan:
-    """Read a sweep file (or a scenario plus ``records``/``amplitudes``) into the list of jobs.
+def plan_sweep(spec: SweepSpec, source: str | Path = "") -> SweepPlan:
+    """A validated sweep -> the list of its jobs, each with its resolved scenario.
 
-    ``time_step`` (or the sweep file's ``time_step_s``): a number sets every job's time step (the
-    output interval kept in seconds), ``"auto"`` leaves it to :func:`resolve_time_step`. ``seeds``
-    and ``speeds_kmh`` (or the sweep file's ``seeds``/``irregularity_samples`` and ``speeds_kmh``)
-    add the irregularity-seed and speed axes.
+    ``spec.time_step_s``: a number sets every job's time step (the output interval kept in seconds),
+    ``"auto"`` leaves it to :func:`resolve_time_step`. ``spec.seeds`` and ``spec.speeds_kmh`` add the
+    irregularity-seed and speed axes. ``source`` is the file the sweep was read from (an input that no
+    output may overwrite; by default the base scenario).
     """
-    if not path.is_file():
-        raise TtbsimError(f"sweep file '{path}' does not exist; give a sweep or scenario .toml file")
-    is_sweep = isinstance(read_toml(path, "sweep or scenario").get("scenario"), str)
-    base_dir = path.resolve().parent
-    if is_sweep:
-        spec = load_sweep_spec(path)
-        scenario_path = base_dir / spec.scenario
-        records_dir = base_dir / spec.records_dir if spec.records_dir else None
-        entries, folder = (records, Path.cwd()) if records else (spec.records, base_dir)
-        amps = parse_amplitudes(amplitudes) if amplitudes else spec.amplitude_list()
-        keep = histories or spec.histories
-        sets = [*spec.set, *(overrides or [])]
-        time_step = time_step if time_step is not None else (None if spec.time_step_s is None
-                                                             else str(spec.time_step_s))
-        candidates_s = candidates_s or (tuple(spec.convergence_time_steps_s) if spec.convergence_time_steps_s
-                                        else None)
-        tolerance = tolerance if tolerance is not None else spec.convergence_tolerance
-        seeds = seeds if seeds is not None else spec.seed_list()
-        speeds_kmh = speeds_kmh if speeds_kmh is not None else spec.speed_list()
-    else:
-        if not records or not amplitudes:
-            raise TtbsimError(f"'{path}' is a scenario, not a sweep file; give --records and --amplitudes "
-                              "(e.g. --records ../shared/records --amplitudes 0.1:1.0:0.1)")
-        scenario_path, records_dir, entries, folder = path, None, records, Path.cwd()
-        amps, keep, sets = parse_amplitudes(amplitudes), histories or "decimated", list(overrides or [])
-    base = load_scenario(scenario_path, sets)
+    base = load_scenario(spec.scenario, list(spec.set))
+    amps, seeds, speeds_kmh = list(spec.amplitudes_g), spec.seeds, spec.speeds_kmh
     rule = None
-    if time_step == "auto":
-        rule = TimeStepRule(tuple(candidates_s or DEFAULT_TIME_STEPS_S), DEFAULT_TOLERANCE if tolerance is None
-                            else tolerance)
+    if spec.time_step_s == "auto":
+        rule = TimeStepRule(tuple(spec.convergence_time_steps_s or DEFAULT_TIME_STEPS_S),
+                            DEFAULT_TOLERANCE if spec.convergence_tolerance is None else spec.convergence_tolerance)
         check_candidates(rule.candidates_s, rule.tolerance, "the time-step candidates")
-    elif time_step is not None:
-        try:
-            dt = float(time_step)
-        except ValueError:
-            raise TtbsimError(f"time step '{time_step}' is neither a number of seconds nor 'auto'") from None
-        if not (math.isfinite(dt) and dt > 0):
-            raise TtbsimError(f"time step {time_step} must be a positive number of seconds, or 'auto'")
-        base = at_time_step(base, dt)[0]
-    refs = resolve_records(entries, folder, records_dir)
+    elif spec.time_step_s is not None:
+        base = at_time_step(base, float(spec.time_step_s))[0]
+    refs = resolve_records(spec.records, Path.cwd(), spec.records_dir)
     if any(r.label == BASELINE for r in refs):
         raise TtbsimError(f"a record is named '{BASELINE}', the name of the sweep's job without earthquake; "
                           "rename the record file")
-    named = sorted(set(spec.events) - {r.label for r in refs}) if is_sweep else []
+    named = sorted(set(spec.events) - {r.label for r in refs})
     if named:
         raise TtbsimError(f"the sweep file's events table names '{named[0]}', which is not a record of the sweep; "
                           f"use the record labels ({', '.join(r.label for r in refs[:3])}, …)")
     missing = [r for r in refs if not r.path.is_file()]
-    if missing and not skip_missing:
+    if missing and not spec.skip_missing:
         names = "; ".join(f"{r.label} (expected at '{r.path}'{': ' + r.hint if r.hint else ''})" for r in missing)
         raise TtbsimError(f"{len(missing)} record(s) not on disk: {names}; get them from the PEER database as "
                           "records/README.md describes, or pass --skip-missing to run the others")
-    if seeds is not None:
-        check_seeds(list(seeds), "the seeds")
-        if base.irregularity.spectrum in SEEDLESS_SPECTRA:
-            raise TtbsimError(f"the sweep has irregularity seeds but irregularity.spectrum = "
-                              f"'{base.irregularity.spectrum}' does not depend on the seed (every seed would run "
-                              "the same profile); use a random spectrum, or leave the seeds out")
-    if speeds_kmh is not None:
-        check_speeds(list(speeds_kmh), "the speeds")
+    if seeds is not None and base.irregularity.spectrum in SEEDLESS_SPECTRA:
+        raise TtbsimError(f"the sweep has irregularity seeds but irregularity.spectrum = "
+                          f"'{base.irregularity.spectrum}' does not depend on the seed (every seed would run "
+                          "the same profile); use a random spectrum, or leave the seeds out")
     n_variants = len(seeds or [None]) * len(speeds_kmh or [None])
     n_jobs = (len(amps) * sum(1 for r in refs if r not in missing) + 1) * n_variants
     if n_jobs > MAX_JOBS:
@@ -251,9 +211,9 @@ def plan_sweep(path: Path, records: list[str] | None = None, amplitudes: str | N
                 for seed in seeds or [None]:  # the seeds of one record and amplitude side by side in a batch
                     sc = _with_earthquake(_variant(base, seed, speed), str(ref.path), amp)
                     jobs.append(Job(job_key(ref.label, amp, seed, speed), ref, amp, sc))
-    return SweepPlan(jobs, missing, keep, base, str(path), rule, seeds=None if seeds is None else tuple(seeds),
-                     speeds_kmh=None if speeds_kmh is None else tuple(speeds_kmh),
-                     events=dict(spec.events) if is_sweep else None)
+    return SweepPlan(jobs, missing, spec.histories, base, str(source or spec.scenario), rule,
+                     seeds=None if seeds is None else tuple(seeds),
+                     speeds_kmh=None if speeds_kmh is None else tuple(speeds_kmh), events=dict(spec.events) or None)
 
 
 def plan_inputs(plan: SweepPlan) -> list[Path]:
@@ -562,19 +522,128 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     return rows
 
 
-def run_sweep_file(path: str | Path, output: str | Path | None = None, n_jobs: int = 2, backend: str = "loky",
-                   scheduler: str | None = None, batch_size: int = DEFAULT_BATCH_SIZE, **plan_options) -> Path:
-    """Plan, run (resuming what an earlier run finished) and assemble a sweep: the Python form of
-    ``ttbsim sweep``. ``plan_options`` are :func:`plan_sweep`'s (records, amplitudes, histories,
-    overrides, skip_missing, time_step, candidates_s, tolerance, seeds, speeds_kmh). Returns the output file."""
-    path = Path(path)
-    out = Path(output) if output is not None else path.with_suffix(".h5")
-    plan = plan_sweep(path, **plan_options)
+@dataclass(frozen=True)
+class SweepResult:
+    """What a sweep made: its output file and CSV summary, the plan it ran and a row per job."""
+
+    path: Path
+    csv_path: Path
+    plan: SweepPlan
+    rows: list[JobRow]
+
+    @property
+    def failed(self) -> list[JobRow]:
+        """The jobs that did not finish (failed, or without a result)."""
+        return [r for r in self.rows if r.status != "done"]
+
+
+def default_output(source: str | Path) -> Path:
+    """The output of a sweep read from ``source`` when none is given: SOURCE's stem .h5, in the current folder."""
+    return Path(f"{Path(source).stem}.h5")
+
+
+def sweep(spec: SweepSpec, output: str | Path | None = None, *, source: str | Path = "", n_jobs: int = 2,
+          backend: str = "loky", scheduler: str | None = None, batch_size: int = DEFAULT_BATCH_SIZE,
+          on_plan: Callable[[SweepPlan, Path], None] | None = None,
+          on_proof_status: Callable[[str], None] | None = None,
+          on_proof: Callable[[SweepPlan, float | None], None] | None = None,
+          on_progress: Callable[[Progress], None] | None = None) -> SweepResult:
+    """Plan, run (resuming what an earlier run finished) and assemble a sweep: what ``ttbsim sweep`` does.
+
+    Parameters
+    ----------
+    spec
+        The sweep (:func:`ttbsim.sweep.spec.load_sweep` reads one from a file).
+    output
+        The HDF5 file to write (the CSV summary goes beside it); default :func:`default_output` of
+        ``source``. Checked before anything runs: no input of the sweep, no folder, writable.
+    source
+        The file the spec was read from, an input no output may overwrite (default: the base scenario).
+    n_jobs, backend, scheduler, batch_size
+        Worker processes, ``"loky"`` (this machine) or ``"dask"`` (a cluster at ``scheduler``, or a local
+        one of ``n_jobs`` workers), and the most jobs integrated together.
+    on_plan, on_proof_status, on_proof, on_progress
+        Called with the plan and the output before anything runs; with the proof's state while the time
+        step is proven; with the plan at its proven step and the estimated seconds of the jobs left
+        (None without a proof); with the progress as jobs finish.
+
+    Returns
+    -------
+    SweepResult
+        The output file, its CSV, the plan and one row per job.
+
+    Raises
+    ------
+    TtbsimError
+        On a bad sweep, output or backend, before any job runs.
+    """
+    check_backend(backend)
+    source = source or spec.scenario
+    plan = plan_sweep(spec, source)
+    out = Path(output) if output is not None else default_output(source)
     check_output(out, inputs=plan_inputs(plan))
+    if on_plan:
+        on_plan(plan, out)
     with SweepStore(out) as store:
-        plan = resolve_time_step(plan, store, n_jobs)
-        run_sweep(plan, store, n_jobs=n_jobs, backend=backend, scheduler=scheduler, batch_size=batch_size)
-    return out
+        if plan.time_step is not None:
+            plan = resolve_time_step(plan, store, n_jobs, on_proof_status)
+            if on_proof:
+                on_proof(plan, time_estimate_s(plan, store, n_jobs, batch_size))
+        rows = run_sweep(plan, store, n_jobs=n_jobs, backend=backend, scheduler=scheduler, batch_size=batch_size,
+                         on_progress=on_progress)
+        return SweepResult(out, store.csv_path, plan, rows)
+
+
+def run_sweep_file(path: str | Path, output: str | Path | None = None, *, n_jobs: int = 2, backend: str = "loky",
+                   scheduler: str | None = None, batch_size: int = DEFAULT_BATCH_SIZE, **changes: object) -> Path:
+    """A sweep file run end to end: :func:`sweep` of :func:`ttbsim.sweep.spec.load_sweep` ``(path, **changes)``.
+
+    Parameters
+    ----------
+    path
+        A sweep file, or a scenario file with ``records`` and ``amplitudes_g`` among ``changes``.
+    output
+        The HDF5 file (default: the file's stem .h5 in the current folder).
+    n_jobs, backend, scheduler, batch_size
+        As :func:`sweep`.
+    **changes
+        Fields of :class:`~ttbsim.sweep.spec.SweepSpec` that replace the file's (``records``,
+        ``amplitudes_g``, ``seeds``, ``speeds_kmh``, ``histories``, ``set``, ``time_step_s``, ...).
+
+    Returns
+    -------
+    pathlib.Path
+        The output file.
+
+    Examples
+    --------
+    >>> out = run_sweep_file("configs/paper-sweep.toml", "kobe.h5", records=["kobe1995"],
+    ...                      amplitudes_g=[0.2, 0.4], set=["simulation.duration_s=8"])  # doctest: +SKIP
+    """
+    spec = load_sweep(path, **changes)
+    return sweep(spec, output, source=path, n_jobs=n_jobs, backend=backend, scheduler=scheduler,
+                 batch_size=batch_size).path
+
+
+def time_estimate_s(plan: SweepPlan, store: SweepStore, n_jobs: int, batch_size: int) -> float | None:
+    """The sweep's remaining wall time from its time-step proof: the proof ran its jobs (at most a few lane
+    groups) as one batch at the chosen step, and a batch of up to ``batch_size`` costs about as much when
+    both fill the same lane groups; None without a proof. A rough guide."""
+    proof = plan.time_step_proof
+    if not proof or proof.get("recommended_s") is None:
+        return None
+    try:
+        wall = proof["wall_time_s"][proof["time_steps_s"].index(proof["recommended_s"])]
+    except (KeyError, ValueError, IndexError):
+        return None
+    done = store.completed()
+    todo = [j for j in plan.jobs if j.key not in done]
+    batches = make_batches(todo, batch_size)
+    n_proof = max(len(proof.get("labels") or [1]), 1)
+    from ttbsim.integrate.kernel import batch_width  # the lane groups' columns a batch fills
+
+    per_batch = wall * max(batch_width(min(batch_size, len(todo) or 1)) / batch_width(n_proof), 1.0)
+    return math.ceil(len(batches) / max(n_jobs, 1)) * per_batch
 
 
 BACKENDS = ("loky", "dask")

@@ -112,28 +112,77 @@ def parse_amplitudes(text: str) -> list[float]:
 
 
 class SweepSpec(BaseModel):
+    """A sweep, typed: a sweep file loads into it (:func:`load_sweep`), and the command line's flags are
+    changes of its fields, validated with them (:func:`updated`). Paths are absolute once loaded.
+
+    The text forms a sweep file may use are read here, once: ``amplitudes = "0.1:1.0:0.1"`` (or a comma
+    list) for ``amplitudes_g``, ``irregularity_samples = N`` for ``seeds = [1, ..., N]``, ``"1:10"`` for
+    seeds, ``"250,300"`` for speeds, a number of seconds as text for ``time_step_s``.
+    """
+
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    scenario: str
-    records: list[str] = Field(min_length=1)
-    records_dir: str | None = None
-    amplitudes_g: list[float] | None = None
-    amplitudes: str | None = None
-    histories: Literal["decimated", "full", "none"] = "decimated"
-    set: list[str] = Field(default_factory=list)
-    #: every job's time step: a number of seconds, or "auto" (proven by ttbsim converge on the highest
-    #: amplitude of each record, from convergence_time_steps_s within convergence_tolerance)
-    time_step_s: float | Literal["auto"] | None = None
-    convergence_time_steps_s: list[float] | None = None
-    convergence_tolerance: float | None = None
-    #: the irregularity's seeds (an axis of the sweep): a list, or irregularity_samples = N for 1 .. N
-    seeds: list[int] | None = None
-    irregularity_samples: int | None = Field(default=None, ge=1, le=MAX_JOBS)
-    #: train speeds (an axis of the sweep), km/h; default: the base scenario's speed
-    speeds_kmh: list[float] | None = None
-    #: record label -> event, for records whose header names their earthquake otherwise than the others'
-    #: do (ttbsim.sweep.records); by default the event is the header's
-    events: dict[str, str] = Field(default_factory=dict)
+    scenario: Path = Field(description="The base scenario file.")
+    records: list[str] = Field(min_length=1, description=(
+        "Records: keys of the records manifest (looked up in records_dir), files, or folders (their vertical "
+        ".AT2 and .V2 files)."))
+    records_dir: Path | None = Field(None, description="Where manifest keys are looked up.")
+    amplitudes_g: list[float] = Field(min_length=1, description="The peak ground accelerations, g, each once.")
+    histories: Literal["decimated", "full", "none"] = Field(
+        "decimated", description="Histories kept per job: all, every 10th recorded row, or none (peaks only).")
+    set: list[str] = Field(default_factory=list, description="Overrides of the base scenario, PATH=VALUE (TOML).")
+    time_step_s: float | Literal["auto"] | None = Field(None, description=(
+        "Every job's time step, s; 'auto': proven first by ttbsim converge on the highest amplitude of each "
+        "record; none: the base scenario's."))
+    convergence_time_steps_s: list[float] | None = Field(
+        None, description="The candidates of time_step_s = 'auto', finest first.")
+    convergence_tolerance: float | None = Field(None, description="The tolerance of time_step_s = 'auto'.")
+    seeds: list[int] | None = Field(None, description=(
+        "The irregularity's seeds, an axis of the sweep (none: the base scenario's one seed)."))
+    speeds_kmh: list[float] | None = Field(None, description=(
+        "Train speeds, km/h, an axis of the sweep (none: the base scenario's one speed)."))
+    events: dict[str, str] = Field(default_factory=dict, description=(
+        "Record label -> earthquake, where a record's header names its event otherwise (ttbsim.sweep.records)."))
+    skip_missing: bool = Field(False, description="Run the records that are on disk and list the others.")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _text_forms(cls, data: object) -> object:
+        if not isinstance(data, dict):
+            return data
+        data = dict(data)
+        if "amplitudes" in data:
+            if data.get("amplitudes_g") is not None:
+                raise ValueError('give exactly one of amplitudes_g = [0.1, 0.2] or amplitudes = "0.1:1.0:0.1"')
+            data["amplitudes_g"] = data.pop("amplitudes")
+        if isinstance(data.get("amplitudes_g"), str):
+            data["amplitudes_g"] = parse_amplitudes(data["amplitudes_g"])
+        if "irregularity_samples" in data:
+            n = data.pop("irregularity_samples")
+            if data.get("seeds") is not None:
+                raise ValueError("give seeds or irregularity_samples, not both (--seeds or --samples; "
+                                 "irregularity_samples = N is seeds 1 to N)")
+            if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_JOBS:
+                raise ValueError(f"irregularity_samples must be a whole number from 1 to {MAX_JOBS}")
+            data["seeds"] = list(range(1, n + 1))
+        if isinstance(data.get("seeds"), str):
+            data["seeds"] = parse_seeds(data["seeds"])
+        if isinstance(data.get("speeds_kmh"), str):
+            data["speeds_kmh"] = parse_speeds(data["speeds_kmh"])
+        step = data.get("time_step_s")
+        if isinstance(step, str) and step != "auto":
+            try:
+                data["time_step_s"] = float(step)
+            except ValueError:
+                raise ValueError(f"time step '{step}' is neither a number of seconds nor 'auto'") from None
+        if isinstance(data.get("convergence_time_steps_s"), str):
+            data["convergence_time_steps_s"] = _parse_steps(data["convergence_time_steps_s"])
+        if not data.get("records"):
+            raise ValueError("the sweep names no records: give records = [...] in the sweep file, or --records")
+        if data.get("amplitudes_g") is None:
+            raise ValueError('the sweep names no amplitudes: give amplitudes = "0.1:1.0:0.1" (or amplitudes_g = '
+                             "[0.1, 0.2]) in the sweep file, or --amplitudes")
+        return data
 
     @field_validator("time_step_s")
     @classmethod
@@ -144,31 +193,105 @@ class SweepSpec(BaseModel):
 
     @field_validator("amplitudes_g")
     @classmethod
-    def _non_negative(cls, v: list[float] | None) -> list[float] | None:
-        if v is not None and (not v or any(a < 0 for a in v)):
+    def _non_negative(cls, v: list[float]) -> list[float]:
+        if any(a < 0 for a in v):
             raise ValueError("amplitudes_g needs one or more non-negative values in g")
         return v
 
+    @field_validator("seeds")
+    @classmethod
+    def _seeds(cls, v: list[int] | None) -> list[int] | None:
+        return None if v is None else check_seeds(v, "seeds")
+
+    @field_validator("speeds_kmh")
+    @classmethod
+    def _speeds(cls, v: list[float] | None) -> list[float] | None:
+        return None if v is None else check_speeds(v, "speeds_kmh")
+
     @model_validator(mode="after")
-    def _one_amplitude_form(self) -> "SweepSpec":
-        if (self.amplitudes_g is None) == (self.amplitudes is None):
-            raise ValueError('give exactly one of amplitudes_g = [0.1, 0.2] or amplitudes = "0.1:1.0:0.1"')
-        if self.seeds is not None and self.irregularity_samples is not None:
-            raise ValueError("give at most one of seeds = [1, 2, 3] or irregularity_samples = N")
+    def _a_proof_needs_auto(self) -> "SweepSpec":
+        if (self.convergence_time_steps_s is not None or self.convergence_tolerance is not None) \
+                and self.time_step_s != "auto":
+            raise ValueError("the time-step candidates and tolerance choose the proof of --time-step auto "
+                             "(time_step_s = \"auto\" in a sweep file); give it, or leave them out")
         return self
 
-    def amplitude_list(self) -> list[float]:
-        return self.amplitudes_g if self.amplitudes_g is not None else parse_amplitudes(self.amplitudes or "")
 
-    def seed_list(self) -> list[int] | None:
-        """The seeds axis (None: the base scenario's one seed, no axis)."""
-        if self.irregularity_samples is not None:
-            return list(range(1, self.irregularity_samples + 1))
-        return None if self.seeds is None else check_seeds(self.seeds, "seeds")
+def _parse_steps(text: str) -> list[float]:
+    from ttbsim.convergence import parse_time_steps  # the candidates' own parser and checks
 
-    def speed_list(self) -> list[float] | None:
-        """The speeds axis, km/h (None: the base scenario's one speed, no axis)."""
-        return None if self.speeds_kmh is None else check_speeds(self.speeds_kmh, "speeds_kmh")
+    return list(parse_time_steps(text))
+
+
+#: Fields of a sweep file that name files, relative to the file's folder.
+_PATH_FIELDS = ("scenario", "records_dir")
+#: A change of one of these fields replaces the file's values of the others (one quantity, two forms,
+#: or the options of the file's own time step).
+_REPLACES = {"amplitudes_g": ("amplitudes",), "seeds": ("irregularity_samples",),
+             "irregularity_samples": ("seeds",),
+             "time_step_s": ("convergence_time_steps_s", "convergence_tolerance")}
+
+
+def is_sweep_file(path: Path) -> bool:
+    """Whether a TOML file is a sweep file (a ``scenario`` key naming its base scenario), not a scenario."""
+    return isinstance(read_toml(path, "sweep or scenario").get("scenario"), str)
+
+
+def load_sweep(path: str | Path, **changes: object) -> SweepSpec:
+    """A sweep file, or a scenario file with ``records`` and ``amplitudes_g`` among ``changes``, as a
+    validated :class:`SweepSpec`. ``changes`` are fields of the spec (what the command line's flags
+    set); they replace the file's, except ``set``, whose overrides apply after the file's; the whole is
+    validated once. Relative paths in the file are taken from its folder, relative record paths in
+    ``changes`` from the current folder."""
+    path = Path(path)
+    if not path.is_file():
+        raise TtbsimError(f"sweep file '{path}' does not exist; give a sweep or scenario .toml file")
+    folder = path.resolve().parent
+    if is_sweep_file(path):
+        data = dict(read_toml(path, "sweep file"))
+        for key in _PATH_FIELDS:
+            if isinstance(data.get(key), str):
+                data[key] = str(folder / data[key])
+        if isinstance(data.get("records"), list):
+            data["records"] = [_record_entry(e, folder) if isinstance(e, str) else e for e in data["records"]]
+    else:
+        if not changes.get("records") or changes.get("amplitudes_g") is None:
+            raise TtbsimError(f"'{path}' is a scenario, not a sweep file; give --records and --amplitudes "
+                              "(e.g. --records ../shared/records --amplitudes 0.1:1.0:0.1)")
+        data = {"scenario": str(path.resolve())}
+    given = {k: v for k, v in changes.items() if v is not None}
+    if isinstance(given.get("records"), list):
+        given["records"] = [_record_entry(str(e), Path.cwd()) for e in given["records"]]
+    elif is_sweep_file(path) and data.get("records_dir") is None:
+        data["records_dir"] = str(folder)  # the file's manifest keys are looked up beside it
+    if given.get("set") is not None:  # the changes' overrides apply after the file's own
+        given["set"] = [*data.get("set", []), *given["set"]]
+    for key, value in given.items():
+        if key == "time_step_s" and value == "auto":
+            continue  # the file's candidates and tolerance serve the flag's proof as well
+        for other in _REPLACES.get(key, ()):
+            data.pop(other, None)
+    try:
+        return SweepSpec.model_validate({**data, **given})
+    except ValidationError as exc:
+        raise TtbsimError(format_validation_error(exc, str(path))) from None
+
+
+def updated(spec: SweepSpec, **changes: object) -> SweepSpec:
+    """``spec`` with ``changes`` to its fields, validated as a whole (``model_copy(update=...)`` would not
+    validate)."""
+    try:
+        return SweepSpec.model_validate({**spec.model_dump(), **changes})
+    except ValidationError as exc:
+        raise TtbsimError(format_validation_error(exc, "the sweep")) from None
+
+
+def _record_entry(entry: str, folder: Path) -> str:
+    """A record entry as the spec keeps it: a manifest key as it is, a path made absolute from ``folder``."""
+    if entry in {e.key for e in load_manifest()}:
+        return entry
+    path = Path(entry).expanduser()
+    return str(path if path.is_absolute() else folder / path)
 
 
 @dataclass(frozen=True)
@@ -226,11 +349,3 @@ def resolve_records(entries: list[str], base: Path, records_dir: Path | None) ->
         dup = next(x for x in labels if labels.count(x) > 1)
         raise TtbsimError(f"record '{dup}' is named twice in the sweep; list each record once")
     return refs
-
-
-def load_sweep_spec(path: Path) -> SweepSpec:
-    data = read_toml(path, "sweep file")
-    try:
-        return SweepSpec.model_validate(data)
-    except ValidationError as exc:
-        raise TtbsimError(format_validation_error(exc, str(path))) from None

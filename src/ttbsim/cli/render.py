@@ -1,0 +1,367 @@
+"""The command line's tables and messages: what each command prints, rendered with rich from the
+library's results (the commands themselves only parse their flags and call the library)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import typer
+from rich import box
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+from rich.text import Text
+
+from ttbsim.channels import PEAK, PEAKS, summary_peak_columns
+from ttbsim.cli.common import console
+from ttbsim.constants import GRAVITY_M_S2
+from ttbsim.convergence import Convergence, proof_rows
+from ttbsim.indicators.evaluation import evaluations
+from ttbsim.indicators.limits import (
+    CONTACT_LOSS_KEY,
+    EN1991_2_DAMPING_RATIO,
+    LIMITS,
+    limits_on,
+    not_judged,
+    run_has_earthquake,
+)
+from ttbsim.result import Result
+from ttbsim.sweep.runner import Progress as SweepProgress
+from ttbsim.sweep.runner import SweepPlan, SweepResult, estimated_bytes
+
+# --- ttbsim run ---------------------------------------------------------------------------------
+
+
+def peaks_table(result: Result, raw: bool = False) -> Table:
+    """The peak indicators with the limits of the registry (ttbsim.indicators.limits) they are checked
+    against: the evaluated peaks (and those with no evaluated form); with ``raw``, the raw ones too."""
+    from ttbsim.channels import CHANNEL, PEAK
+
+    s = result.solver
+    sc = result.scenario
+    quake = run_has_earthquake(sc)
+    pga = sc.earthquake.amplitude_g * GRAVITY_M_S2
+    title = f"peaks over {s['window_start_s']:.2f} s <= t <= {s['window_end_s']:.2f} s"
+    if not result.success:
+        title += f" (up to the failure at t = {result.time_s[-1]:.2f} s)"
+    table = Table(title=title, box=box.SIMPLE_HEAD)
+    for col in ("indicator", "value", "unit", "where", "limit"):
+        table.add_column(col, justify="right" if col in ("value", "limit") else "left")
+    for p in PEAKS:
+        if p.name not in result.peaks or (not raw and not p.evaluated and f"{p.name}_evaluated" in PEAK):
+            continue
+        values = np.asarray(result.peaks[p.name], dtype=float)
+        lost = np.flatnonzero(np.isnan(values)) if p.at_contact_loss is not None else np.array([], dtype=int)
+        if len(lost):  # not defined where the wheels left the rail: the verdict rests on contact loss
+            i, value = int(lost[0]), p.at_contact_loss
+        else:
+            i = int(np.argmin(values) if p.worst == "min" else np.argmax(values))
+            value = float(values[i])
+        checks = []
+        for lim in limits_on(p.name, LIMITS):
+            why = not_judged(lim, quake, sc.damping.ratio, "girder" in sc.damping.layers)
+            if why is not None:
+                if lim.situation == "traffic" and quake and p.channel == "bridge/midspan_acceleration":
+                    text = f"{value / pga:.2f} × PGA (information)"  # the girder's amplification, no verdict
+                elif quake:
+                    text = f"no verdict ({lim.situation} check)"
+                else:
+                    text = f"no verdict (needs {lim.damping_ratio_at_most:.0%} girder damping)"
+                if text not in checks:
+                    checks.append(text)
+                continue
+            flag = " [red]exceeded[/]" if lim.exceeded_by(value) else ""  # after contact loss: by the LRR 1
+            shown = f"any: {lim.short}" if lim.value == 0 else f"{lim.value * p.display_scale:g} {lim.short}"
+            checks.append(f"{shown}{' (informative)' if lim.situation == 'comfort' else ''}{flag}")
+        per = CHANNEL[p.channel].per
+        label = p.label if p.evaluated or f"{p.name}_evaluated" not in PEAK else f"{p.label} (raw)"
+        shown = f"{value:.0f}" if p.reduction == "lift_off_count" else f"{value * p.display_scale:.3f}"
+        nothing = p.reduction in ("lift_off_count", "lift_off_time", "max") and value == 0  # no wheelset to name
+        where = f"{per} {i + 1}" if per and not nothing else ""
+        if not len(lost) and np.isnan(value):
+            shown = "not defined"  # e.g. an MTVV over a window shorter than its 1-s integration
+        if len(lost):
+            shown = "contact lost"
+            where += f" (+{len(lost) - 1} more)" if len(lost) > 1 else ""
+        table.add_row(label, shown, "" if len(lost) else p.display_unit, where, "; ".join(checks))
+    return table
+
+
+def evaluation_note(result: Result) -> str:
+    """One line on how the peaks were evaluated (the filters of ttbsim.indicators.evaluation)."""
+    rules = result.solver.get("evaluation", {})
+    names = {"force": "force and LRR", "carbody": "car body", "deck": "deck"}
+    parts = [f"{names[k]} {v['rule'].split(' Hz, ')[0]} Hz" if v["filter"] != "none" else f"{names[k]} raw"
+             for k, v in rules.items()]
+    order = next((v["filter_order"] for v in rules.values()), 4)
+    return (f"peaks as the standards evaluate them (Butterworth, order {order}, zero phase): " + "; ".join(parts)
+            + "; --raw adds the every-step peaks")
+
+
+def situation_note(result: Result) -> str:
+    """One line on which limits give a verdict in this run's design situation (ttbsim.indicators.limits)."""
+    if run_has_earthquake(result.scenario):
+        return ("under earthquake only running safety is judged (wheel unloading, contact loss, lift height; a "
+                "planar model cannot tell flange climb); traffic and comfort limits are checks of normal running; "
+                "an earthquake is a transient: for comfort read the MTVV and VDV (ISO 2631-1 §6.3), not Sperling "
+                "(stationary signals)")
+    return (f"without earthquake: running safety, traffic serviceability (EN 1990 A2 with "
+            f"{EN1991_2_DAMPING_RATIO:.0%} girder damping, EN 1991-2 §6.4.6) and ride comfort (informative) are judged")
+
+
+def run_progress():
+    """A transient progress bar for one run and its two callbacks: (bar, progress(done, total), status(text))."""
+    bar = Progress(TextColumn("[progress.description]{task.description}"), BarColumn(),
+                   TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn(), TimeRemainingColumn(), console=console,
+                   transient=True)
+    task = bar.add_task("preparing", total=None)
+    return bar, (lambda done, total: bar.update(task, completed=done, total=total)), \
+        (lambda text: bar.update(task, description=text))
+
+
+def run_report(result: Result, out, raw: bool) -> None:
+    """What ``ttbsim run`` prints after a run: the compile, the model and its speed, the peaks, the notes."""
+    sc, s = result.scenario, result.solver
+    if s["compile_s"] > 2.0:
+        console.print(f"compiled the time loop in {s['compile_s']:.0f} s (first run only: numba caches it)",
+                      highlight=False)
+    console.print(f"{sc.bridge.model} bridge, {sc.bridge.n_spans} spans, {len(sc.train.cars)} cars at "
+                  f"{sc.train.speed_kmh:g} km/h: {result.dofs} DOFs, {s['steps_done']} steps of {s['time_step_s']:g} s "
+                  f"in {result.wall_time_s - s['compile_s']:.1f} s wall ({s['steps_per_s']:.0f} steps/s)",
+                  highlight=False)
+    console.print(peaks_table(result, raw))
+    console.print(evaluation_note(result), highlight=False)
+    console.print(situation_note(result), highlight=False)
+    if result.success:
+        console.print(f"wrote {out}", highlight=False)
+    else:
+        console.print(f"wrote {out} (incomplete: status failed, histories up to the failing step)", highlight=False)
+
+
+# --- ttbsim converge ----------------------------------------------------------------------------
+
+
+def row_label(column: str) -> str:
+    """The table's name of a summary column: the peak's label, raw or evaluated, whole train or first."""
+    peak, index = summary_peak_columns()[column]
+    raw = " (raw)" if not peak.evaluated and f"{peak.name}_evaluated" in PEAK else ""
+    first = {None: "", 0: ", car 1" if "carbody" in column else ", ws 1"}[index]
+    return f"{peak.label}{first}{raw}"
+
+
+def _value(column: str, value: float) -> str:
+    peak, _ = summary_peak_columns()[column]
+    if math.isnan(value):
+        return "—"
+    if peak.reduction == "lift_off_count":
+        return f"{value:.0f}"
+    return f"{value * peak.display_scale:.4g}"
+
+
+def _change(change: float, agrees: bool) -> str:
+    text = "—" if math.isnan(change) else ("inf" if math.isinf(change) else f"{100 * change:.2f}%")
+    return text if agrees else f"[red]{text}[/]"
+
+
+def convergence_table(conv: Convergence) -> Table:
+    steps = conv.time_steps_s
+    scale = (f"; forces relative to the larger of themselves and the static axle load "
+             f"{conv.force_scale_n / 1e3:.1f} kN" if conv.force_scale_n > 0 else "")
+    table = Table(title=f"indicators at each time step, and below each its change from {steps[0]:g} s "
+                        f"(tolerance {100 * conv.tolerance:g} %{scale})", box=box.SIMPLE_HEAD)
+    table.add_column("indicator")
+    table.add_column("unit")
+    for dt in steps:
+        table.add_column(f"{dt:g} s", justify="right")
+    for column, changes in conv.changes.items():
+        peak, _ = summary_peak_columns()[column]
+        cells = [f"{_value(column, r.values[column])}" + ("" if i == 0 else f"\n{_change(changes[i], ok)}")
+                 for i, (r, ok) in enumerate(zip(conv.runs, conv.agrees[column]))]
+        table.add_row(row_label(column), peak.display_unit, *cells)
+    table.add_section()
+    table.add_row("steps", "", *[str(r.steps) for r in conv.runs])
+    table.add_row("wall time (no compile)", "s", *[f"{r.wall_time_s:.1f}" for r in conv.runs])
+    table.add_row("status", "", *[r.status if r.status == "done" else f"[red]{r.status}[/]" for r in conv.runs])
+    table.add_row("agrees", "", *["reference" if i == 0 else ("yes" if ok else "[red]no[/]")
+                                 for i, ok in enumerate(conv.passes())])
+    return table
+
+
+def converge_plan(sc, steps, duration: float | None, jobs: int) -> None:
+    """What ``ttbsim converge`` is about to run (and a warning when --duration shortens the runs)."""
+    if duration is not None and duration < sc.simulation.duration_s:
+        console.print(f"[yellow]warning:[/] --duration {duration:g} s shortens the runs from "
+                      f"{sc.simulation.duration_s:g} s: the proof covers only the first {duration:g} s",
+                      highlight=False)
+    console.print(f"running {len(steps)} time steps ({', '.join(f'{d:g}' for d in steps)} s) of "
+                  f"{duration or sc.simulation.duration_s:g} s on {min(jobs, len(steps))} worker"
+                  f"{'s' if jobs > 1 else ''}", highlight=False)
+
+
+def converge_runs(conv: Convergence) -> None:
+    """The table of every indicator at every step, and the runs that stopped."""
+    console.print(convergence_table(conv))
+    for r in conv.runs:
+        if r.status != "done":
+            console.print(f"{r.time_step_s:g} s stopped: {r.message}", highlight=False)
+
+
+def converge_verdict(conv: Convergence, out) -> None:
+    """The recommended step (or why none coarser than the finest is), and the lift-off events."""
+    steps, tolerance = conv.time_steps_s, conv.tolerance
+    best = conv.recommended_s
+    worst = [conv.worst(i) for i in range(len(conv.runs))]
+    if best == steps[0]:
+        key, change = worst[1]
+        console.print(f"[red]no candidate coarser than {steps[0]:g} s agrees[/] within {100 * tolerance:g} % "
+                      f"({row_label(key)} moves {100 * change:.2f} % at {steps[1]:g} s); the finest step is the "
+                      "only one proven — try candidates between the first two", highlight=False)
+    else:
+        i = steps.index(best)
+        key, change = worst[i]
+        console.print(f"recommended: [bold]simulation.time_step_s = {best:g}[/] — every indicator within "
+                      f"{100 * tolerance:g} % of {steps[0]:g} s (the most moved: {row_label(key)}, "
+                      f"{100 * change:.2f} %), and the wheel lift-off events the same", highlight=False)
+    events = {k: v for k, v in conv.runs[0].values.items() if k.rpartition("/")[2] == "wheel_lift_off_count"}
+    lifted = {k: v for k, v in events.items() if v > 0}
+    if lifted:
+        times = [r.values.get(k.replace("_count", "_time_s"), math.nan) for r in conv.runs for k in lifted]
+        console.print(f"wheel lift-off at {steps[0]:g} s: {', '.join(f'{v:.0f} events' for v in lifted.values())} "
+                      f"(the worst wheelset); time off the rail {1e3 * min(times):.1f}–{1e3 * max(times):.1f} ms "
+                      "over the candidates, held to the tolerance or to one step at each end of an event",
+                      highlight=False)
+    elif events:
+        console.print(f"no wheel lifts off at {steps[0]:g} s", highlight=False)
+    console.print(f"wrote {out}", highlight=False)
+
+
+# --- ttbsim sweep -------------------------------------------------------------------------------
+
+
+class SweepView:
+    """What ``ttbsim sweep`` shows while the library runs it: the plan, the time-step proof (a spinner, then
+    its table), a progress bar; its methods are :func:`ttbsim.sweep.runner.sweep`'s callbacks."""
+
+    def __init__(self, jobs: int, batch_size: int) -> None:
+        self.jobs, self.batch_size = jobs, batch_size
+        self._status = None
+        self._bar: Progress | None = None
+        self._task = None
+
+    def plan(self, plan: SweepPlan, out) -> None:
+        for ref in plan.missing:
+            console.print(f"[yellow]skipped[/] {ref.label}: not at '{ref.path}'", highlight=False)
+        console.print(f"{plan.describe()} on {plan.base.bridge.model} {plan.base.bridge.n_spans} spans, "
+                      f"{plan.base.simulation.duration_s:g} s; histories {plan.histories}, "
+                      f"≈ {estimated_bytes(plan) / 2**20:.0f} MiB before compression; writing {out}", highlight=False)
+
+    def proof_status(self, text: str) -> None:
+        if self._status is None:
+            self._status = console.status(text)
+            self._status.start()
+        self._status.update(text)
+
+    def proof(self, plan: SweepPlan, estimate_s: float | None) -> None:
+        self._stop_status()
+        console.print(proof_table(plan.time_step_proof))
+        console.print(f"time step: [bold]{plan.base.simulation.time_step_s:g} s[/] for every job (the largest "
+                      f"candidate whose indicators all stay within {100 * plan.time_step.tolerance:g} % of "
+                      f"{plan.time_step.candidates_s[0]:g} s on the proof's jobs, lift-off events the same)",
+                      highlight=False)
+        if estimate_s is not None:
+            console.print(f"≈ {estimate_s / 60:.0f} min for the jobs not yet done on {self.jobs} worker"
+                          f"{'s' if self.jobs > 1 else ''} (from the proof's batch at that step; a rough guide)",
+                          highlight=False)
+
+    def progress(self, p: SweepProgress) -> None:
+        if self._bar is None:
+            self._bar = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                 TextColumn("{task.fields[state]}"), TimeElapsedColumn(), TimeRemainingColumn(),
+                                 console=console)
+            self._task = self._bar.add_task("jobs", total=p.total, state="")
+            self._bar.start()
+        running = min(self.jobs * self.batch_size, p.total - p.done - p.failed)  # a worker runs a batch
+        self._bar.update(self._task, completed=p.done + p.failed,
+                         state=f"running {running}, failed {p.failed}, resumed {p.skipped}")
+
+    def close(self) -> None:
+        self._stop_status()
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar = None
+
+    def _stop_status(self) -> None:
+        if self._status is not None:
+            self._status.stop()
+            self._status = None
+
+
+def proof_table(proof: dict) -> Table:
+    """The time-step proof of a sweep, one row per candidate: its worst change and where."""
+    table = Table(title=f"time-step proof on {', '.join(proof['labels']) or 'the base scenario'}", box=box.SIMPLE_HEAD)
+    for col in ("time step s", "worst change", "indicator", "agrees", "wall s"):
+        table.add_column(col, justify="left" if col == "indicator" else "right")
+    for dt, worst, key, agrees, wall in proof_rows(proof):
+        table.add_row(dt, worst, key, agrees if agrees == "yes" else f"[red]{agrees}[/]", wall)
+    return table
+
+
+def sweep_summary(result: SweepResult) -> None:
+    plan, rows = result.plan, result.rows
+    failed = result.failed
+    done = [r for r in rows if r.status == "done"]
+    lrr = "; ".join(f"{lim.shown()} {lim.short}" for lim in limits_on("load_reduction_ratio_max_evaluated", LIMITS))
+    force_rule = evaluations(plan.base)["force"].text().split(", zero phase")[0]
+    title = f"(max over the train, evaluated: force and LRR {force_rule}; LRR limit {lrr})"
+    if len(done) > MAX_TABLE_ROWS:
+        console.print(aggregate_table(plan, done, title))
+    else:
+        console.print(job_table(plan, done, title))
+    console.print(f"wrote {result.path} and {result.csv_path}", highlight=False)
+    if failed:
+        bad = Table(title=f"{len(failed)} job(s) did not finish", box=box.SIMPLE_HEAD)
+        for col in ("job", "status", "message"):
+            bad.add_column(col)
+        for r in failed:
+            bad.add_row(Text(r.key), Text(r.status), Text(r.message))
+        console.print(bad)
+        raise typer.Exit(code=1)
+
+
+#: Above this many finished jobs the summary is shown per amplitude (and speed), not per job (the CSV has them all).
+MAX_TABLE_ROWS = 60
+
+
+def job_table(plan, done, title: str) -> Table:
+    table = Table(title=f"sweep summary {title}", box=box.SIMPLE_HEAD)
+    axes = (["seed"] if plan.seeds else []) + (["speed km/h"] if plan.speeds_kmh else [])
+    for col in ("record", "amplitude g", *axes, "car-body m/s^2", "force max kN", "LRR max", "wall s"):
+        table.add_column(col, justify="left" if col == "record" else "right")
+    for r in done:
+        pk = r.peaks
+        extra = ([str(r.seed)] if plan.seeds else []) + ([f"{r.speed_kmh:g}"] if plan.speeds_kmh else [])
+        table.add_row(r.record, f"{r.amplitude_g:g}", *extra, f"{pk['carbody_acceleration_max_evaluated_m_s2']:.2f}",
+                      f"{pk['wheel_rail_force_max_evaluated_n'] / 1e3:.1f}",
+                      f"{pk['load_reduction_ratio_max_evaluated']:.3f}",
+                      "" if math.isnan(r.wall_time_s) else f"{r.wall_time_s:.1f}")
+    return table
+
+
+def aggregate_table(plan, done, title: str) -> Table:
+    """Per speed and amplitude: how many jobs finished, the LRR's median and largest, how many exceed its limit."""
+    lrr_limit = limits_on("load_reduction_ratio_max_evaluated", LIMITS)[0]
+    table = Table(title=f"sweep summary per amplitude, over records and seeds {title}", box=box.SIMPLE_HEAD)
+    for col in ("speed km/h", "amplitude g", "jobs", "car-body median m/s^2", "LRR median", "LRR max",
+                f"LRR > {lrr_limit.shown()}", "contact lost"):
+        table.add_column(col, justify="right")
+    groups: dict[tuple[float, float], list] = {}
+    for r in done:
+        groups.setdefault((r.speed_kmh, r.amplitude_g), []).append(r)
+    for (speed, amp), rows in sorted(groups.items()):
+        # the LRR of a job whose wheels left the rail is that of contact loss, 1 (Limit.value_in)
+        lrr = np.array([lrr_limit.value_in(r.peaks) for r in rows])
+        car = np.array([r.peaks["carbody_acceleration_max_evaluated_m_s2"] for r in rows])
+        lost = sum(float(r.peaks.get(CONTACT_LOSS_KEY, math.nan)) > 0 for r in rows)
+        table.add_row(f"{speed:g}", f"{amp:g}", str(len(rows)), f"{np.nanmedian(car):.2f}", f"{np.nanmedian(lrr):.3f}",
+                      f"{np.nanmax(lrr):.3f}", str(int(np.sum(lrr > lrr_limit.value))), str(lost))
+    return table
