@@ -7,12 +7,15 @@ The Python API (what the ``ttbsim`` command itself uses)::
     again = read_result("elcentro-9.h5")                       # the inverse of the HDF5 writer
 
 ``run_batch`` integrates scenarios that differ only in the earthquake and the irregularity's seed as
-columns of one batch; ``run_sweep_file`` is ``ttbsim sweep`` and ``read_sweep`` its summary as a
-pandas DataFrame; ``build_report`` is ``ttbsim report``; ``converge`` is ``ttbsim converge``;
-``fit_fragility`` fits a lognormal fragility curve to per-job peaks (what the report does per limit);
-``calibrate_spans`` is ``ttbsim calibrate-spans``. The names are loaded on
-first use, so ``import ttbsim`` stays light (and ``ttbsim.report`` and ``ttbsim.sweep`` stay the
-packages they are: no function is named after a module).
+columns of one batch; ``load_sweep_spec`` reads a sweep file into its typed ``SweepSpec``,
+``ttbsim.sweep.runner.sweep`` runs one (``ttbsim sweep``; ``run_sweep_file`` does both) and
+``read_sweep`` gives its summary as a pandas DataFrame; ``compute_report`` holds a sweep's thresholds
+and fragility fits in memory, ``write_report`` writes them and ``build_report`` does both
+(``ttbsim report``); ``converge`` is ``ttbsim converge``; ``fit_fragility`` fits a lognormal fragility
+curve to per-job peaks (what the report does per limit); ``calibrate_spans`` is
+``ttbsim calibrate-spans``. The names are loaded on first use, so ``import ttbsim`` stays light
+(and ``ttbsim.report`` and ``ttbsim.sweep`` stay the packages they are: no function is named after a
+module).
 """
 
 from importlib import import_module as _import_module
@@ -38,6 +41,10 @@ _API = {
     "read_sweep": "ttbsim.io.sweep",
     "run_sweep_file": "ttbsim.sweep.runner",
     "build_report": "ttbsim.report.build",
+    "compute_report": "ttbsim.report.build",
+    "write_report": "ttbsim.report.build",
+    "load_sweep_spec": "ttbsim.sweep.spec",
+    "SweepSpec": "ttbsim.sweep.spec",
     "converge": "ttbsim.convergence",
     "fit_fragility": "ttbsim.fragility",
     "calibrate_spans": "ttbsim.calibrate",

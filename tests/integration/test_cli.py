@@ -16,7 +16,7 @@ from ttbsim.channels import CHANNELS, PEAKS
 from ttbsim.cli.main import app
 from ttbsim.excitation.ground_motion import component_axis, read_record
 from ttbsim.sweep.runner import plan_sweep
-from ttbsim.sweep.spec import load_sweep
+from ttbsim.sweep.spec import load_sweep_spec
 
 runner = CliRunner()
 
@@ -241,7 +241,7 @@ def test_every_config_validates_and_the_small_ones_run(tmp_path: Path) -> None:
         data = tomllib.loads(config.read_text())
         if "scenario" in data:  # a sweep file: its base scenario and records resolve
             if shared.is_dir():
-                plan = plan_sweep(load_sweep(config, skip_missing=True), config)
+                plan = plan_sweep(load_sweep_spec(config, skip_missing=True), config)
                 assert plan.jobs and all(j.record.path.is_file() for j in plan.jobs if j.record.label != "baseline")
                 if config.name == "fragility.toml":  # by folder: every vertical record there, .AT2 and .V2
                     manifest = json.loads((shared / "manifest.json").read_text())

@@ -22,7 +22,7 @@ from ttbsim.io.hdf5 import write_result
 from ttbsim.pipeline import ENGINES, build_system, prepare, run, run_batch
 from ttbsim.scenario.load import scenario_from_dict
 from ttbsim.sweep.runner import plan_sweep, run_sweep
-from ttbsim.sweep.spec import load_sweep
+from ttbsim.sweep.spec import load_sweep_spec
 from ttbsim.sweep.store import SweepStore
 
 runner = CliRunner()
@@ -129,7 +129,7 @@ def test_a_sweep_keeps_a_failed_job_with_its_partial_peaks_and_does_not_rerun_it
     # the case's 1.2-s jobs at dt = 2e-4, 0.2, 0.4, 0.6 g; its analysis window opens at 1 s (step
     # 5000): the 0.6-g jobs fail inside it, at step 5500, with peaks over 1.0-1.1 s
     monkeypatch.setattr(sys.modules[__name__], "BAD_STEP", 5500)
-    plan = plan_sweep(load_sweep(case), case)
+    plan = plan_sweep(load_sweep_spec(case), case)
     with SweepStore(out) as store:
         rows = run_sweep(plan, store, n_jobs=1)
     failed = [r for r in rows if r.status == "failed"]
@@ -144,5 +144,5 @@ def test_a_sweep_keeps_a_failed_job_with_its_partial_peaks_and_does_not_rerun_it
     calls = []
     monkeypatch.setattr("ttbsim.sweep.runner.run_batch", lambda scenarios: calls.append(scenarios))
     with SweepStore(out) as store:
-        again = run_sweep(plan_sweep(load_sweep(case), case), store, n_jobs=1)
+        again = run_sweep(plan_sweep(load_sweep_spec(case), case), store, n_jobs=1)
     assert calls == [] and [r.status for r in again] == [r.status for r in rows]

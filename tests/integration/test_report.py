@@ -297,3 +297,23 @@ def test_the_ida_view_events_measures_and_the_design_hazard(sweep_file: Path, tm
     bad = runner.invoke(app, ["report", str(sweep_file), "-o", str(tmp_path / "r2"), "--im", "sa_bogus"])
     assert bad.exit_code == 1 and "Traceback" not in bad.output
     assert "--im 'sa_bogus' is not an intensity measure ttbsim computes" in " ".join(bad.output.split())
+
+
+def test_the_report_is_computed_in_memory_then_written(sweep_file: Path, tmp_path: Path) -> None:
+    """compute_report holds what the files say (a notebook reads θ and the thresholds without parsing a
+    file); write_report writes exactly what build_report does."""
+    from ttbsim.indicators.limits import load_limits
+    from ttbsim.report.build import build_report, compute_report, write_report
+
+    limits = load_limits(None, 0.3)
+    report = compute_report(sweep_file, limits=limits, n_bootstrap=40)
+    assert {t.record for t in report.thresholds} >= {"A", "B"}
+    written = write_report(report, tmp_path / "a")
+    build_report(sweep_file, tmp_path / "b", limits=limits, n_bootstrap=40)
+    for name in ("report.md", "thresholds.csv", "fragility.csv", "ida.csv"):
+        assert (tmp_path / "a" / name).read_text() == (tmp_path / "b" / name).read_text(), name
+    assert {p.name for p in written} == {p.name for p in (tmp_path / "b").iterdir()}
+    rows = _csv(tmp_path / "a" / "fragility.csv")
+    lrr = next(r for r in report.fragilities if r.limit.key == "load_reduction_ratio_max_evaluated")
+    on_file = [float(r["probability"]) for r in rows if r["indicator"] == lrr.limit.key and r["probability"]]
+    assert on_file == pytest.approx([p for p in lrr.probability if p == p], rel=1e-5)

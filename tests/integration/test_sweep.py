@@ -14,7 +14,7 @@ from tests.integration.conftest import BASE, kill_mid_sweep, write_at2
 from ttbsim.cli.main import app
 from ttbsim.io.sweep import read_summary
 from ttbsim.sweep.runner import plan_sweep, run_sweep
-from ttbsim.sweep.spec import load_sweep
+from ttbsim.sweep.spec import load_sweep_spec
 from ttbsim.sweep.store import SUMMARY_PEAKS, SweepStore
 
 runner = CliRunner()
@@ -33,7 +33,7 @@ def _assert_same_summary(a: dict, b: dict, rtol: float = 0.0) -> None:
 
 
 def _sweep(sweep: Path, out: Path, **kw) -> list:
-    plan = plan_sweep(load_sweep(sweep, histories=kw.pop("histories", None)), sweep)
+    plan = plan_sweep(load_sweep_spec(sweep, histories=kw.pop("histories", None)), sweep)
     with SweepStore(out) as store:
         return run_sweep(plan, store, **kw)
 
@@ -66,7 +66,7 @@ def test_rerun_skips_completed_jobs(case: Path, tmp_path: Path) -> None:
     out = tmp_path / "s.h5"
     _sweep(case, out, n_jobs=1)
     before = _summary(out)
-    plan = plan_sweep(load_sweep(case), case)
+    plan = plan_sweep(load_sweep_spec(case), case)
     with SweepStore(out) as store:
         assert store.completed() == {j.key for j in plan.jobs}
         rows = run_sweep(plan, store, n_jobs=1)
@@ -207,7 +207,7 @@ def test_time_step_auto_proves_the_step_on_each_records_top_amplitude_and_uses_i
 
 
 def test_a_given_time_step_is_every_jobs_with_the_output_interval_kept(case: Path, tmp_path: Path) -> None:
-    plan = plan_sweep(load_sweep(case, time_step_s=4e-4), case)
+    plan = plan_sweep(load_sweep_spec(case, time_step_s=4e-4), case)
     for job in plan.jobs:
         assert job.scenario.simulation.time_step_s == 4e-4 and job.scenario.simulation.output_every == 2
     result = runner.invoke(app, ["sweep", str(case), "-o", str(tmp_path / "x.h5"), "--time-step", "fast"])
@@ -223,11 +223,11 @@ def test_the_sweep_files_events_table_names_a_records_earthquake(case: Path, tmp
     from ttbsim.sweep.runner import plan_sweep
 
     case.write_text(case.read_text() + '[events]\nB = "Synthetic 1"\n')
-    plan = plan_sweep(load_sweep(case), case)
+    plan = plan_sweep(load_sweep_spec(case), case)
     meta = record_metadata({j.record.label: str(j.record.path) for j in plan.jobs if j.record.label != "baseline"},
                            plan.base, plan.events)
     assert meta["records"]["A"]["event"] == "Synthetic 1" and meta["records"]["A"]["event_source"] == "header"
     assert meta["records"]["B"]["event"] == "Synthetic 1" and meta["records"]["B"]["event_source"] == "sweep file"
     case.write_text(case.read_text().replace('B = "Synthetic 1"', 'Z = "Synthetic 1"'))
     with pytest.raises(TtbsimError, match="events table names 'Z', which is not a record of the sweep"):
-        plan_sweep(load_sweep(case), case)
+        plan_sweep(load_sweep_spec(case), case)

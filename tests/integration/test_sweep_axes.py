@@ -15,7 +15,7 @@ from tests.integration.conftest import kill_mid_sweep, write_case
 from ttbsim.cli.main import app
 from ttbsim.io.sweep import read_summary
 from ttbsim.sweep.runner import make_batches, plan_sweep, run_sweep
-from ttbsim.sweep.spec import load_sweep
+from ttbsim.sweep.spec import load_sweep_spec
 from ttbsim.sweep.store import SUMMARY_PEAKS, SweepStore
 
 runner = CliRunner()
@@ -41,7 +41,7 @@ def axes_case(tmp_path: Path) -> Path:
 
 
 def _sweep(sweep: Path, out: Path, **kw):
-    plan = plan_sweep(load_sweep(sweep), sweep)
+    plan = plan_sweep(load_sweep_spec(sweep), sweep)
     with SweepStore(out) as store:
         return run_sweep(plan, store, **kw)
 
@@ -52,7 +52,7 @@ def _summary(path: Path) -> dict[str, np.ndarray]:
 
 
 def test_the_axes_make_a_job_per_record_amplitude_seed_and_speed(axes_case: Path) -> None:
-    plan = plan_sweep(load_sweep(axes_case), axes_case)
+    plan = plan_sweep(load_sweep_spec(axes_case), axes_case)
     quakes = [j for j in plan.jobs if j.record.label != "baseline"]
     assert len(quakes) == 24 and len(plan.jobs) == 28  # 2 x 3 x 2 x 2, and a baseline per seed and speed
     assert {j.key for j in quakes} == {f"{r}_{a:g}g_seed{s}_{v}kmh" for r in "AB" for a in (0.2, 0.4, 0.6)
@@ -151,12 +151,12 @@ def test_a_sweep_file_with_seeds_and_samples_is_refused(axes_case: Path, tmp_pat
 
 
 def test_flags_replace_the_files_axes_and_samples_are_seeds_one_to_n(axes_case: Path) -> None:
-    plan = plan_sweep(load_sweep(axes_case, seeds=[1, 2, 3], speeds_kmh=[320.0]), axes_case)
+    plan = plan_sweep(load_sweep_spec(axes_case, seeds=[1, 2, 3], speeds_kmh=[320.0]), axes_case)
     assert plan.seeds == (1, 2, 3) and plan.speeds_kmh == (320.0,)
     assert {j.seed for j in plan.jobs} == {1, 2, 3} and {j.speed_kmh for j in plan.jobs} == {320.0}
     samples = tmp = axes_case.with_name("samples.toml")
     tmp.write_text(axes_case.read_text().replace("seeds = [3, 5]", "irregularity_samples = 3"))
-    assert plan_sweep(load_sweep(samples), samples).seeds == (1, 2, 3)
+    assert plan_sweep(load_sweep_spec(samples), samples).seeds == (1, 2, 3)
 
 
 def test_the_time_estimate_counts_the_axes_batches(axes_case: Path, tmp_path: Path) -> None:
@@ -166,7 +166,7 @@ def test_the_time_estimate_counts_the_axes_batches(axes_case: Path, tmp_path: Pa
 
     from ttbsim.sweep.runner import time_estimate_s
 
-    plan = dataclasses.replace(plan_sweep(load_sweep(axes_case), axes_case), time_step_proof={
+    plan = dataclasses.replace(plan_sweep(load_sweep_spec(axes_case), axes_case), time_step_proof={
         "recommended_s": 4e-4, "time_steps_s": [2e-4, 4e-4], "wall_time_s": [10.0, 5.0], "labels": ["a", "b"]})
     store = SweepStore(tmp_path / "est.h5")
     assert time_estimate_s(plan, store, 2, 8) == 10.0

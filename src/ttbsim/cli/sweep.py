@@ -10,7 +10,7 @@ import typer
 from ttbsim.cli import render
 from ttbsim.cli.common import handle_errors
 from ttbsim.sweep.runner import DEFAULT_BATCH_SIZE, sweep
-from ttbsim.sweep.spec import load_sweep
+from ttbsim.sweep.spec import load_sweep_spec
 
 
 @handle_errors
@@ -42,7 +42,7 @@ def sweep_command(
                                          "sweep, e.g. 250,300,350)."),
 ) -> None:
     """Run every record × amplitude (× seed × speed) on the base scenario; re-running resumes where it stopped."""
-    spec = load_sweep(sweep_file, records=records, amplitudes_g=amplitudes, histories=histories, set=set_ or None,
+    spec = load_sweep_spec(sweep_file, records=records, amplitudes_g=amplitudes, histories=histories, set=set_ or None,
                       skip_missing=skip_missing or None, time_step_s=time_step, convergence_time_steps_s=time_steps,
                       convergence_tolerance=tolerance, seeds=seeds, irregularity_samples=samples, speeds_kmh=speeds)
     view = render.SweepView(jobs, batch_size)

@@ -313,29 +313,49 @@ def default_history_jobs(data: SweepData) -> list[str]:
     return list(dict.fromkeys(k for _, k in picks))
 
 
-def build_report(sweep: str | Path, out_dir: str | Path | None = None, limits: list[Limit] | None = None,
-                 history_jobs: list[str] | None = None, at_g: list[float] | None = None,
-                 n_bootstrap: int = N_BOOTSTRAP, im: str | None = None, at_ag_g: list[float] | None = None,
-                 spectrum_type: int = 1) -> list[Path]:
-    """The report of a sweep file into ``out_dir`` (default SWEEP-report): report.md, report.html,
-    thresholds.csv, fragility.csv, ida.csv, crossings.csv, peaks.csv and the figures; ``limits`` default
-    to ttbsim.indicators.limits.LIMITS; the fragility's probabilities are given at ``at_g`` (vertical
-    PGAs, default: each tested amplitude) and at the vertical design PGAs of the horizontal design ground
-    accelerations ``at_ag_g`` of EN 1998-1 spectrum type ``spectrum_type`` (ttbsim.excitation.design),
-    its intervals from ``n_bootstrap`` resamples of the events; ``im`` names the intensity measure of the
-    IDA's second view (ttbsim.excitation.intensity.MEASURES; default: the most efficient per limit)."""
+def compute_report(sweep: str | Path, *, limits: list[Limit] | None = None, at_g: list[float] | None = None,
+                   n_bootstrap: int = N_BOOTSTRAP, im: str | None = None, at_ag_g: list[float] | None = None,
+                   spectrum_type: int = 1) -> Report:
+    """A sweep's thresholds and fragility fits, in memory: what ``ttbsim report`` writes, before it is written.
+
+    Parameters
+    ----------
+    sweep
+        The HDF5 file ``ttbsim sweep`` wrote.
+    limits
+        The limits to judge (default: ``ttbsim.indicators.limits.LIMITS``, the unloading ones on the
+        evaluated and the raw peaks). Under earthquake only the running-safety ones are judged.
+    at_g
+        Vertical PGAs, g, at which to give the fragility's probability (default: each tested amplitude).
+    n_bootstrap
+        Resamples of the cluster bootstrap over the events.
+    im
+        The intensity measure of the IDA's second view (``ttbsim.excitation.intensity.MEASURES``; default:
+        the most efficient per limit).
+    at_ag_g, spectrum_type
+        Horizontal design ground accelerations, g, converted to vertical PGAs by EN 1998-1's spectrum
+        type (``ttbsim.excitation.design``) and added to ``at_g``.
+
+    Returns
+    -------
+    Report
+        ``thresholds`` per record and limit, ``fragilities`` (the stripes' fits) and ``idas`` (the IDA
+        fits, θ and β with their intervals) per limit and speed, and the sweep's data.
+
+    Raises
+    ------
+    TtbsimError
+        For a file without the columns the limits need, or a bad ``at_g`` or ``im``.
+    """
     from ttbsim.indicators.limits import LIMITS, with_raw_unloading
 
     sweep = Path(sweep)
-    out_dir = Path(out_dir) if out_dir is not None else sweep.with_name(sweep.stem + "-report")
     limits = with_raw_unloading(LIMITS) if limits is None else limits
     data = load_sweep(sweep)
     missing = sorted({lim.key for lim in limits if data.rows and lim.key not in data.rows[0]})
     if missing:
         raise TtbsimError(f"'{sweep}' has no summary column {', '.join(missing)} (made by ttbsim "
                           f"{data.attrs.get('ttbsim_version', '?')}); run the sweep again with this version")
-    if out_dir.exists() and not out_dir.is_dir():
-        raise TtbsimError(f"-o '{out_dir}' is a file; give a folder for the report")
     if at_g is not None and (not at_g or any(not (math.isfinite(a) and a > 0) for a in at_g)):
         raise TtbsimError("--at needs one or more finite PGAs > 0 in g, e.g. --at 0.2,0.4")
     if im is not None and im not in MEASURES:
@@ -345,17 +365,32 @@ def build_report(sweep: str | Path, out_dir: str | Path | None = None, limits: l
         raise TtbsimError(f"'{sweep}' holds no measures of its records (made by ttbsim "
                           f"{data.attrs.get('ttbsim_version', '?')}); run `ttbsim sweep` on it again with this "
                           "version (it re-assembles the finished jobs) or leave out --im")
-    design: list[tuple[float, str]] = []
-    for ag in at_ag_g or []:
-        design.append((vertical_design_pga_g(ag, spectrum_type), conversion_text(ag, spectrum_type)))
+    design = [(vertical_design_pga_g(ag, spectrum_type), conversion_text(ag, spectrum_type)) for ag in at_ag_g or []]
     if design:
         at_g = sorted(set((at_g or []) + [a for a, _ in design]))
-    # written into a temporary folder beside it and moved in at the end: a report that fails half-way
-    # leaves nothing behind that looks like one
+    judged = safety(limits)  # under earthquake: the running-safety limits alone
+    thresholds = compute_thresholds(data, judged)
+    fragilities = compute_fragilities(data.rows, judged, data.speeds(), BASELINE, at_g, n_bootstrap, data.events())
+    idas = ida_report.compute_ida(data.rows, judged, data.speeds(), BASELINE, data.record_metadata, n_bootstrap)
+    failed = [r for r in data.rows if r["status"] != "done"]
+    missing_records = json.loads(str(data.attrs.get("missing_records", "[]")))
+    return Report(data, judged, thresholds, fragilities, [], failed, missing_records, at_g is not None, limits, idas,
+                  im, design)
+
+
+def write_report(report: Report, out_dir: str | Path, *, history_jobs: list[str] | None = None) -> list[Path]:
+    """A computed report into ``out_dir``: report.md, report.html, thresholds.csv, fragility.csv, ida.csv,
+    crossings.csv, peaks.csv and the figures (``history_jobs``: the jobs whose histories to draw; default
+    the first record's lowest, middle and highest amplitude). Written into a temporary folder beside it
+    and moved in at the end, so that a report that fails half-way leaves nothing that looks like one.
+    Returns the files written."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise TtbsimError(f"-o '{out_dir}' is a file; give a folder for the report")
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=out_dir.name + ".", suffix=".tmp", dir=out_dir.parent))
     try:
-        written = _build(data, tmp, limits, history_jobs, at_g, n_bootstrap, im, design)
+        written = _write(report, tmp, history_jobs)
         out_dir.mkdir(exist_ok=True)
         files = []
         for path in written:
@@ -367,14 +402,24 @@ def build_report(sweep: str | Path, out_dir: str | Path | None = None, limits: l
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _build(data: SweepData, out_dir: Path, limits: list[Limit], history_jobs: list[str] | None,
-           at_g: list[float] | None, n_bootstrap: int, im: str | None = None,
-           design: list[tuple[float, str]] | None = None) -> list[Path]:
-    judged = safety(limits)  # under earthquake: the running-safety limits alone
-    thresholds = compute_thresholds(data, judged)
-    events = data.events()
-    fragilities = compute_fragilities(data.rows, judged, data.speeds(), BASELINE, at_g, n_bootstrap, events)
-    idas = ida_report.compute_ida(data.rows, judged, data.speeds(), BASELINE, data.record_metadata, n_bootstrap)
+def build_report(sweep: str | Path, out_dir: str | Path | None = None, *, limits: list[Limit] | None = None,
+                 history_jobs: list[str] | None = None, at_g: list[float] | None = None,
+                 n_bootstrap: int = N_BOOTSTRAP, im: str | None = None, at_ag_g: list[float] | None = None,
+                 spectrum_type: int = 1) -> list[Path]:
+    """The report of a sweep file into ``out_dir`` (default SWEEP-report): :func:`compute_report`, then
+    :func:`write_report`. Returns the files written."""
+    sweep = Path(sweep)
+    out_dir = Path(out_dir) if out_dir is not None else sweep.with_name(sweep.stem + "-report")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise TtbsimError(f"-o '{out_dir}' is a file; give a folder for the report")
+    report = compute_report(sweep, limits=limits, at_g=at_g, n_bootstrap=n_bootstrap, im=im, at_ag_g=at_ag_g,
+                            spectrum_type=spectrum_type)
+    return write_report(report, out_dir, history_jobs=history_jobs)
+
+
+def _write(report: Report, out_dir: Path, history_jobs: list[str] | None) -> list[Path]:
+    data, judged, limits = report.data, report.limits, report.all_limits
+    thresholds, fragilities, idas, im = report.thresholds, report.fragilities, report.idas, report.im
     records = data.records()
     colours = record_colours(records)
     files: list[Path] = []
@@ -453,10 +498,7 @@ def _build(data: SweepData, out_dir: Path, limits: list[Limit], history_jobs: li
                         histories_figure(out_dir / "histories.png", series, window)))
     files += [p for _, p in figures]
     # text
-    failed = [r for r in data.rows if r["status"] != "done"]
-    missing = json.loads(str(data.attrs.get("missing_records", "[]")))
-    report = Report(data, judged, thresholds, fragilities, figures, failed, missing, at_g is not None, limits, idas,
-                    im, design or [])
+    report = replace(report, figures=figures)
     markdown = _markdown(report)
     write_text(out_dir / "report.md", markdown)
     write_text(out_dir / "report.html", _html(markdown, report.figures))

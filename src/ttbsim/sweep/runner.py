@@ -49,7 +49,7 @@ from ttbsim.sweep.spec import (
     MAX_JOBS,
     RecordRef,
     SweepSpec,
-    load_sweep,
+    load_sweep_spec,
     resolve_records,
     speed_tag,
 )
@@ -553,7 +553,7 @@ def sweep(spec: SweepSpec, output: str | Path | None = None, *, source: str | Pa
     Parameters
     ----------
     spec
-        The sweep (:func:`ttbsim.sweep.spec.load_sweep` reads one from a file).
+        The sweep (:func:`ttbsim.sweep.spec.load_sweep_spec` reads one from a file).
     output
         The HDF5 file to write (the CSV summary goes beside it); default :func:`default_output` of
         ``source``. Checked before anything runs: no input of the sweep, no folder, writable.
@@ -596,7 +596,7 @@ def sweep(spec: SweepSpec, output: str | Path | None = None, *, source: str | Pa
 
 def run_sweep_file(path: str | Path, output: str | Path | None = None, *, n_jobs: int = 2, backend: str = "loky",
                    scheduler: str | None = None, batch_size: int = DEFAULT_BATCH_SIZE, **changes: object) -> Path:
-    """A sweep file run end to end: :func:`sweep` of :func:`ttbsim.sweep.spec.load_sweep` ``(path, **changes)``.
+    """A sweep file run end to end: :func:`sweep` of :func:`ttbsim.sweep.spec.load_sweep_spec` ``(path, **changes)``.
 
     Parameters
     ----------
@@ -620,7 +620,7 @@ def run_sweep_file(path: str | Path, output: str | Path | None = None, *, n_jobs
     >>> out = run_sweep_file("configs/paper-sweep.toml", "kobe.h5", records=["kobe1995"],
     ...                      amplitudes_g=[0.2, 0.4], set=["simulation.duration_s=8"])  # doctest: +SKIP
     """
-    spec = load_sweep(path, **changes)
+    spec = load_sweep_spec(path, **changes)
     return sweep(spec, output, source=path, n_jobs=n_jobs, backend=backend, scheduler=scheduler,
                  batch_size=batch_size).path
 

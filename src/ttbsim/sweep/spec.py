@@ -112,7 +112,7 @@ def parse_amplitudes(text: str) -> list[float]:
 
 
 class SweepSpec(BaseModel):
-    """A sweep, typed: a sweep file loads into it (:func:`load_sweep`), and the command line's flags are
+    """A sweep, typed: a sweep file loads into it (:func:`load_sweep_spec`), and the command line's flags are
     changes of its fields, validated with them (:func:`updated`). Paths are absolute once loaded.
 
     The text forms a sweep file may use are read here, once: ``amplitudes = "0.1:1.0:0.1"`` (or a comma
@@ -237,7 +237,7 @@ def is_sweep_file(path: Path) -> bool:
     return isinstance(read_toml(path, "sweep or scenario").get("scenario"), str)
 
 
-def load_sweep(path: str | Path, **changes: object) -> SweepSpec:
+def load_sweep_spec(path: str | Path, **changes: object) -> SweepSpec:
     """A sweep file, or a scenario file with ``records`` and ``amplitudes_g`` among ``changes``, as a
     validated :class:`SweepSpec`. ``changes`` are fields of the spec (what the command line's flags
     set); they replace the file's, except ``set``, whose overrides apply after the file's; the whole is
