@@ -85,13 +85,13 @@ def elcentro_case(record: Path, dt: float | None = None) -> dict[str, object]:
     run(at(elcentro(record, ["simulation.duration_s=6"])))  # warm-up: loads (or compiles) the kernel
     result = run(at(elcentro(record, [])))
     assert result.success, result.message
-    s = result.solver
+    s = result.info
     if dt is None:
         return {"case": "figure 1: closed-loop-9 El Centro 0.4 g, 45 s, one core", "dofs": result.dofs,
-                "steps": s["steps"], "wall_s": round(result.wall_time_s, 1),
-                "steps_per_s": round(s["steps_per_s"], 1), "target_s": 60, "paper_s": 950}
+                "steps": s.steps, "wall_s": round(result.wall_time_s, 1),
+                "steps_per_s": round(s.steps_per_s, 1), "target_s": 60, "paper_s": 950}
     return {"case": f"issue 16: closed-loop-9 El Centro 0.4 g, 45 s at dt = {dt:g} s, one core", "dofs": result.dofs,
-            "steps": s["steps"], "wall_s": round(result.wall_time_s, 1), "steps_per_s": round(s["steps_per_s"], 1),
+            "steps": s.steps, "wall_s": round(result.wall_time_s, 1), "steps_per_s": round(s.steps_per_s, 1),
             "target_s": 10}
 
 
@@ -100,12 +100,12 @@ def batch_case(record: Path, duration_s: float) -> list[dict[str, object]]:
     one lane group of the compiled loop (the sweep's default batch)."""
     extra = [f"simulation.duration_s={duration_s}"]
     run(elcentro(record, ["simulation.duration_s=6"]))  # warm-up
-    one = run(elcentro(record, extra)).solver["batch_wall_time_s"]
+    one = run(elcentro(record, extra)).info.batch_wall_time_s
     rows = []
     for count in (10, 8):
         amplitudes = [round(0.1 * k, 1) for k in range(1, count + 1)]
         together = run_batch([elcentro(record, [*extra, f"earthquake.amplitude_g={a}"]) for a in amplitudes])
-        wall = together[0].solver["batch_wall_time_s"]
+        wall = together[0].info.batch_wall_time_s
         rows.append({"case": f"figure 2: {count} amplitudes of El Centro together vs one run ({duration_s:g} s each)",
                      "one_run_wall_s": round(one, 1), "together_wall_s": round(wall, 1),
                      "ratio": round(wall / one, 2), "target_ratio_for_10": 3.0,
@@ -131,7 +131,7 @@ def stops_case(records: Path, repeats: int = 3) -> list[dict[str, object]]:
             for stops in ("vehicle", "none"):
                 result = run(scenario(amplitude_g, stops))
                 assert result.success, result.message
-                loop_s[stops].append(round(result.solver["loop_s"], 2))
+                loop_s[stops].append(round(result.info.loop_s, 2))
         rows.append({"case": f"issue 30: Kobe KJMA {amplitude_g:g} g, 15 s at 5e-4 s, one core, loop seconds, "
                              "with the stops / linear, alternately",
                      "with_stops_s": loop_s["vehicle"], "linear_s": loop_s["none"],

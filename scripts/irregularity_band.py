@@ -37,7 +37,7 @@ def main() -> None:
         r = run(sc)
         if not r.success:
             raise SystemExit(f"{case}: {r.message}")
-        w = r.time_s >= r.solver["window_start_s"]
+        w = r.time_s >= r.window_start_s
         force = r.histories["train/wheel_rail_force"][w]
         print(json.dumps({
             "spectrum": name, "band_m": [float(lmin), float(lmax)],

@@ -100,7 +100,7 @@ class Comparison:
 
 def _window(result: Result) -> np.ndarray:
     t = result.time_s
-    return (t >= result.solver["window_start_s"] - 1e-12) & (t <= result.solver["window_end_s"] + 1e-12)
+    return (t >= result.window_start_s - 1e-12) & (t <= result.window_end_s + 1e-12)
 
 
 def compare(loop: Result, reference: Result, x_front0_m: float, train_length_m: float) -> Comparison:

@@ -268,11 +268,11 @@ def run_candidate(scenarios: Sequence[Scenario], labels: Sequence[str], dt: floa
             values[f"{label}/{column}" if labels else column] = x if r.success else math.nan
     failed = [(label, r) for label, r in zip(labels or [""], results) if not r.success]
     first = results[0]
-    compile_s = float(first.solver.get("compile_s", 0.0))
-    batch_wall = float(first.solver.get("batch_wall_time_s", first.wall_time_s))  # the whole batch's
+    compile_s = float(first.info.compile_s)
+    batch_wall = float(first.info.batch_wall_time_s or first.wall_time_s)  # the whole batch's
     message = "; ".join(f"{label + ': ' if label else ''}{r.message}" for label, r in failed)
     return CandidateRun(dt, pairs[0][1], "failed" if failed else "done", message, values,
-                        batch_wall - compile_s, int(first.solver.get("steps_done", 0)),
+                        batch_wall - compile_s, int(first.info.steps_done),
                         sorted({str(w.message) for w in caught if issubclass(w.category, TtbsimWarning)}))
 
 

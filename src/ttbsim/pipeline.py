@@ -45,7 +45,7 @@ from ttbsim.integrate.system import CoupledSystem
 from ttbsim.model.stops import bump_stops
 from ttbsim.model.track_bridge import TrackBridge, build_track_bridge
 from ttbsim.model.vehicle import Train, build_train
-from ttbsim.result import Result
+from ttbsim.result import Result, RunInfo
 from ttbsim.scenario.schema import Scenario
 
 #: Steps per period of the wheelset-on-contact-spring mode below which we warn. What it rests on:
@@ -475,37 +475,35 @@ def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histo
     steps_done = it.recorder.steps
     shared = it.shared_steps
     sprung = p.contact is not None
-    solver = {
-        "method": f"Newmark gamma={sim.newmark_gamma} beta={sim.newmark_beta}, condensed contact Newton, "
-                  f"{eng.name} engine",
-        "engine": eng.name,
-        "steps": p.n_steps,
-        "steps_done": steps_done,
-        "time_step_s": sim.time_step_s,
-        "batch_size": nb,
-        "batch_wall_time_s": wall,
-        "wall_time_s_is": "the batch's wall time divided by its size" if nb > 1 else "the run's wall time",
-        "half_bandwidth": eng.half_bandwidth,
-        "newton_iterations_total": int(eng.iterations[col]),
-        "newton_iterations_max": int(eng.most[col]),
-        "newton_iterations_mean": float(eng.iterations[col]) / max(steps_done, 1) if sprung else 0.0,
-        "rail_compliance_columns": it.system.compliance.computed,
-        "setup_s": it.setup_s,
-        "compile_s": it.compile_s,
-        "loop_s": it.loop_s,
-        "shared_steps": shared,
-        "steps_per_s": (steps_done - shared) / it.loop_s if it.loop_s > 0 else math.inf,
-        "entry_time_s": p.entry_time_s,
-        "window_start_s": p.window_start_s,
-        "window_end_s": p.window_end_s,
-        "earthquake_start_s": eq_start,
-        "irregularity": profile.description,
-        "evaluation": {key: ev.attrs() for key, ev in evaluations(sc).items()},
-        "record": None if record is None else record.source,
-    }
+    info = RunInfo(
+        method=f"Newmark gamma={sim.newmark_gamma} beta={sim.newmark_beta}, condensed contact Newton, "
+               f"{eng.name} engine",
+        engine=eng.name,
+        steps=p.n_steps,
+        steps_done=steps_done,
+        time_step_s=sim.time_step_s,
+        batch_size=nb,
+        batch_wall_time_s=wall,
+        wall_time_s_is="the batch's wall time divided by its size" if nb > 1 else "the run's wall time",
+        half_bandwidth=eng.half_bandwidth,
+        newton_iterations_total=int(eng.iterations[col]),
+        newton_iterations_max=int(eng.most[col]),
+        newton_iterations_mean=float(eng.iterations[col]) / max(steps_done, 1) if sprung else 0.0,
+        rail_compliance_columns=it.system.compliance.computed,
+        setup_s=it.setup_s,
+        compile_s=it.compile_s,
+        loop_s=it.loop_s,
+        shared_steps=shared,
+        steps_per_s=(steps_done - shared) / it.loop_s if it.loop_s > 0 else math.inf,
+        entry_time_s=p.entry_time_s,
+        earthquake_start_s=eq_start,
+        irregularity=profile.description,
+        evaluation={key: ev.attrs() for key, ev in evaluations(sc).items()},
+        record=None if record is None else record.source,
+    )
     status, message = ("done", "") if failure is None else ("failed", str(failure))
     # the batch's shared warnings, with the first job's earthquake checks replaced by this job's own
     first = earthquake_warnings(p.scenario, p.earthquake_start_s)
     own = [w for w in p.warnings if w not in first] + earthquake_warnings(sc, eq_start)
-    return Result(sc, p.dofs, it.recorder.time_s, histories, peaks, wall / nb, solver, own,
-                  status, message)
+    return Result(sc, p.dofs, it.recorder.time_s, histories, peaks, wall / nb, info, p.window_start_s,
+                  p.window_end_s, own, status, message)

@@ -10,12 +10,61 @@ time step.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Literal
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any, Literal
 
 import numpy as np
 
 from ttbsim.scenario.schema import Scenario
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """How a run was integrated: its method, counters, timings and provenance (HDF5: the ``solver``
+    attribute of a run's group, as JSON, with the analysis window). Times in s."""
+
+    method: str = ""                      # the integrator, the contact solution and the engine
+    engine: str = ""                      # "compiled" (numba) or "reference" (numpy)
+    steps: int = 0                        # time steps the run has
+    steps_done: int = 0                   # ... and integrated (fewer for a failed run)
+    time_step_s: float = 0.0
+    batch_size: int = 1                   # the columns integrated together with this one
+    batch_wall_time_s: float = 0.0        # the batch's wall time (a run's own is it over batch_size)
+    wall_time_s_is: str = ""              # what Result.wall_time_s is, in words
+    half_bandwidth: int = 0               # of the factored track-bridge matrix
+    newton_iterations_total: int = 0      # the contact Newton's, this column's own
+    newton_iterations_max: int = 0
+    newton_iterations_mean: float = 0.0   # per step
+    rail_compliance_columns: int = 0      # columns of the rail's compliance computed
+    setup_s: float = 0.0
+    compile_s: float = 0.0                # the compiled loop's compile (first run after an install)
+    loop_s: float = 0.0                   # the time loop's wall time
+    shared_steps: int = 0                 # steps taken from the shared first steps of a seed
+    steps_per_s: float = 0.0              # the loop's rate
+    entry_time_s: float = 0.0             # when the last wheelset is on the bridge
+    earthquake_start_s: float | None = None
+    irregularity: str = ""                # the profile's spectrum, band and seed
+    evaluation: dict[str, Any] = field(default_factory=dict)  # the filters of the evaluated peaks, by kind
+    record: str | None = None             # the ground-motion record's source
+    histories: str | None = None          # what a sweep kept of the job's histories (None: a run's own file)
+
+    def to_dict(self, window_start_s: float, window_end_s: float) -> dict[str, Any]:
+        """The ``solver`` attribute's dict: every field, the window after ``entry_time_s``, ``histories``
+        only where a sweep set it."""
+        out: dict[str, Any] = {}
+        for key, value in asdict(self).items():
+            if key == "histories" and value is None:
+                continue
+            out[key] = value
+            if key == "entry_time_s":
+                out["window_start_s"], out["window_end_s"] = window_start_s, window_end_s
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> RunInfo:
+        """The inverse of :meth:`to_dict` (keys a file of another version lacks keep their defaults)."""
+        names = {f.name for f in fields(cls)}
+        return cls(**{k: v for k, v in data.items() if k in names})
 
 
 @dataclass
@@ -32,7 +81,9 @@ class Result:
     histories: dict[str, np.ndarray]
     peaks: dict[str, np.ndarray]
     wall_time_s: float
-    solver: dict[str, object]
+    info: RunInfo
+    window_start_s: float            # the analysis window the peaks are taken over
+    window_end_s: float
     warnings: list[str] = field(default_factory=list)
     status: Literal["done", "failed"] = "done"
     message: str = ""

@@ -84,7 +84,7 @@ def test_a_failed_run_returns_its_histories_up_to_the_failing_step(engine, nan_a
     assert force.shape == (BAD_STEP, 8) and np.all(np.isfinite(force))
     # the peaks are those of the steps integrated (the window opens at t = 0)
     np.testing.assert_array_equal(result.peaks["wheel_rail_force_max"], force.max(axis=0))
-    assert result.solver["steps_done"] == BAD_STEP - 1
+    assert result.info.steps_done == BAD_STEP - 1
     path = write_result(tmp_path / "failed.h5", result)
     with h5py.File(path) as f:
         assert not f.attrs["complete"] and f.attrs["status"] == "failed"
@@ -107,7 +107,7 @@ def test_one_failing_column_fails_only_itself(nan_at_step) -> None:
         for name, values in alone.peaks.items():  # the raw and the evaluated (filtered) peaks too (NaN: the
             # MTVV of a window shorter than its 1-s integration)
             assert np.array_equal(result.peaks[name], values, equal_nan=True), (a, name)
-        assert result.solver["newton_iterations_total"] == alone.solver["newton_iterations_total"]
+        assert result.info.newton_iterations_total == alone.info.newton_iterations_total
 
 
 def test_cli_run_that_fails_writes_an_incomplete_file_and_exits_1(tmp_path: Path) -> None:

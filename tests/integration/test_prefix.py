@@ -47,8 +47,8 @@ def job(seed: int, amplitude_g: float | None, **overrides):
 
 def assert_bitwise(got, alone) -> None:
     assert got.status == alone.status and got.message == alone.message
-    assert got.solver["newton_iterations_total"] == alone.solver["newton_iterations_total"]
-    assert got.solver["newton_iterations_max"] == alone.solver["newton_iterations_max"]
+    assert got.info.newton_iterations_total == alone.info.newton_iterations_total
+    assert got.info.newton_iterations_max == alone.info.newton_iterations_max
     assert got.histories.keys() == alone.histories.keys() and got.peaks.keys() == alone.peaks.keys()
     for name, values in alone.histories.items():
         assert np.array_equal(got.histories[name], values), name
@@ -73,7 +73,7 @@ def test_the_shared_steps_end_before_the_first_moving_ground_on_whole_chunks() -
 def test_a_batch_that_shares_its_first_steps_is_bitwise_the_runs_that_do_not(engine) -> None:
     jobs = [job(1, 0.2), job(2, 0.6), job(1, 0.9), job(2, 0.2), job(1, None)]
     together = run_batch(jobs, engine)
-    assert [r.solver["shared_steps"] for r in together] == [SHARED] * len(jobs)
+    assert [r.info.shared_steps for r in together] == [SHARED] * len(jobs)
     assert {"load_reduction_ratio_max_evaluated", "wheel_rail_force_max_evaluated"} <= together[0].peaks.keys()
     assert len(PREFIXES) == 2  # one prefix a seed, the no-earthquake job's included
     forces = [r.histories["train/wheel_rail_force"] for r in together]
@@ -81,7 +81,7 @@ def test_a_batch_that_shares_its_first_steps_is_bitwise_the_runs_that_do_not(eng
     assert not np.array_equal(forces[0][-1], forces[2][-1])  # then each its own earthquake
     for got, sc in zip(together, jobs):
         alone = run_batch([sc], engine, share_steps=False)[0]
-        assert alone.solver["shared_steps"] == 0
+        assert alone.info.shared_steps == 0
         assert_bitwise(got, alone)
 
 

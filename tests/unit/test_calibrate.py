@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ttbsim.calibrate import Comparison, decay_bound, equivalent_history, recommend, span_pitch_m
-from ttbsim.result import Result
+from ttbsim.result import Result, RunInfo
 from ttbsim.scenario.load import scenario_from_dict
 
 
@@ -14,7 +14,8 @@ def _reference(n_spans: int, n_steps: int) -> Result:
     sc = scenario_from_dict({"bridge": {"model": "conventional", "n_spans": n_spans}})
     # span j's midspan "history" is the constant j + 1: the mapping is read off the values
     mid = np.tile(np.arange(1, n_spans + 1, dtype=float), (n_steps, 1))
-    return Result(sc, 0, np.arange(n_steps) * 0.01, {"bridge/midspan_displacement": mid}, {}, 0.0, {})
+    return Result(sc, 0, np.arange(n_steps) * 0.01, {"bridge/midspan_displacement": mid}, {}, 0.0, RunInfo(), 0.0,
+                  n_steps * 0.01)
 
 
 def test_loop_span_one_stands_for_spans_1_n_plus_1_2n_plus_1() -> None:

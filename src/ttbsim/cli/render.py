@@ -37,11 +37,10 @@ def peaks_table(result: Result, raw: bool = False) -> Table:
     against: the evaluated peaks (and those with no evaluated form); with ``raw``, the raw ones too."""
     from ttbsim.channels import CHANNEL, PEAK
 
-    s = result.solver
     sc = result.scenario
     quake = run_has_earthquake(sc)
     pga = sc.earthquake.amplitude_g * GRAVITY_M_S2
-    title = f"peaks over {s['window_start_s']:.2f} s <= t <= {s['window_end_s']:.2f} s"
+    title = f"peaks over {result.window_start_s:.2f} s <= t <= {result.window_end_s:.2f} s"
     if not result.success:
         title += f" (up to the failure at t = {result.time_s[-1]:.2f} s)"
     table = Table(title=title, box=box.SIMPLE_HEAD)
@@ -89,7 +88,7 @@ def peaks_table(result: Result, raw: bool = False) -> Table:
 
 def evaluation_note(result: Result) -> str:
     """One line on how the peaks were evaluated (the filters of ttbsim.indicators.evaluation)."""
-    rules = result.solver.get("evaluation", {})
+    rules = result.info.evaluation
     names = {"force": "force and LRR", "carbody": "car body", "deck": "deck"}
     parts = [f"{names[k]} {v['rule'].split(' Hz, ')[0]} Hz" if v["filter"] != "none" else f"{names[k]} raw"
              for k, v in rules.items()]
@@ -121,13 +120,13 @@ def run_progress():
 
 def run_report(result: Result, out, raw: bool) -> None:
     """What ``ttbsim run`` prints after a run: the compile, the model and its speed, the peaks, the notes."""
-    sc, s = result.scenario, result.solver
-    if s["compile_s"] > 2.0:
-        console.print(f"compiled the time loop in {s['compile_s']:.0f} s (first run only: numba caches it)",
+    sc, s = result.scenario, result.info
+    if s.compile_s > 2.0:
+        console.print(f"compiled the time loop in {s.compile_s:.0f} s (first run only: numba caches it)",
                       highlight=False)
     console.print(f"{sc.bridge.model} bridge, {sc.bridge.n_spans} spans, {len(sc.train.cars)} cars at "
-                  f"{sc.train.speed_kmh:g} km/h: {result.dofs} DOFs, {s['steps_done']} steps of {s['time_step_s']:g} s "
-                  f"in {result.wall_time_s - s['compile_s']:.1f} s wall ({s['steps_per_s']:.0f} steps/s)",
+                  f"{sc.train.speed_kmh:g} km/h: {result.dofs} DOFs, {s.steps_done} steps of {s.time_step_s:g} s "
+                  f"in {result.wall_time_s - s.compile_s:.1f} s wall ({s.steps_per_s:.0f} steps/s)",
                   highlight=False)
     console.print(peaks_table(result, raw))
     console.print(evaluation_note(result), highlight=False)

@@ -31,7 +31,7 @@ import numpy as np
 from ttbsim import __version__
 from ttbsim.channels import CHANNEL, CHANNELS, PEAK, TIME, peak_index, peak_units
 from ttbsim.io.atomic import atomic_path
-from ttbsim.result import Result
+from ttbsim.result import Result, RunInfo
 
 INDEX_DESCRIPTION = {"car": "car number, front to back (1 = the leading car)",
                      "bogie": "bogie number over the whole train, front to back (1 = the leading car's front bogie)",
@@ -85,20 +85,20 @@ def write_group(group: h5py.Group, result: Result) -> None:
         worst = np.min(values) if p.worst == "min" else np.max(values)
         ds.attrs[p.worst] = float(worst)
         if p.evaluated:  # the filter it was evaluated with (ttbsim.indicators.evaluation)
-            rule = result.solver.get("evaluation", {}).get(CHANNEL[p.channel].evaluation or "", {})
+            rule = result.info.evaluation.get(CHANNEL[p.channel].evaluation or "", {})
             for key, value in rule.items():
                 ds.attrs[key] = value
         elif p.reduction in ("sperling", "mtvv", "vdv"):  # ttbsim.integrate.recorder.HISTORY_REDUCTIONS
             ds.attrs["rule"] = f"from the recorded history (a sample every output_every steps): {p.description}"
         else:
             ds.attrs["rule"] = "raw: every step of the analysis window, unfiltered"
-    peaks.attrs["window_start_s"] = float(result.solver["window_start_s"])
-    peaks.attrs["window_end_s"] = float(result.solver["window_end_s"])
+    peaks.attrs["window_start_s"] = float(result.window_start_s)
+    peaks.attrs["window_end_s"] = float(result.window_end_s)
     group.attrs["ttbsim_version"] = __version__
     group.attrs["scenario"] = result.scenario.model_dump_json()
     group.attrs["dofs"] = int(result.dofs)
     group.attrs["wall_time_s"] = float(result.wall_time_s)
-    group.attrs["solver"] = json.dumps(result.solver)
+    group.attrs["solver"] = json.dumps(result.info.to_dict(result.window_start_s, result.window_end_s))
     group.attrs["warnings"] = json.dumps(result.warnings)
     group.attrs["status"] = result.status
     group.attrs["message"] = result.message
@@ -137,8 +137,12 @@ def read_group(group: h5py.Group) -> Result:
     peaks = {name: ds[()] for name, ds in group["peaks"].items() if name in PEAK} if "peaks" in group else {}
     attrs = group.attrs
     status = str(attrs.get("status", "done" if attrs.get("complete", False) else "failed"))
+    solver = json.loads(attrs["solver"])
+    window = group["peaks"].attrs if "peaks" in group else {}
+    start = float(solver.get("window_start_s", window.get("window_start_s", 0.0)))
+    end = float(solver.get("window_end_s", window.get("window_end_s", 0.0)))
     return Result(Scenario.model_validate_json(attrs["scenario"]), int(attrs["dofs"]), group["time"][()],
-                  histories, peaks, float(attrs["wall_time_s"]), json.loads(attrs["solver"]),
+                  histories, peaks, float(attrs["wall_time_s"]), RunInfo.from_dict(solver), start, end,
                   json.loads(attrs.get("warnings", "[]")), status, str(attrs.get("message", "")))
 
 

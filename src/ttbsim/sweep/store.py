@@ -16,6 +16,7 @@ assembled file. A lock (``OUT.lock``, flock) refuses a second sweep on the same 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import fcntl
 import glob
 import json
@@ -250,9 +251,9 @@ def trim(result: Result, histories: str) -> Result:
     if histories == "full":
         return result
     step = DECIMATION if histories == "decimated" else len(result.time_s) + 1
-    return Result(result.scenario, result.dofs, result.time_s[::step],
-                  {k: v[::step] for k, v in result.histories.items()}, result.peaks, result.wall_time_s,
-                  {**result.solver, "histories": histories}, result.warnings, result.status, result.message)
+    return dataclasses.replace(result, time_s=result.time_s[::step],
+                               histories={k: v[::step] for k, v in result.histories.items()},
+                               info=dataclasses.replace(result.info, histories=histories))
 
 
 def summary_columns() -> list[str]:
