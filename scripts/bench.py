@@ -73,7 +73,8 @@ def per_step_case(name: str, bridge_model: str, n_spans: int, steps: int,
 
 
 def elcentro(record: Path, extra: list[str]) -> Scenario:
-    return load_scenario(ROOT / "configs" / "elcentro-9.toml", [f"earthquake.record={json.dumps(str(record))}", *extra])
+    return load_scenario(ROOT / "configs" / "elcentro-9.toml",
+                         overrides=[f"earthquake.record={json.dumps(str(record))}", *extra])
 
 
 def elcentro_case(record: Path, dt: float | None = None) -> dict[str, object]:

@@ -473,7 +473,7 @@ def _sensitivity_one(label: str, overrides: list[str], record: str, duration_s: 
     out = {"label": label, "overrides": overrides}
     for tag, amp in (("quake", 0.4), ("no_quake", None)):
         extra = [f"earthquake.amplitude_g={amp}"] if amp is not None else ["earthquake.record=\"none\""]
-        r = run(load_scenario(CONFIGS / "elcentro-9.toml", [*base, *extra, *overrides]))
+        r = run(load_scenario(CONFIGS / "elcentro-9.toml", overrides=[*base, *extra, *overrides]))
         pk = r.peaks
         out[tag] = {}
         for suffix, key_suffix in (("_evaluated", ""), ("", "_raw")):
@@ -490,7 +490,7 @@ def _sensitivity_one(label: str, overrides: list[str], record: str, duration_s: 
 
 
 def sensitivity(record: Path, jobs: int, duration_s: float) -> dict:
-    sc = load_scenario(CONFIGS / "elcentro-9.toml", [f"earthquake.record={json.dumps(str(record))}"])
+    sc = load_scenario(CONFIGS / "elcentro-9.toml", overrides=[f"earthquake.record={json.dumps(str(record))}"])
     variants = sensitivity_variants(sc)
     rows = Parallel(n_jobs=jobs)(delayed(_sensitivity_one)(label, ov, str(record), duration_s)
                                  for label, ov in variants)

@@ -162,13 +162,36 @@ def _run_quietly(sc: Scenario) -> Result:
         return run(sc)
 
 
-def calibrate_spans(base: Scenario, spans: Sequence[int] = (5, 7, 9, 11), reference_spans: int | str = "auto",
+def calibrate_spans(base: Scenario, *, spans: Sequence[int] = (5, 7, 9, 11), reference_spans: int | str = "auto",
                     tolerance: float = 0.01, jobs: int = 2,
                     on_status: Callable[[str], None] | None = None) -> Calibration:
-    """Closed loops of each span count in ``spans`` and a conventional reference of ``reference_spans``
-    ("auto": the shortest the train does not leave before the end), in ``jobs`` processes: the
-    Python form of ``ttbsim calibrate-spans``. Bad input (and a run that stops: a comparison needs
-    whole runs) raises TtbsimError before or instead of a result."""
+    """Closed loops of each span count against a long conventional reference: ``ttbsim calibrate-spans``.
+
+    Parameters
+    ----------
+    base
+        The scenario (its bridge's model and span count are replaced).
+    spans
+        The loops' span counts.
+    reference_spans
+        The conventional reference's, or ``"auto"``: the shortest the train does not leave before the end.
+    tolerance
+        Of the midspan and force peaks, for the recommendation.
+    jobs
+        Worker processes.
+    on_status
+        Called with a short text as the runs finish.
+
+    Returns
+    -------
+    Calibration
+        Each loop's errors, DOFs and times, the recommended span count and the decay bound.
+
+    Raises
+    ------
+    TtbsimError
+        On bad input, and for a run that stops (a comparison needs whole runs).
+    """
     import joblib
 
     from ttbsim.pipeline import prepare

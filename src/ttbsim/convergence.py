@@ -276,15 +276,39 @@ def run_candidate(scenarios: Sequence[Scenario], labels: Sequence[str], dt: floa
                         sorted({str(w.message) for w in caught if issubclass(w.category, TtbsimWarning)}))
 
 
-def converge(sc: Scenario | Sequence[Scenario], time_steps: Sequence[float] = DEFAULT_TIME_STEPS_S,
+def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] = DEFAULT_TIME_STEPS_S,
              tolerance: float = DEFAULT_TOLERANCE, jobs: int = 2, duration_s: float | None = None,
              labels: Sequence[str] = ()) -> Convergence:
-    """Run ``sc`` at every candidate time step (``jobs`` processes, finest first) and recommend one.
+    """Run a scenario at every candidate time step and recommend the largest whose indicators agree.
 
     ``sc`` may be several scenarios that differ only in their earthquake (a sweep's proof jobs, named
     by ``labels``): they run as one batch at each candidate, and the recommendation holds for all.
-    Raises TtbsimError for bad candidates or tolerance, bad input of the scenario (at every candidate,
-    before any run), and when the run at the finest step fails (there is then nothing to compare to).
+
+    Parameters
+    ----------
+    sc
+        The scenario, or the scenarios of one batch.
+    time_steps
+        The candidates, s, finest (the reference) first.
+    tolerance
+        The largest relative change of any indicator from the finest step.
+    jobs
+        Worker processes.
+    duration_s
+        Shorten every run to this (the proof then covers only that window).
+    labels
+        Names of the scenarios, for the table.
+
+    Returns
+    -------
+    Convergence
+        Every indicator at every step, its change, and ``recommended_s``.
+
+    Raises
+    ------
+    TtbsimError
+        For bad candidates or tolerance, bad input of the scenario, and when the run at the finest step
+        fails (there is then nothing to compare to).
     """
     from joblib import Parallel, delayed
 

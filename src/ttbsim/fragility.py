@@ -192,17 +192,41 @@ def _counts(amplitudes: np.ndarray, exceeded: np.ndarray, levels: np.ndarray, ma
     return n, z
 
 
-def fit_fragility(records: Sequence[str], amplitudes_g: Sequence[float], values: Sequence[float], limit: float,
+def fit_fragility(records: Sequence[str], *, amplitudes_g: Sequence[float], values: Sequence[float], limit: float,
               baseline: Sequence[float] = (), confidence: float = CONFIDENCE, n_bootstrap: int = N_BOOTSTRAP,
               seed: int = 0, failed_amplitudes_g: Sequence[float] = (),
               events: Sequence[str] | None = None) -> Fragility:
-    """The fragility of ``limit`` from one value per finished job (NaN: the job did not compute it).
+    """The fragility of ``limit`` from one value per finished job: P = p0 + (1 − p0) Φ(ln(a/θ)/β) by
+    maximum likelihood on the trials, with intervals from a cluster bootstrap over the events.
 
-    ``records[i]``, ``amplitudes_g[i]`` (> 0), ``values[i]``: a job's record, amplitude and peak, over
-    every irregularity seed; ``baseline``: the peaks of the no-earthquake jobs (the floor p0);
-    ``failed_amplitudes_g``: the amplitudes of jobs that did not finish (counted, left out). A value
-    exceeds the limit when it is strictly above it. ``events[i]``: the earthquake of job i's record
-    (default: every record its own). The bootstrap is seeded (``seed``): a report is reproducible.
+    Parameters
+    ----------
+    records
+        The record of each job.
+    amplitudes_g
+        Each job's amplitude (> 0), g.
+    values
+        Each job's peak (NaN: the job did not compute it); a value exceeds the limit when it is
+        strictly above it.
+    limit
+        The limit, in the peak's unit.
+    baseline
+        The peaks of the jobs without earthquake (they set the floor p0).
+    confidence
+        Of the intervals.
+    n_bootstrap
+        Resamples.
+    seed
+        Of the bootstrap (a report is reproducible).
+    failed_amplitudes_g
+        The amplitudes of jobs that did not finish (counted, left out).
+    events
+        The earthquake of each job's record (default: every record its own).
+
+    Returns
+    -------
+    Fragility
+        θ, β, p0, their intervals, and the flags of what the data cannot resolve.
     """
     rec = np.asarray(records, dtype=object)
     amp = np.asarray(amplitudes_g, dtype=float)

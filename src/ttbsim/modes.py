@@ -50,8 +50,21 @@ def natural_modes(tb: TrackBridge, n: int = 10) -> Modes:
     return Modes(freqs, [LAYER_NAMES[i] for i in np.argmax(share, axis=1)], share, np.argmax(girder, axis=0))
 
 
-def scenario_modes(sc, n: int = 10) -> Modes:
-    """The lowest ``n`` natural modes of a scenario's track–bridge (no train): ``ttbsim modes``."""
+def scenario_modes(sc, *, n: int = 10) -> Modes:
+    """The lowest natural modes of a scenario's track–bridge (no train): ``ttbsim modes``.
+
+    Parameters
+    ----------
+    sc
+        The scenario.
+    n
+        How many modes.
+
+    Returns
+    -------
+    Modes
+        Frequencies, Hz, each labelled by the layer and span that move most.
+    """
     from ttbsim.model.track_bridge import build_track_bridge
 
     return natural_modes(build_track_bridge(sc), n)

@@ -135,7 +135,24 @@ def _warn(messages: list[str], text: str) -> None:
 
 
 def prepare(sc: Scenario) -> Prepared:
-    """Build matrices, excitation and checks for ``sc`` (no time stepping)."""
+    """Build the matrices, the excitation and every check of the input for ``sc``, without time stepping.
+
+    Parameters
+    ----------
+    sc
+        The validated scenario.
+
+    Returns
+    -------
+    Prepared
+        The track–bridge and train models, the contact law, the ground motion, the irregularity, the
+        analysis window and the warnings of the input.
+
+    Raises
+    ------
+    TtbsimError
+        On bad input (a record that does not read, a window that never opens, a size that cannot be held).
+    """
     messages: list[str] = []
     dt = sc.simulation.time_step_s
     n_steps = int(round(sc.simulation.duration_s / dt))
@@ -353,28 +370,76 @@ def integrate(p: Prepared, ground_m_s2: np.ndarray, engine: str = "compiled",
                        0 if start is None else start[0].steps)
 
 
-def run(sc: Scenario, engine: str = "compiled", progress: Callable[[int, int], None] | None = None,
+def run(sc: Scenario, *, engine: str = "compiled", progress: Callable[[int, int], None] | None = None,
         on_status: Callable[[str], None] | None = None) -> Result:
-    """Simulate one scenario (see the module docstring for what raises and what returns failed). From
-    the start: one run has no other column to share its first steps with (run_batch does)."""
-    return run_batch([sc], engine, progress, on_status, share_steps=False)[0]
+    """Simulate one scenario.
+
+    From the start: one run has no other column to share its first steps with (:func:`run_batch` does).
+
+    Parameters
+    ----------
+    sc
+        The validated scenario (:func:`ttbsim.load_scenario`).
+    engine
+        ``"compiled"`` (the numba time loop) or ``"reference"`` (the numpy stepper it is tested against).
+    progress
+        Called with (steps done, steps) as the loop advances.
+    on_status
+        Called with a short text of what the run is doing (preparing, compiling, integrating).
+
+    Returns
+    -------
+    Result
+        The histories, peaks and :class:`~ttbsim.result.RunInfo`; a run that stops on the way (a state
+        that is not finite, a contact that does not converge) comes back with ``status = "failed"``.
+
+    Raises
+    ------
+    TtbsimError
+        On bad input, before any time step.
+
+    Examples
+    --------
+    >>> import ttbsim
+    >>> result = ttbsim.run(ttbsim.load_scenario(None))   # doctest: +SKIP
+    >>> result.peaks["load_reduction_ratio_max_evaluated"].max()   # doctest: +SKIP
+    """
+    return run_batch([sc], engine=engine, progress=progress, on_status=on_status, share_steps=False)[0]
 
 
-def run_batch(scenarios: list[Scenario], engine: str = "compiled", progress: Callable[[int, int], None] | None = None,
-              on_status: Callable[[str], None] | None = None, share_steps: bool = True) -> list[Result]:
+def run_batch(scenarios: list[Scenario], *, engine: str = "compiled",
+              progress: Callable[[int, int], None] | None = None, on_status: Callable[[str], None] | None = None,
+              share_steps: bool = True) -> list[Result]:
     """Simulate scenarios that differ only in the earthquake's record and amplitude and the irregularity's
-    seed (BATCH_FIELDS), together.
+    seed (``BATCH_FIELDS``), together.
 
     They see the same contact positions at every step, so one engine integrates them as columns of
     one right-hand side, each column with its own ground motion and its own irregularity at the
-    contacts; each comes back as the Result it would have alone (bitwise, with the
-    compiled engine). When a column fails, it comes back failed with its histories up to the failing
-    step, and the others are integrated again without it (from the start, or from their shared
-    first steps: a batch column is the run alone, so their results are those they would have alone).
+    contacts; each comes back as the Result it would have alone (bitwise, with the compiled engine).
+    When a column fails, it comes back failed with its histories up to the failing step, and the
+    others are integrated again without it. The steps before the first earthquake of the batch begins
+    are integrated once per irregularity seed and kept for the process's next batches
+    (``ttbsim.integrate.prefix``): the results are those of a run from the start, to the bit.
 
-    The steps before the first earthquake of the batch begins are integrated once per irregularity
-    seed and kept for the process's next batches (``share_steps``; ttbsim.integrate.prefix): the
-    results are those of a run from the start, to the bit.
+    Parameters
+    ----------
+    scenarios
+        Scenarios that share everything but the earthquake and the irregularity's seed.
+    engine, progress, on_status
+        As :func:`run`.
+    share_steps
+        Integrate the steps before the earthquakes once per seed and process (False: every batch from
+        the start).
+
+    Returns
+    -------
+    list of Result
+        One per scenario, in their order.
+
+    Raises
+    ------
+    TtbsimError
+        On bad input, or scenarios that differ in more than the batch's fields.
     """
     if not scenarios:
         return []

@@ -476,7 +476,7 @@ def test_the_python_api_runs_and_reads_back_every_dataset_and_attribute(quicksta
     assert callable(run) and ttbsim.run is run
     result = read_result(quickstart_file)
     assert isinstance(result, Result) and result.success and result.dofs == 2834
-    again = write_result(quickstart_file.with_name("again.h5"), result)
+    again = write_result(quickstart_file.with_name("again.h5"), result=result)
     with h5py.File(quickstart_file) as a, h5py.File(again) as b:
         names_a, names_b = [], []
         a.visit(names_a.append)

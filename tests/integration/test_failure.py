@@ -85,7 +85,7 @@ def test_a_failed_run_returns_its_histories_up_to_the_failing_step(engine, nan_a
     # the peaks are those of the steps integrated (the window opens at t = 0)
     np.testing.assert_array_equal(result.peaks["wheel_rail_force_max"], force.max(axis=0))
     assert result.info.steps_done == BAD_STEP - 1
-    path = write_result(tmp_path / "failed.h5", result)
+    path = write_result(tmp_path / "failed.h5", result=result)
     with h5py.File(path) as f:
         assert not f.attrs["complete"] and f.attrs["status"] == "failed"
         assert f.attrs["message"] == result.message

@@ -235,12 +235,12 @@ def test_batch_columns_of_other_seeds_are_bitwise_their_single_runs(engine) -> N
     from ttbsim.pipeline import run_batch
 
     jobs = [(1 + j % 4, 0.1 * (1 + j)) for j in range(10)]  # seeds 1-4, repeated; ten amplitudes
-    together = run_batch([_seeded(s, a) for s, a in jobs], engine)
+    together = run_batch([_seeded(s, a) for s, a in jobs], engine=engine)
     assert len({r.info.irregularity for r in together}) == 4  # four profiles, one per seed
     forces = [r.histories["train/wheel_rail_force"] for r in together]
     assert not np.array_equal(forces[0], forces[1])  # other seeds: other forces from the first step on
     for j in sorted({0, 1, 7, 8, 9}):
-        alone = run_batch([_seeded(*jobs[j])], engine)[0]
+        alone = run_batch([_seeded(*jobs[j])], engine=engine)[0]
         assert together[j].info.irregularity == alone.info.irregularity
         assert together[j].info.newton_iterations_total == alone.info.newton_iterations_total
         for name, values in alone.histories.items():

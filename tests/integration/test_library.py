@@ -36,14 +36,44 @@ def test_dir_lists_the_public_api_before_it_is_loaded() -> None:
     assert all(getattr(ttbsim, name) is not None for name in ttbsim.__all__)
 
 
+def test_the_public_functions_take_keywords_after_their_first_parameter() -> None:
+    """Every function of the public API takes its first parameter by position and every other by name (so
+    that a parameter can be added or reordered without silently changing what a call means)."""
+    import inspect
+
+    import ttbsim
+
+    functions = [name for name in ttbsim.__all__ if inspect.isfunction(getattr(ttbsim, name, None))]
+    assert len(functions) >= 15
+    for name in functions:
+        params = list(inspect.signature(getattr(ttbsim, name)).parameters.values())[1:]
+        positional = [p.name for p in params
+                      if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD, p.VAR_POSITIONAL)]
+        assert not positional, f"ttbsim.{name} takes {positional} by position"
+
+
+def test_the_public_names_have_numpydoc_sections() -> None:
+    """Every public function documents its parameters and what it returns (numpydoc sections)."""
+    import inspect
+
+    import ttbsim
+
+    for name in ttbsim.__all__:
+        obj = getattr(ttbsim, name, None)
+        if not inspect.isfunction(obj):
+            continue
+        doc = inspect.getdoc(obj) or ""
+        assert "Parameters\n----------" in doc and "Returns\n-------" in doc, f"ttbsim.{name}"
+
+
 def test_a_run_file_opens_in_xarray_with_named_dimensions_and_its_time(tmp_path: Path) -> None:
     import xarray as xr
 
     import ttbsim
 
-    sc = ttbsim.load_scenario(None, ["simulation.duration_s=1.2", 'train.cars=["ICE3-motor","ICE3-trailer"]'])
+    sc = ttbsim.load_scenario(None, overrides=["simulation.duration_s=1.2", 'train.cars=["ICE3-motor","ICE3-trailer"]'])
     result = ttbsim.run(sc)
-    path = ttbsim.write_result(tmp_path / "r.h5", result)
+    path = ttbsim.write_result(tmp_path / "r.h5", result=result)
     train = xr.open_dataset(path, engine="h5netcdf", group="train")
     assert train["wheel_rail_force"].dims == ("time", "wheelset")
     assert train["carbody_acceleration"].dims == ("time", "car")
@@ -76,7 +106,7 @@ def test_blas_is_held_to_one_thread_inside_a_run_and_restored_after() -> None:
     def progress(done: int, total: int) -> None:
         seen.extend(lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas")
 
-    sc = ttbsim.load_scenario(None, ["simulation.duration_s=0.4", 'train.cars=["ICE3-motor"]',
+    sc = ttbsim.load_scenario(None, overrides=["simulation.duration_s=0.4", 'train.cars=["ICE3-motor"]',
                                      "simulation.discard_initial_s=0.1", "simulation.settle_after_entry_s=0.1"])
     with threadpool_limits(limits=2, user_api="blas"):
         before = [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]

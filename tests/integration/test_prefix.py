@@ -72,7 +72,7 @@ def test_the_shared_steps_end_before_the_first_moving_ground_on_whole_chunks() -
 @pytest.mark.parametrize("engine", ["compiled", "reference"])
 def test_a_batch_that_shares_its_first_steps_is_bitwise_the_runs_that_do_not(engine) -> None:
     jobs = [job(1, 0.2), job(2, 0.6), job(1, 0.9), job(2, 0.2), job(1, None)]
-    together = run_batch(jobs, engine)
+    together = run_batch(jobs, engine=engine)
     assert [r.info.shared_steps for r in together] == [SHARED] * len(jobs)
     assert {"load_reduction_ratio_max_evaluated", "wheel_rail_force_max_evaluated"} <= together[0].peaks.keys()
     assert len(PREFIXES) == 2  # one prefix a seed, the no-earthquake job's included
@@ -80,7 +80,7 @@ def test_a_batch_that_shares_its_first_steps_is_bitwise_the_runs_that_do_not(eng
     assert np.array_equal(forces[0][:SHARED // 3], forces[2][:SHARED // 3])  # one seed: one start
     assert not np.array_equal(forces[0][-1], forces[2][-1])  # then each its own earthquake
     for got, sc in zip(together, jobs):
-        alone = run_batch([sc], engine, share_steps=False)[0]
+        alone = run_batch([sc], engine=engine, share_steps=False)[0]
         assert alone.info.shared_steps == 0
         assert_bitwise(got, alone)
 

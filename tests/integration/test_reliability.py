@@ -244,7 +244,7 @@ def test_a_batch_gives_each_job_its_own_earthquake_warnings(tmp_path: Path) -> N
     record = write_at2(tmp_path / "R.AT2", 1)
     base = ["simulation.duration_s=1.2", 'train.cars=["ICE3-motor"]', 'train.start="on-bridge"',
             "earthquake.start_s=0.0", f"earthquake.record={str(record)!r}".replace("'", '"')]
-    calm, strong = (load_scenario(None, [*base, f"earthquake.amplitude_g={a}"]) for a in (1.0, 6.0))
+    calm, strong = (load_scenario(None, overrides=[*base, f"earthquake.amplitude_g={a}"]) for a in (1.0, 6.0))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         a, b = run_batch([calm, strong])

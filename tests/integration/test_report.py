@@ -234,7 +234,8 @@ def test_the_fragility_is_fitted_and_its_probabilities_are_given_at_the_requeste
     rows = [r for r in _csv(out / "fragility.csv") if r["indicator"] == "load_reduction_ratio_max_evaluated"]
     assert [float(r["pga_g"]) for r in rows] == [0.25, 0.5]
     # the report's numbers are the fit of the summary's peaks (the same bootstrap seed: the same interval)
-    f = fit_fragility(done["record"], done["amplitude_g"], done["load_reduction_ratio_max_evaluated"], limit,
+    f = fit_fragility(done["record"], amplitudes_g=done["amplitude_g"],
+                      values=done["load_reduction_ratio_max_evaluated"], limit=limit,
                       baseline=table[table["record"] == "baseline"]["load_reduction_ratio_max_evaluated"])
     assert f.kind == "fit"
     for r, a in zip(rows, (0.25, 0.5)):
@@ -308,8 +309,8 @@ def test_the_report_is_computed_in_memory_then_written(sweep_file: Path, tmp_pat
     limits = load_limits(None, 0.3)
     report = compute_report(sweep_file, limits=limits, n_bootstrap=40)
     assert {t.record for t in report.thresholds} >= {"A", "B"}
-    written = write_report(report, tmp_path / "a")
-    build_report(sweep_file, tmp_path / "b", limits=limits, n_bootstrap=40)
+    written = write_report(report, out_dir=tmp_path / "a")
+    build_report(sweep_file, out_dir=tmp_path / "b", limits=limits, n_bootstrap=40)
     for name in ("report.md", "thresholds.csv", "fragility.csv", "ida.csv"):
         assert (tmp_path / "a" / name).read_text() == (tmp_path / "b" / name).read_text(), name
     assert {p.name for p in written} == {p.name for p in (tmp_path / "b").iterdir()}

@@ -46,14 +46,14 @@ def test_the_floor_is_the_fraction_of_baselines_exceeding_and_the_curve_starts_t
     p = probability(a, 0.3, 0.5, 0.25)
     values = (rng.random(len(a)) < p).astype(float)
     records = [f"r{i % 20}" for i in range(len(a))]
-    f = fit_fragility(records, a, values, limit=0.5, baseline=[1, 0, 0, 0], n_bootstrap=50)
+    f = fit_fragility(records, amplitudes_g=a, values=values, limit=0.5, baseline=[1, 0, 0, 0], n_bootstrap=50)
     assert f.kind == "fit" and f.floor == 0.25
     assert f.curve(1e-9) == 0.25  # P(0) = p0
     lo, hi = f.band(np.array([0.1, 0.3, 0.8]))
     fitted = f.curve(np.array([0.1, 0.3, 0.8]))
     assert np.all(lo <= fitted + 1e-12) and np.all(fitted <= hi + 1e-12) and np.all(lo >= 0.25 - 1e-12)
     # the bootstrap is seeded: the same report twice
-    again = fit_fragility(records, a, values, limit=0.5, baseline=[1, 0, 0, 0], n_bootstrap=50)
+    again = fit_fragility(records, amplitudes_g=a, values=values, limit=0.5, baseline=[1, 0, 0, 0], n_bootstrap=50)
     assert again.theta_interval_g == f.theta_interval_g
 
 
@@ -62,7 +62,7 @@ def test_the_bootstrap_resamples_records_not_jobs() -> None:
     # when it misses that record, (3/4)^4 = 32 % of resamples; resampling the 12 jobs instead would
     # miss all 3 exceeding ones in only (9/12)^12 = 3 %
     records, amplitudes, values = jobs({a: [0.9, 0.1, 0.1, 0.1] for a in AMPS})
-    f = fit_fragility(records, amplitudes, values, limit=0.6, n_bootstrap=400)
+    f = fit_fragility(records, amplitudes_g=amplitudes, values=values, limit=0.6, n_bootstrap=400)
     assert f.kind == "fit" and f.exceed.tolist() == [1, 1, 1]
     without = float(np.mean(np.isposinf(f.bootstrap[:, 0])))
     assert 0.22 < without < 0.42, without  # 400 draws: 0.32 +- 0.023 (1 sd)
@@ -77,12 +77,12 @@ def test_a_median_beyond_the_tested_amplitudes_is_called_an_extrapolation() -> N
     records = [f"r{i}" for i in range(10)] * 3
     amplitudes = [0.6] * 10 + [0.8] * 10 + [1.0] * 10
     values = [0] * 10 + [1, 1] + [0] * 8 + [1, 1, 1] + [0] * 7
-    f = fit_fragility(records, amplitudes, values, limit=0.0, n_bootstrap=50)
+    f = fit_fragility(records, amplitudes_g=amplitudes, values=values, limit=0.0, n_bootstrap=50)
     assert f.kind == "fit" and f.theta_g > 1.0
     text = sentence(FragilityResult(lim, 300.0, f, (), (), ()), explicit_at=False)
     assert "beyond the largest amplitude tested (1 g): the fitted curve's extrapolation" in text
-    inside = fit_fragility(records, amplitudes, [0] * 10 + [1] * 6 + [0] * 4 + [1] * 9 + [0], limit=0.0,
-                           n_bootstrap=50)
+    inside = fit_fragility(records, amplitudes_g=amplitudes, values=[0] * 10 + [1] * 6 + [0] * 4 + [1] * 9 + [0],
+                           limit=0.0, n_bootstrap=50)
     assert inside.theta_g < 1.0
     assert "extrapolation" not in sentence(FragilityResult(lim, 300.0, inside, (), (), ()), explicit_at=False)
 
@@ -95,7 +95,7 @@ def test_a_probability_below_every_observed_exceedance_is_labelled_the_fits_tail
     records = [f"r{i}" for i in range(10)] * 3
     amplitudes = [0.4] * 10 + [0.6] * 10 + [0.8] * 10
     values = [0.1] * 10 + [0.7] * 3 + [0.1] * 7 + [0.7] * 8 + [0.1] * 2  # none exceeds at 0.4 g
-    f = fit_fragility(records, amplitudes, values, limit=0.6, n_bootstrap=50)
+    f = fit_fragility(records, amplitudes_g=amplitudes, values=values, limit=0.6, n_bootstrap=50)
     at = (0.2, 0.4, 0.6)
     r = FragilityResult(lim, 300.0, f, at, tuple(float(x) for x in f.curve(np.array(at))),
                         tuple((0.0, 1.0) for _ in at))
@@ -119,11 +119,11 @@ def test_exceedances_at_one_amplitude_are_flagged_as_not_resolving_the_fit() -> 
     records = [f"r{i}" for i in range(10)] * 3
     amplitudes = [0.6] * 10 + [0.8] * 10 + [1.0] * 10
     values = [0.1] * 20 + [0.7] * 3 + [0.1] * 7  # three jobs exceed, all at 1.0 g
-    f = fit_fragility(records, amplitudes, values, limit=0.6, n_bootstrap=20)
+    f = fit_fragility(records, amplitudes_g=amplitudes, values=values, limit=0.6, n_bootstrap=20)
     assert f.kind == "fit" and f.at_bound.startswith("every exceedance is at one amplitude (1 g)")
     lim = next(lim for lim in LIMITS if lim.key == "load_reduction_ratio_max_evaluated")
     r = FragilityResult(lim, 300.0, f, (1.0,), (0.5,), ((0.0, 1.0),))
     assert "cannot resolve both θ and β" in sentence(r, explicit_at=False)
-    spread = fit_fragility(records, amplitudes, [0.1] * 10 + [0.7] * 2 + [0.1] * 8 + [0.7] * 5 + [0.1] * 5,
-                           limit=0.6, n_bootstrap=20)
+    spread = fit_fragility(records, amplitudes_g=amplitudes,
+                           values=[0.1] * 10 + [0.7] * 2 + [0.1] * 8 + [0.7] * 5 + [0.1] * 5, limit=0.6, n_bootstrap=20)
     assert spread.at_bound == ""

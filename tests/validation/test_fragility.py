@@ -65,7 +65,7 @@ def test_the_fit_is_the_maximum_of_the_binomial_likelihood() -> None:
         records, amplitudes, values = draw(rng, floor)
         # ten jobs without earthquake, one of them exceeding for the floor of 0.1, none for 0
         baseline = [1.0] + [0.0] * 9 if floor else [0.0] * 10
-        f = fit_fragility(records, amplitudes, values, limit=0.5, baseline=baseline, n_bootstrap=10)
+        f = fit_fragility(records, amplitudes_g=amplitudes, values=values, limit=0.5, baseline=baseline, n_bootstrap=10)
         assert f.floor == floor
         theta, beta = direct_fit(f.amplitudes_g, f.trials, f.exceed, floor)
         assert abs(f.theta_g - theta) < 1e-4 and abs(f.beta - beta) < 1e-4, (f.theta_g, theta, f.beta, beta)

@@ -17,7 +17,7 @@ def test_the_stripes_fit_with_events_holds_theta_and_beta() -> None:
     theta_in = beta_in = 0
     for rep in range(REPS):
         events, records, seeds, amplitudes, values = draw(rng)
-        m = fit_fragility(records, amplitudes, values, 1.0, n_bootstrap=200, seed=rep,
+        m = fit_fragility(records, amplitudes_g=amplitudes, values=values, limit=1.0, n_bootstrap=200, seed=rep,
                           events=[events[r] for r in records])
         assert m.kind == "fit" and m.n_events == 5
         theta_in += m.theta_interval_g[0] <= THETA_G <= m.theta_interval_g[1]

@@ -41,10 +41,10 @@ def calibrate_command(
 
     if not 0.0 < tolerance < 1.0:
         raise TtbsimError(f"--tolerance {tolerance:g} must lie between 0 and 1 (e.g. 0.01 for 1 %)")
-    base = load_scenario(scenario, set_)
+    base = load_scenario(scenario, overrides=set_)
     with console.status("integrating"):
-        cal = calibrate_spans(base, _spans(spans), reference_spans, tolerance, jobs,
-                              on_status=lambda text: console.print(text, highlight=False))
+        cal = calibrate_spans(base, spans=_spans(spans), reference_spans=reference_spans, tolerance=tolerance,
+                              jobs=jobs, on_status=lambda text: console.print(text, highlight=False))
     reference, comparisons, bound, best = cal.reference, cal.comparisons, cal.bound, cal.best
     n_ref = cal.reference_spans
     table = Table(title=f"closed loops vs a {n_ref}-span conventional bridge ({reference.dofs} DOFs, "

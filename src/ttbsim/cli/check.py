@@ -20,7 +20,7 @@ def check_command(
     as_json: bool = typer.Option(False, "--json", help="Print only the resolved scenario as JSON."),
 ) -> None:
     """Validate SCENARIO (records and profile files included) and print it with every default filled in."""
-    sc = load_scenario(scenario, set_)
+    sc = load_scenario(scenario, overrides=set_)
     with naming(scenario):
         prepared = prepare(sc)
     data = resolved_dict(sc)

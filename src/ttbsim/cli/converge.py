@@ -35,12 +35,12 @@ def converge_command(
 ) -> None:
     """Run the scenario at each candidate time step and recommend the largest that changes no indicator."""
     steps = parse_time_steps(time_steps)
-    sc = load_scenario(scenario, set_)
+    sc = load_scenario(scenario, overrides=set_)
     out = output or Path(f"{scenario.stem if scenario else 'quickstart'}-converge.h5")
     check_output(out, inputs=[p for p in (scenario, record_path(sc)) if p is not None])
     render.converge_plan(sc, steps, duration, jobs)
     with console.status("integrating"), naming(scenario):
-        conv = converge(sc, steps, tolerance, jobs, duration)
+        conv = converge(sc, time_steps=steps, tolerance=tolerance, jobs=jobs, duration_s=duration)
     render.converge_runs(conv)
     write_convergence(out, conv)
     if conv.recommended_s is None:

@@ -22,13 +22,13 @@ def modes_command(
     set_: list[str] = typer.Option([], "--set", help="Override a field: PATH=VALUE (TOML value), repeatable."),
 ) -> None:
     """Print the lowest natural frequencies of the scenario's track–bridge model."""
-    sc = load_scenario(scenario, set_)
+    sc = load_scenario(scenario, overrides=set_)
     models = [(f"{sc.bridge.model} {sc.bridge.n_spans}", sc)]
     if compare_spans is not None:
         other = sc.model_copy(update={"bridge": sc.bridge.model_copy(
             update={"model": "conventional", "n_spans": compare_spans})})
         models.append((f"conventional {compare_spans}", other))
-    results = [(name, scenario_modes(s, n)) for name, s in models]
+    results = [(name, scenario_modes(s, n=n)) for name, s in models]
     table = Table(title="natural frequencies of the track–bridge (no train)", box=box.SIMPLE_HEAD)
     table.add_column("mode", justify="right")
     for name, _ in results:

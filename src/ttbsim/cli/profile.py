@@ -32,7 +32,7 @@ def profile_command(
     set_: list[str] = typer.Option([], "--set", help="Override a field: PATH=VALUE (TOML value), repeatable."),
 ) -> None:
     """Write the irregularity profile the run of SCENARIO uses, and print its RMS against its spectrum's."""
-    sc = load_scenario(scenario, set_)
+    sc = load_scenario(scenario, overrides=set_)
     out = output or Path(f"{scenario.stem if scenario else 'quickstart'}-profile.csv")
     p = prepare(sc)
     profile, irr = p.profile, sc.irregularity

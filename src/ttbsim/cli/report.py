@@ -43,7 +43,7 @@ def report_command(
     at_g = _pgas(at, "--at") if at is not None else None
     at_ag_g = _pgas(at_ag, "--at-ag") if at_ag is not None else None
     # the unloading limits on the evaluated and on the raw peaks side by side, unless --raw moves all onto the raw
-    files = build_report(sweep, out, limits=on_raw(chosen) if raw else with_raw_unloading(chosen),
+    files = build_report(sweep, out_dir=out, limits=on_raw(chosen) if raw else with_raw_unloading(chosen),
                          history_jobs=history_job, at_g=at_g, im=im, at_ag_g=at_ag_g, spectrum_type=spectrum_type)
     for f in files:
         console.print(f"wrote {f}", highlight=False)

@@ -30,13 +30,13 @@ def run_command(
     raw: bool = typer.Option(False, "--raw", help="Also show the raw peaks (every step, unfiltered)."),
 ) -> None:
     """Simulate one scenario and write its histories and peaks to HDF5."""
-    sc = load_scenario(scenario, set_)
+    sc = load_scenario(scenario, overrides=set_)
     out = output or Path(f"{scenario.stem if scenario else 'quickstart'}.h5")
     check_output(out, inputs=[p for p in (scenario, record_path(sc)) if p is not None])
     bar, progress, status = render.run_progress()
     with bar, naming(scenario):
         result = run(sc, progress=progress, on_status=status)
-    write_result(out, result)
+    write_result(out, result=result)
     render.run_report(result, out, raw)
     if not result.success:
         raise TtbsimError(result.message)

@@ -47,7 +47,7 @@ def sweep_command(
                       convergence_tolerance=tolerance, seeds=seeds, irregularity_samples=samples, speeds_kmh=speeds)
     view = render.SweepView(jobs, batch_size)
     try:
-        result = sweep(spec, output, source=sweep_file, n_jobs=jobs, backend=backend, scheduler=scheduler,
+        result = sweep(spec, output=output, source=sweep_file, n_jobs=jobs, backend=backend, scheduler=scheduler,
                        batch_size=batch_size, on_plan=view.plan, on_proof_status=view.proof_status,
                        on_proof=view.proof, on_progress=view.progress)
     finally:

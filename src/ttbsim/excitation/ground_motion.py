@@ -444,7 +444,7 @@ def read_one_column(path: str | os.PathLike, time_step_s: float,
 
 
 def read_record(path: str | os.PathLike,
-                fmt: Literal["auto", "at2", "v2", "two-column", "one-column"] = "auto",
+                *, fmt: Literal["auto", "at2", "v2", "two-column", "one-column"] = "auto",
                 unit: Literal["g", "m/s2"] = "g",
                 time_step_s: float | None = None) -> GroundMotion:
     """Read a record in any supported format (the entry point for scenarios and the CLI).

@@ -118,8 +118,21 @@ def _dataset(group: h5py.Group, name: str, values: np.ndarray, units: str, posit
     return ds
 
 
-def write_result(path: str | Path, result: Result) -> Path:
-    """Write one run to ``path`` atomically (temporary file in the same folder, then rename)."""
+def write_result(path: str | Path, *, result: Result) -> Path:
+    """Write one run to ``path`` atomically (a temporary file in the same folder, then renamed).
+
+    Parameters
+    ----------
+    path
+        The HDF5 file to write.
+    result
+        The run (:func:`ttbsim.run`).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     with atomic_path(path) as tmp:
         with h5py.File(tmp, "w") as f:
             write_group(f, result)
@@ -162,7 +175,23 @@ def open_hdf5(path: str | Path, command: str) -> h5py.File:
 
 
 def read_result(path: str | Path) -> Result:
-    """Read a run's HDF5 file back (the inverse of :func:`write_result`); one sentence if it is none."""
+    """Read a run's HDF5 file back into a Result (the inverse of :func:`write_result`).
+
+    Parameters
+    ----------
+    path
+        A file ``ttbsim run`` (or :func:`write_result`) wrote.
+
+    Returns
+    -------
+    Result
+        Its histories, peaks, scenario and run information.
+
+    Raises
+    ------
+    TtbsimError
+        One sentence when the file is not a run's.
+    """
     from ttbsim.errors import TtbsimError
 
     with open_hdf5(path, "ttbsim run") as f:

@@ -75,8 +75,24 @@ def read_summary(f: h5py.File) -> dict[str, np.ndarray]:
 
 
 def read_sweep(path: str | Path) -> Any:
-    """A sweep's summary, one row per job: a pandas DataFrame indexed by job when pandas is installed,
-    else a dict of numpy arrays (column -> values, ``job`` among them). One sentence if it is none."""
+    """A sweep's summary, one row per job.
+
+    Parameters
+    ----------
+    path
+        The HDF5 file ``ttbsim sweep`` wrote.
+
+    Returns
+    -------
+    pandas.DataFrame or dict
+        Indexed by job where pandas is installed; else a dict of numpy arrays (column -> values, ``job``
+        among them).
+
+    Raises
+    ------
+    TtbsimError
+        One sentence when the file is not a sweep's.
+    """
     from ttbsim.io.hdf5 import open_hdf5
 
     with open_hdf5(path, "ttbsim sweep") as f:

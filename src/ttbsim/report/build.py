@@ -378,12 +378,27 @@ def compute_report(sweep: str | Path, *, limits: list[Limit] | None = None, at_g
                   im, design)
 
 
-def write_report(report: Report, out_dir: str | Path, *, history_jobs: list[str] | None = None) -> list[Path]:
-    """A computed report into ``out_dir``: report.md, report.html, thresholds.csv, fragility.csv, ida.csv,
-    crossings.csv, peaks.csv and the figures (``history_jobs``: the jobs whose histories to draw; default
-    the first record's lowest, middle and highest amplitude). Written into a temporary folder beside it
-    and moved in at the end, so that a report that fails half-way leaves nothing that looks like one.
-    Returns the files written."""
+def write_report(report: Report, *, out_dir: str | Path, history_jobs: list[str] | None = None) -> list[Path]:
+    """A computed report into a folder: report.md, report.html, thresholds.csv, fragility.csv, ida.csv,
+    crossings.csv, peaks.csv and the figures.
+
+    Written into a temporary folder beside it and moved in at the end, so that a report that fails
+    half-way leaves nothing that looks like one.
+
+    Parameters
+    ----------
+    report
+        What :func:`compute_report` returned.
+    out_dir
+        The folder to write.
+    history_jobs
+        The jobs whose histories to draw (default: the first record's lowest, middle and highest amplitude).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise TtbsimError(f"-o '{out_dir}' is a file; give a folder for the report")
@@ -402,19 +417,35 @@ def write_report(report: Report, out_dir: str | Path, *, history_jobs: list[str]
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def build_report(sweep: str | Path, out_dir: str | Path | None = None, *, limits: list[Limit] | None = None,
+def build_report(sweep: str | Path, *, out_dir: str | Path | None = None, limits: list[Limit] | None = None,
                  history_jobs: list[str] | None = None, at_g: list[float] | None = None,
                  n_bootstrap: int = N_BOOTSTRAP, im: str | None = None, at_ag_g: list[float] | None = None,
                  spectrum_type: int = 1) -> list[Path]:
-    """The report of a sweep file into ``out_dir`` (default SWEEP-report): :func:`compute_report`, then
-    :func:`write_report`. Returns the files written."""
+    """The report of a sweep file: :func:`compute_report`, then :func:`write_report`.
+
+    Parameters
+    ----------
+    sweep
+        The HDF5 file ``ttbsim sweep`` wrote.
+    out_dir
+        The folder to write (default: SWEEP-report beside the file).
+    limits, at_g, n_bootstrap, im, at_ag_g, spectrum_type
+        As :func:`compute_report`.
+    history_jobs
+        As :func:`write_report`.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
     sweep = Path(sweep)
     out_dir = Path(out_dir) if out_dir is not None else sweep.with_name(sweep.stem + "-report")
     if out_dir.exists() and not out_dir.is_dir():
         raise TtbsimError(f"-o '{out_dir}' is a file; give a folder for the report")
     report = compute_report(sweep, limits=limits, at_g=at_g, n_bootstrap=n_bootstrap, im=im, at_ag_g=at_ag_g,
                             spectrum_type=spectrum_type)
-    return write_report(report, out_dir, history_jobs=history_jobs)
+    return write_report(report, out_dir=out_dir, history_jobs=history_jobs)
 
 
 def _write(report: Report, out_dir: Path, history_jobs: list[str] | None) -> list[Path]:

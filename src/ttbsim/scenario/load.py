@@ -141,8 +141,34 @@ def read_toml(path: Path, what: str) -> dict[str, Any]:
         raise TtbsimError(f"{path}: not valid TOML ({exc}); fix the syntax at that line") from None
 
 
-def load_scenario(path: str | Path | None = None, overrides: Iterable[str] = ()) -> Scenario:
-    """Read a scenario file (or the built-in quickstart when ``path`` is None) and validate it."""
+def load_scenario(path: str | Path | None = None, *, overrides: Iterable[str] = ()) -> Scenario:
+    """Read a scenario file, or the built-in quickstart, and validate it.
+
+    Parameters
+    ----------
+    path
+        A scenario TOML file; None: the built-in quickstart (``configs/quickstart.toml``).
+    overrides
+        ``PATH=VALUE`` changes of single fields, the value as TOML (what ``--set`` gives), applied
+        before validation.
+
+    Returns
+    -------
+    Scenario
+        Every default filled (the built-in vehicles, the track and bridge set, the Rayleigh frequencies).
+
+    Raises
+    ------
+    TtbsimError
+        One sentence naming the file and the field of what is wrong.
+
+    Examples
+    --------
+    >>> import ttbsim
+    >>> sc = ttbsim.load_scenario(None, overrides=["train.speed_kmh=250"])
+    >>> sc.train.speed_kmh
+    250.0
+    """
     if path is None:
         text, source, base = builtin_config_text(QUICKSTART), "quickstart", None
     else:

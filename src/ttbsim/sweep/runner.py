@@ -162,7 +162,7 @@ def plan_sweep(spec: SweepSpec, source: str | Path = "") -> SweepPlan:
     irregularity-seed and speed axes. ``source`` is the file the sweep was read from (an input that no
     output may overwrite; by default the base scenario).
     """
-    base = load_scenario(spec.scenario, list(spec.set))
+    base = load_scenario(spec.scenario, overrides=list(spec.set))
     amps, seeds, speeds_kmh = list(spec.amplitudes_g), spec.seeds, spec.speeds_kmh
     rule = None
     if spec.time_step_s == "auto":
@@ -286,7 +286,7 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
     if proof is None:
         if on_status:
             on_status(f"proving the time step on {len(jobs)} job(s) at {len(rule.candidates_s)} candidates")
-        conv = converge([j.scenario for j in jobs], rule.candidates_s, rule.tolerance, n_jobs,
+        conv = converge([j.scenario for j in jobs], time_steps=rule.candidates_s, tolerance=rule.tolerance, jobs=n_jobs,
                         labels=[j.key for j in jobs])
         proof = conv.to_json()
         write_text(saved, json.dumps({"key": key, "proof": proof}))
@@ -542,7 +542,7 @@ def default_output(source: str | Path) -> Path:
     return Path(f"{Path(source).stem}.h5")
 
 
-def sweep(spec: SweepSpec, output: str | Path | None = None, *, source: str | Path = "", n_jobs: int = 2,
+def sweep(spec: SweepSpec, *, output: str | Path | None = None, source: str | Path = "", n_jobs: int = 2,
           backend: str = "loky", scheduler: str | None = None, batch_size: int = DEFAULT_BATCH_SIZE,
           on_plan: Callable[[SweepPlan, Path], None] | None = None,
           on_proof_status: Callable[[str], None] | None = None,
@@ -594,7 +594,7 @@ def sweep(spec: SweepSpec, output: str | Path | None = None, *, source: str | Pa
         return SweepResult(out, store.csv_path, plan, rows)
 
 
-def run_sweep_file(path: str | Path, output: str | Path | None = None, *, n_jobs: int = 2, backend: str = "loky",
+def run_sweep_file(path: str | Path, *, output: str | Path | None = None, n_jobs: int = 2, backend: str = "loky",
                    scheduler: str | None = None, batch_size: int = DEFAULT_BATCH_SIZE, **changes: object) -> Path:
     """A sweep file run end to end: :func:`sweep` of :func:`ttbsim.sweep.spec.load_sweep_spec` ``(path, **changes)``.
 
@@ -617,11 +617,11 @@ def run_sweep_file(path: str | Path, output: str | Path | None = None, *, n_jobs
 
     Examples
     --------
-    >>> out = run_sweep_file("configs/paper-sweep.toml", "kobe.h5", records=["kobe1995"],
+    >>> out = run_sweep_file("configs/paper-sweep.toml", output="kobe.h5", records=["kobe1995"],
     ...                      amplitudes_g=[0.2, 0.4], set=["simulation.duration_s=8"])  # doctest: +SKIP
     """
     spec = load_sweep_spec(path, **changes)
-    return sweep(spec, output, source=path, n_jobs=n_jobs, backend=backend, scheduler=scheduler,
+    return sweep(spec, output=output, source=path, n_jobs=n_jobs, backend=backend, scheduler=scheduler,
                  batch_size=batch_size).path
 
 

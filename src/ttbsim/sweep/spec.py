@@ -239,10 +239,28 @@ def is_sweep_file(path: Path) -> bool:
 
 def load_sweep_spec(path: str | Path, **changes: object) -> SweepSpec:
     """A sweep file, or a scenario file with ``records`` and ``amplitudes_g`` among ``changes``, as a
-    validated :class:`SweepSpec`. ``changes`` are fields of the spec (what the command line's flags
-    set); they replace the file's, except ``set``, whose overrides apply after the file's; the whole is
-    validated once. Relative paths in the file are taken from its folder, relative record paths in
-    ``changes`` from the current folder."""
+    validated :class:`SweepSpec`.
+
+    Parameters
+    ----------
+    path
+        A sweep file (TOML with a ``scenario`` key) or a scenario file.
+    **changes
+        Fields of the spec (what the command line's flags set; None: not given). They replace the
+        file's, except ``set``, whose overrides apply after the file's; the whole is validated once.
+        Relative paths in the file are taken from its folder, relative record paths in ``changes``
+        from the current folder.
+
+    Returns
+    -------
+    SweepSpec
+        Paths absolute, the text forms (``"0.1:1.0:0.1"``, ``irregularity_samples``) read.
+
+    Raises
+    ------
+    TtbsimError
+        One sentence for a missing file or a field that does not validate.
+    """
     path = Path(path)
     if not path.is_file():
         raise TtbsimError(f"sweep file '{path}' does not exist; give a sweep or scenario .toml file")

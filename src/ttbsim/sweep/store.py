@@ -181,7 +181,7 @@ class SweepStore:
         """Write a job's result, done or failed on the way (already trimmed to the sweep's histories,
         see :func:`trim`)."""
         self._failed_file(key).unlink(missing_ok=True)
-        write_result(self._job_file(key), result)
+        write_result(self._job_file(key), result=result)
 
     def save_failure(self, key: str, message: str) -> None:
         """Record a job that produced no result (retried by the next run)."""
