@@ -17,8 +17,6 @@ without building the site (``tests/unit/test_docs.py``).
 
 from __future__ import annotations
 
-import types
-import typing
 from pathlib import Path
 
 GENERATED = Path(__file__).resolve().parent.parent / "reference" / "generated"
@@ -61,76 +59,20 @@ def cli_markdown() -> str:
 
 # --- the scenario schema ------------------------------------------------------------------------
 
-def _models(annotation: object) -> list[type]:
-    """The pydantic models an annotation holds (directly, in a union, a list or a dict's values)."""
-    from pydantic import BaseModel
-
-    found: list[type] = []
-    stack = [annotation]
-    while stack:
-        a = stack.pop()
-        if isinstance(a, type) and issubclass(a, BaseModel):
-            found.append(a)
-        stack.extend(typing.get_args(a))
-    return found
-
-
-def _type_name(annotation: object) -> str:
-    origin = typing.get_origin(annotation)
-    if origin is typing.Literal:
-        return " | ".join(f'"{a}"' if isinstance(a, str) else str(a) for a in typing.get_args(annotation))
-    if origin in (typing.Union, types.UnionType):
-        return " | ".join(_type_name(a) for a in typing.get_args(annotation))
-    if origin is typing.Annotated:
-        return _type_name(typing.get_args(annotation)[0])
-    if origin is not None:
-        args = ", ".join(_type_name(a) for a in typing.get_args(annotation))
-        return f"{getattr(origin, '__name__', str(origin))}[{args}]"
-    if annotation is type(None):
-        return "none"
-    return getattr(annotation, "__name__", str(annotation))
-
-
 def schema_rows() -> list[tuple[str, str, str, str, str]]:
-    """(dotted path, type, default, unit, description) of every field of a scenario file, a vehicle's
-    fields under ``vehicles.NAME``."""
-    from pydantic_core import PydanticUndefined
+    """(dotted path, type, default, unit, description) of every field of a scenario file
+    (``ttbsim.scenario.fields``, which ``ttbsim schema --table`` prints too)."""
+    from ttbsim.scenario.fields import scenario_fields
 
-    from ttbsim.scenario.schema import Scenario, unit_of_field
-
-    rows: list[tuple[str, str, str, str, str]] = []
-
-    def walk(model: type, prefix: str) -> None:
-        for name, field in model.model_fields.items():
-            path = prefix + name
-            nested = _models(field.annotation)
-            if typing.get_origin(field.annotation) is dict:
-                path_below = path + ".NAME."
-            else:
-                path_below = path + "."
-            if nested:
-                default = ""
-            elif field.default_factory is not None:
-                default = repr(field.default_factory()).replace("'", '"')
-            elif field.default is PydanticUndefined:
-                default = "from the preset" if "preset" in model.model_fields else "required"
-            else:
-                default = repr(field.default).replace("'", '"')
-            kind = "table" if nested else _type_name(field.annotation)
-            unit = unit_of_field(name) or ("-" if kind in ("float", "int") else "")
-            rows.append((path, kind, default, unit, field.description or ""))
-            for sub in dict.fromkeys(nested):
-                walk(sub, path_below)
-
-    walk(Scenario, "")
-    return rows
+    return [(r.path, r.kind, r.default, r.unit, r.description) for r in scenario_fields()]
 
 
 def schema_markdown() -> str:
     lines = ["# Scenario schema", "",
              "Every key of a scenario file, generated from the pydantic models of `ttbsim.scenario.schema` "
-             "(`ttbsim schema` prints the JSON schema of the same models, `ttbsim check FILE` a file fully "
-             "resolved). Units are SI, or the unit a field's name carries (`speed_kmh`, `amplitude_g`); "
+             "(`ttbsim schema` prints the same table, `ttbsim schema --json` the JSON schema, `ttbsim check "
+             "FILE --explain` a file resolved, key by key). Units are SI, or the unit a field's name carries "
+             "(`speed_kmh`, `amplitude_g`); "
              "`-` marks a number without unit. A table's rows follow it; a vehicle's fields are those of "
              "`vehicles.NAME`, its bump stops those of `vehicles.NAME.secondary_stop` and `primary_stop`.", "",
              "| key | type | default | unit | meaning |", "|---|---|---|---|---|"]

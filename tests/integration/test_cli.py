@@ -136,12 +136,25 @@ def test_check_json_is_only_json_and_round_trips(tmp_path: Path) -> None:
     assert json.loads(again.stdout) == data
 
 
-def test_schema_lists_the_public_fields() -> None:
+def test_schema_explains_every_key_with_its_unit() -> None:
+    from ttbsim.scenario.fields import scenario_fields
+
     result = invoke("schema")
     assert result.exit_code == 0
-    text = result.stdout
-    for key in ("speed_kmh", "time_step_s", "amplitude_g", "stiffness_n_per_m2", "settle_after_entry_s"):
-        assert key in text
+    lines = result.stdout.splitlines()
+    for row in scenario_fields():  # each key on a line of its own, with its unit
+        line = next((x for x in lines if x.split()[:1] == [row.path]), None)
+        assert line is not None, row.path
+        assert f" {row.unit} " in line or row.unit == "", (row.path, line)
+    assert json.loads(invoke("schema", "--json").stdout)["properties"]["train"]
+
+
+def test_check_explains_the_resolved_scenario_key_by_key() -> None:
+    result = invoke("check", "--explain", "--set", "train.speed_kmh=250")
+    assert result.exit_code == 0, result.stderr
+    line = next(x for x in result.stdout.splitlines() if x.split()[:1] == ["train.speed_kmh"])
+    assert line.split()[1:3] == ["250.0", "km/h"] and "Constant" in line
+    assert any(x.split()[:1] == ["vehicles.ICE3-motor.carbody_mass_kg"] for x in result.stdout.splitlines())
 
 
 @pytest.mark.parametrize(

@@ -96,6 +96,7 @@ def test_at_least_the_readme_and_the_python_how_to_have_examples() -> None:
 def test_the_schema_page_has_every_field_with_its_unit_and_description() -> None:
     from pydantic import BaseModel
 
+    from ttbsim.scenario.fields import models_in
     from ttbsim.scenario.schema import Scenario
 
     rows = {path: (unit, description) for path, _, _, unit, description in ttbsim_reference.schema_rows()}
@@ -104,7 +105,7 @@ def test_the_schema_page_has_every_field_with_its_unit_and_description() -> None
         out = []
         for name, field in model.model_fields.items():
             out.append((prefix + name, name))
-            for sub in ttbsim_reference._models(field.annotation):
+            for sub in models_in(field.annotation):
                 below = prefix + name + (".NAME." if name == "vehicles" else ".")
                 out += leaves(sub, below)
         return out

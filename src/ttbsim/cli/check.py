@@ -8,8 +8,10 @@ from typing import Optional
 
 import typer
 
+from ttbsim.cli import render
 from ttbsim.cli.common import console, handle_errors, naming
 from ttbsim.pipeline import prepare
+from ttbsim.scenario.fields import scenario_fields
 from ttbsim.scenario.load import load_scenario, resolved_dict
 
 
@@ -18,6 +20,8 @@ def check_command(
     scenario: Optional[Path] = typer.Argument(None, help="Scenario TOML file (default: the built-in quickstart)."),
     set_: list[str] = typer.Option([], "--set", help="Override a field: PATH=VALUE (TOML value), repeatable."),
     as_json: bool = typer.Option(False, "--json", help="Print only the resolved scenario as JSON."),
+    explain: bool = typer.Option(False, "--explain", help="Print every key's resolved value with its unit and "
+                                 "meaning."),
 ) -> None:
     """Validate SCENARIO (records and profile files included) and print it with every default filled in."""
     sc = load_scenario(scenario, overrides=set_)
@@ -27,6 +31,9 @@ def check_command(
     if as_json:
         typer.echo(json.dumps(data, indent=2))
         return
-    console.print_json(json.dumps(data))
+    if explain:
+        render.resolved_table(data, scenario_fields())
+    else:
+        console.print_json(json.dumps(data))
     console.print(f"[green]ok[/]: {prepared.dofs} DOFs, {prepared.n_steps} steps, analysis window from "
                   f"{prepared.window_start_s:.2f} s", highlight=False)

@@ -3,6 +3,7 @@ library's results (the commands themselves only parse their flags and call the l
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -28,6 +29,37 @@ from ttbsim.indicators.limits import (
 from ttbsim.result import Result
 from ttbsim.sweep.runner import Progress as SweepProgress
 from ttbsim.sweep.runner import SweepPlan, SweepResult, estimated_bytes
+
+# --- ttbsim schema, ttbsim check --------------------------------------------------------------
+
+
+def field_table(rows) -> None:
+    """Every key of a scenario file: type, default, unit and meaning (ttbsim.scenario.fields)."""
+    table = Table(title="scenario keys (a vehicle's under vehicles.NAME)", box=box.SIMPLE_HEAD)
+    table.add_column("key", no_wrap=True, min_width=max(len(r.path) for r in rows))
+    for col in ("type", "default", "unit", "meaning"):
+        table.add_column(col, overflow="fold")
+    for r in rows:
+        table.add_row(Text(r.path), Text(r.kind), Text(r.default), Text(r.unit), Text(r.description))
+    console.print(table)
+
+
+def resolved_table(data: dict, rows) -> None:
+    """A resolved scenario key by key: its value, unit and meaning."""
+    from ttbsim.scenario.fields import flatten, generic_path
+
+    known = {r.path: r for r in rows}
+    table = Table(title="the scenario, resolved", box=box.SIMPLE_HEAD)
+    leaves = flatten(data)
+    table.add_column("key", no_wrap=True, min_width=max(len(path) for path, _ in leaves))
+    for col in ("value", "unit", "meaning"):
+        table.add_column(col, overflow="fold")
+    for path, value in leaves:
+        row = known.get(generic_path(path))
+        table.add_row(Text(path), Text(json.dumps(value)), Text(row.unit if row else ""),
+                      Text(row.description if row else ""))
+    console.print(table)
+
 
 # --- ttbsim run ---------------------------------------------------------------------------------
 
