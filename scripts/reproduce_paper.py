@@ -55,13 +55,16 @@ from ttbsim.excitation.manifest import load_manifest  # noqa: E402
 from ttbsim.indicators.evaluation import evaluations  # noqa: E402
 from ttbsim.indicators.limits import LIMITS  # noqa: E402
 from ttbsim.integrate.compiled import CompiledEngine  # noqa: E402
-from ttbsim.io.sweep import read_summary  # noqa: E402
+from ttbsim.io.sweep import (  # noqa: E402
+    BASELINE,
+    BASELINE_KEY,
+    read_summary,  # noqa: E402
+)
 from ttbsim.model.track_bridge import build_track_bridge  # noqa: E402
 from ttbsim.modes import natural_modes  # noqa: E402
 from ttbsim.pipeline import build_system, prepare, run  # noqa: E402
 from ttbsim.report.thresholds import threshold  # noqa: E402
 from ttbsim.scenario.load import load_scenario  # noqa: E402
-from ttbsim.sweep.runner import BASELINE, BASELINE_KEY  # noqa: E402
 
 CONFIGS = ROOT / "configs"
 G = 9.81

@@ -34,7 +34,9 @@ def natural_modes(tb: TrackBridge, n: int = 10) -> Modes:
         raise TtbsimError(f"-n {n}: ask for 1 to {tb.n_dofs - 2} modes")
     k = sp.csc_matrix(tb.stiffness)
     m = sp.csc_matrix(tb.mass)
-    values, vectors = eigsh(k, k=n, M=m, sigma=0.0, which="LM")
+    # a fixed start vector: ARPACK's default is random, which moved the periods (and the Sa read at them)
+    # in their last digits from run to run
+    values, vectors = eigsh(k, k=n, M=m, sigma=0.0, which="LM", v0=np.ones(k.shape[0]))
     order = np.argsort(values)
     values, vectors = values[order], vectors[:, order]
     freqs = np.sqrt(np.maximum(values, 0.0)) / (2.0 * np.pi)

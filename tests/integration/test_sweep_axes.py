@@ -13,10 +13,10 @@ from typer.testing import CliRunner
 
 from tests.integration.conftest import kill_mid_sweep, write_case
 from ttbsim.cli.main import app
-from ttbsim.io.sweep import read_summary
+from ttbsim.io.sweep import SUMMARY_PEAKS, read_summary
 from ttbsim.sweep.runner import make_batches, plan_sweep, run_sweep
 from ttbsim.sweep.spec import load_sweep_spec
-from ttbsim.sweep.store import SUMMARY_PEAKS, SweepStore
+from ttbsim.sweep.store import SweepStore
 
 runner = CliRunner()
 

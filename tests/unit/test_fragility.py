@@ -12,6 +12,12 @@ from ttbsim.fragility import describe, fit_fragility, probability
 AMPS = [0.2, 0.4, 0.6]
 
 
+def trials(values_by_amplitude: dict[float, list[float]]) -> dict[str, list]:
+    """The records, amplitudes and values of :func:`jobs`, as fit_fragility's keywords."""
+    records, amplitudes, values = jobs(values_by_amplitude)
+    return {"records": records, "amplitudes_g": amplitudes, "values": values}
+
+
 def jobs(values_by_amplitude: dict[float, list[float]]):
     records, amplitudes, values = [], [], []
     for a, vs in values_by_amplitude.items():
@@ -23,20 +29,20 @@ def jobs(values_by_amplitude: dict[float, list[float]]):
 
 
 def test_none_or_all_exceeding_is_said_and_not_fitted() -> None:
-    none = fit_fragility(*jobs({a: [0.1, 0.2, 0.3] for a in AMPS}), limit=0.6)
+    none = fit_fragility(**trials({a: [0.1, 0.2, 0.3] for a in AMPS}), limit=0.6)
     assert none.kind == "none-exceed" and math.isnan(none.theta_g) and none.trials.tolist() == [3, 3, 3]
     assert describe(none) == "no fit: none of the 9 finished jobs exceeds the limit up to 0.6 g"
-    every = fit_fragility(*jobs({a: [0.7, 0.8, 0.9] for a in AMPS}), limit=0.6)
+    every = fit_fragility(**trials({a: [0.7, 0.8, 0.9] for a in AMPS}), limit=0.6)
     assert every.kind == "all-exceed" and describe(every).startswith("no fit: all 9 finished jobs exceed")
     # the irregularity alone exceeding it in every job without earthquake: no earthquake curve to fit
-    alone = fit_fragility(*jobs({0.2: [0.1, 0.9], 0.4: [0.2, 0.9]}), limit=0.6, baseline=[0.7, 0.8])
+    alone = fit_fragility(**trials({0.2: [0.1, 0.9], 0.4: [0.2, 0.9]}), limit=0.6, baseline=[0.7, 0.8])
     assert alone.kind == "without-earthquake" and alone.floor == 1.0
-    nothing = fit_fragility(*jobs({0.2: [math.nan], 0.4: [math.nan]}), limit=0.6)
+    nothing = fit_fragility(**trials({0.2: [math.nan], 0.4: [math.nan]}), limit=0.6)
     assert nothing.kind == "no-data" and nothing.trials.sum() == 0
 
 
 def test_a_value_at_the_limit_does_not_exceed_it_and_failures_are_counted_apart() -> None:
-    f = fit_fragility(*jobs({0.2: [0.6, 0.5], 0.4: [0.61, 0.5]}), limit=0.6, failed_amplitudes_g=[0.4, 0.4])
+    f = fit_fragility(**trials({0.2: [0.6, 0.5], 0.4: [0.61, 0.5]}), limit=0.6, failed_amplitudes_g=[0.4, 0.4])
     assert f.exceed.tolist() == [0, 1] and f.trials.tolist() == [2, 2] and f.excluded.tolist() == [0, 2]
 
 

@@ -78,3 +78,14 @@ def test_measures_of_a_known_signal_and_their_scaling() -> None:
     assert twice.spectrum_intensity_m == pytest.approx(2 * im.spectrum_intensity_m, rel=1e-12)
     assert twice.arias_intensity_m_s == pytest.approx(4 * im.arias_intensity_m_s, rel=1e-12)
     assert im.spectrum_intensity_m > 0
+
+
+def test_the_model_periods_are_the_same_at_every_call() -> None:
+    """The periods the spectral measures are read at come out bitwise equal on every call (ARPACK's random
+    start vector moved them in their last digits, and the sweep file's measures with them)."""
+    from ttbsim.modes import model_periods_s
+    from ttbsim.scenario.load import load_scenario
+
+    sc = load_scenario(None)
+    first = model_periods_s(sc)
+    assert all(model_periods_s(sc) == first for _ in range(3))

@@ -52,7 +52,8 @@ def test_the_bootstrap_interval_covers_the_true_fragility() -> None:
     rng = np.random.default_rng(20261217)
     theta_in = beta_in = 0
     for rep in range(100):
-        f = fit_fragility(*draw(rng), limit=0.5, n_bootstrap=200, seed=rep)
+        records, amplitudes, values = draw(rng)
+        f = fit_fragility(records, amplitudes_g=amplitudes, values=values, limit=0.5, n_bootstrap=200, seed=rep)
         assert f.kind == "fit"
         theta_in += f.theta_interval_g[0] <= THETA_G <= f.theta_interval_g[1]
         beta_in += f.beta_interval[0] <= BETA <= f.beta_interval[1]

@@ -1,4 +1,18 @@
-"""A sweep's summary <-> HDF5, and :func:`read_sweep`, the reader for notebooks (and the report).
+"""The sweep file, written and read here alone: its layout, its writer, its readers and their
+compatibility with files of earlier versions.
+
+A sweep's output (``ttbsim sweep``) is one HDF5 file:
+
+    / attrs       sweep (its file), scenario (the base scenario, resolved, JSON), histories, missing_records,
+                  plan_fingerprint, record_hashes, time_step_s, time_step_proof (JSON, "" without a proof),
+                  time_step_proof_key, seeds, speeds_kmh (JSON lists or null), records (the records'
+                  events and measures, JSON: ttbsim.sweep.records), ttbsim_version, complete
+    jobs/KEY/     one run's group per job (ttbsim.io.hdf5's layout), with attrs record, amplitude_g, seed,
+                  speed_kmh
+    summary/      the table below
+
+and the same table as CSV beside it (:func:`write_summary_csv`). The job without earthquake of each seed
+and speed is record :data:`BASELINE`.
 
 The summary is a table, one row per job, written as one dataset per column under ``summary/``, each
 on the dimension ``job`` (a dimension scale holding the job keys), so that
@@ -22,21 +36,124 @@ layout hold one compound dataset ``summary`` instead; :func:`read_summary` reads
 
 from __future__ import annotations
 
+import csv
+import functools
+import json
+from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import h5py
 import numpy as np
+from pydantic import ValidationError
 
-from ttbsim.channels import summary_units
+from ttbsim import __version__
+from ttbsim.channels import summary_peak_columns, summary_units, summary_values
 from ttbsim.errors import TtbsimError
+from ttbsim.io.atomic import atomic_path
+from ttbsim.io.hdf5 import open_hdf5, write_group
+from ttbsim.result import Result
+from ttbsim.scenario.schema import Scenario
+
+#: The no-earthquake job of every sweep: its record label and key.
+BASELINE = "baseline"
+BASELINE_KEY = "baseline_0g"
+#: Summary columns from a job's peaks (ttbsim.channels.PEAKS): column -> (peak, column index or None).
+SUMMARY_PEAKS = summary_peak_columns()
 
 TEXT_COLUMNS = ("job", "record", "event", "status", "message")
 INTEGER_COLUMNS = ("seed",)
 
 
-def write_summary(out: h5py.File | h5py.Group, columns: dict[str, list]) -> None:
-    """The table ``columns`` (name -> one value per job, ``job`` first) as ``summary/`` of ``out``."""
+@dataclass(frozen=True)
+class JobRow:
+    """One job's row of the summary."""
+
+    key: str
+    record: str
+    amplitude_g: float
+    seed: int
+    speed_kmh: float
+    status: str          # "done" | "failed" | "missing"
+    message: str
+    peaks: dict[str, float]
+    wall_time_s: float
+    event: str = ""      # the record's earthquake (ttbsim.sweep.records); "" for the jobs without earthquake
+
+
+def summary_columns() -> list[str]:
+    """The summary's columns, in their order (HDF5 and CSV)."""
+    return ["job", "record", "event", "amplitude_g", "seed", "speed_kmh", "status", *SUMMARY_PEAKS, "wall_time_s",
+            "message"]
+
+
+def sweep_attributes(*, sweep: str, scenario_json: str, histories: str, missing_records: list[str],
+                     plan_fingerprint: str, record_hashes: dict[str, str], time_step_s: float,
+                     time_step_proof: dict | None, seeds: list[int] | None, speeds_kmh: list[float] | None,
+                     records: dict) -> dict[str, object]:
+    """The root attributes of a sweep file (the layout above), from the plan's values."""
+    return {"sweep": sweep, "scenario": scenario_json, "histories": histories,
+            "missing_records": json.dumps(missing_records), "plan_fingerprint": plan_fingerprint,
+            "record_hashes": json.dumps(record_hashes), "time_step_s": time_step_s,
+            "time_step_proof": json.dumps(time_step_proof) if time_step_proof else "",
+            "time_step_proof_key": (time_step_proof or {}).get("key", ""),
+            "seeds": json.dumps(seeds), "speeds_kmh": json.dumps(speeds_kmh), "records": json.dumps(records)}
+
+
+def job_status(group: h5py.Group) -> str | None:
+    """'done' or 'failed' for a job's group written in full, None otherwise (files before the status
+    attribute knew only complete = True)."""
+    status = group.attrs.get("status")
+    if status is not None:
+        return str(status)
+    return "done" if group.attrs.get("complete", False) else None
+
+
+def write_sweep_file(path: Path, jobs: Iterable[tuple[tuple[str, str, float, int, float, str], Result | str | None]],
+                     attrs: dict[str, object]) -> list[JobRow]:
+    """Write the sweep file at ``path`` (a temporary name the caller renames): every job's group, its
+    summary row and the root attributes. ``jobs`` gives, in order, each job's (key, record, amplitude g,
+    seed, speed km/h, event) and its Result, or the message of a job that produced none (a str: it
+    failed; None: it was not run). Returns the summary's rows."""
+    rows: list[JobRow] = []
+    with h5py.File(path, "w") as out:
+        group = out.create_group("jobs")
+        for (key, record, amplitude, seed, speed, event), result in jobs:
+            if not isinstance(result, Result):
+                status = "failed" if result is not None else "missing"
+                rows.append(JobRow(key, record, amplitude, seed, speed, status, result or "not run",
+                                   summary_values({}), float("nan"), event))
+                continue
+            g = group.create_group(key)
+            write_group(g, result)
+            status = job_status(g) or "done"
+            # a failed job's partial peaks stay in its group, not in the summary
+            peaks = summary_values({n: d[()] for n, d in g["peaks"].items()} if status == "done" else {})
+            rows.append(JobRow(key, record, amplitude, seed, speed, status, str(g.attrs.get("message", "")), peaks,
+                               float(g.attrs["wall_time_s"]), event))
+            g.attrs["record"] = record
+            g.attrs["amplitude_g"] = amplitude
+            g.attrs["seed"] = seed
+            g.attrs["speed_kmh"] = speed
+        write_summary(out, rows)
+        for k, v in attrs.items():
+            out.attrs[k] = v
+        out.attrs["ttbsim_version"] = __version__
+        out.attrs["complete"] = True
+    return rows
+
+
+def write_summary(out: h5py.File | h5py.Group, rows: list[JobRow]) -> None:
+    """The summary of ``rows`` as ``summary/`` of ``out``: one dataset per column on the dimension ``job``."""
+    columns: dict[str, list] = {"job": [r.key for r in rows], "record": [r.record for r in rows],
+                                "event": [r.event for r in rows], "amplitude_g": [r.amplitude_g for r in rows],
+                                "seed": [r.seed for r in rows], "speed_kmh": [r.speed_kmh for r in rows],
+                                "status": [r.status for r in rows]}
+    for column in SUMMARY_PEAKS:
+        columns[column] = [r.peaks[column] for r in rows]
+    columns["wall_time_s"] = [r.wall_time_s for r in rows]
+    columns["message"] = [r.message for r in rows]
     units = {"amplitude_g": "g", "wall_time_s": "s", "speed_kmh": "km/h", **summary_units()}
     group = out.create_group("summary", track_order=True)  # the columns in the table's order
     text = h5py.string_dtype()
@@ -58,6 +175,18 @@ def write_summary(out: h5py.File | h5py.Group, columns: dict[str, list]) -> None
         ds.dims[0].attach_scale(job)
     group.attrs["description"] = ("one row per job; peaks over each job's analysis window; NaN where the job did "
                                   "not finish (a failed job's partial peaks are in its group)")
+
+
+
+
+def write_summary_csv(path: Path, rows: list[JobRow]) -> None:
+    """The summary as CSV (atomically), its numbers as the command's tables round them."""
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(summary_columns())
+        for r in rows:
+            w.writerow([r.key, r.record, r.event, f"{r.amplitude_g:g}", r.seed, f"{r.speed_kmh:g}", r.status,
+                        *(f"{v:.6g}" for v in r.peaks.values()), f"{r.wall_time_s:.3f}", r.message])
 
 
 def read_summary(f: h5py.File) -> dict[str, np.ndarray]:
@@ -93,8 +222,6 @@ def read_sweep(path: str | Path) -> Any:
     TtbsimError
         One sentence when the file is not a sweep's.
     """
-    from ttbsim.io.hdf5 import open_hdf5
-
     with open_hdf5(path, "ttbsim sweep") as f:
         if "summary" not in f or not f.attrs.get("complete", False):
             raise TtbsimError(f"'{path}' has no complete sweep summary; run `ttbsim sweep` to the end first")
@@ -104,3 +231,88 @@ def read_sweep(path: str | Path) -> Any:
     except ImportError:
         return columns
     return pd.DataFrame(columns).set_index("job")
+
+
+# --- reading a sweep file for its report ---------------------------------------------------------
+
+
+@dataclass
+class SweepData:
+    """A sweep file read: its summary rows (dicts), base scenario (dict) and root attributes."""
+
+    path: Path
+    rows: list[dict[str, object]]
+    scenario: dict
+    attrs: dict[str, object]
+
+    def records(self) -> list[str]:
+        """The records of the sweep (the no-earthquake baseline is none of them)."""
+        return list(dict.fromkeys(str(r["record"]) for r in self.rows if r["record"] != BASELINE))
+
+    def seeds(self) -> list[int]:
+        return sorted({int(r["seed"]) for r in self.rows})
+
+    def speeds(self) -> list[float]:
+        return sorted({float(r["speed_kmh"]) for r in self.rows})
+
+    @property
+    def multi(self) -> bool:
+        """True if the sweep has several irregularity seeds or speeds."""
+        return len(self.seeds()) > 1 or len(self.speeds()) > 1
+
+    def baselines(self) -> list[dict[str, object]]:
+        """The no-earthquake jobs' summary rows (one per seed and speed)."""
+        return [r for r in self.rows if r["record"] == BASELINE]
+
+    def baseline(self, seed: int | None = None, speed_kmh: float | None = None) -> dict[str, object] | None:
+        """The no-earthquake job's summary row (of a seed and speed), if the sweep has one."""
+        return next((r for r in self.baselines() if (seed is None or int(r["seed"]) == seed)
+                     and (speed_kmh is None or float(r["speed_kmh"]) == speed_kmh)), None)
+
+    def scenario_model(self) -> Scenario:
+        return Scenario.model_validate(self.scenario)
+
+    @functools.cached_property
+    def record_metadata(self) -> dict | None:
+        """The records' events and measures as the sweep wrote them (None: a file from before ttbsim kept them)."""
+        text = str(self.attrs.get("records", "") or "")
+        return json.loads(text) if text else None
+
+    @functools.cached_property
+    def earthquake_start_s(self) -> float | None:
+        """The model time at which the records start, from a finished job (the same for every job of a speed)."""
+        keys = [str(r["job"]) for r in self.rows if r["record"] != BASELINE and r["status"] == "done"]
+        if not keys:
+            return None
+        with h5py.File(self.path, "r") as f:
+            solver = json.loads(str(f["jobs"][keys[0]].attrs.get("solver", "{}")))
+        start = solver.get("earthquake_start_s")
+        return None if start is None else float(start)
+
+
+def read_sweep_file(path: Path) -> SweepData:
+    """A sweep file as the report needs it: the summary rows, the base scenario, the attributes (one
+    sentence for a file that is not a complete sweep of a version this one reads)."""
+    with open_hdf5(path, "ttbsim sweep") as f:
+        if "summary" not in f or not f.attrs.get("complete", False):
+            raise TtbsimError(f"'{path}' has no complete sweep summary; run `ttbsim sweep` to the end first")
+        columns = read_summary(f)
+        rows = [{n: (v.item() if hasattr(v, "item") else v) for n, v in zip(columns, values)}
+                for values in zip(*columns.values())]
+        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        lacking = [name for name in ("scenario", "ttbsim_version") if name not in attrs]
+        lacking += [f"group {name}" for name in ("jobs",) if name not in f]
+        if lacking:
+            raise TtbsimError(f"'{path}' is not a sweep file ttbsim wrote (no {', '.join(lacking)}); give the .h5 "
+                              "that `ttbsim sweep` wrote")
+    data = SweepData(path, rows, json.loads(attrs["scenario"]), attrs)
+    try:
+        data.scenario_model()
+    except ValidationError:
+        raise TtbsimError(f"'{path}' was made by ttbsim {attrs.get('ttbsim_version', '?')}, whose scenario this "
+                          f"version ({__version__}) cannot read; run the sweep again with this version") from None
+    for r in rows:  # sweeps made before the seed and speed axes: every job at the base scenario's
+        r.setdefault("seed", int(data.scenario["irregularity"]["seed"]))
+        r.setdefault("speed_kmh", float(data.scenario["train"]["speed_kmh"]))
+        r.setdefault("event", "")  # ... and before the event column
+    return data

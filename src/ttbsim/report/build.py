@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import base64
 import csv
-import functools
 import html
 import json
 import math
@@ -31,7 +30,6 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-from pydantic import ValidationError
 
 from ttbsim import __version__
 from ttbsim.channels import CHANNEL, PEAK
@@ -46,8 +44,7 @@ from ttbsim.fragility import N_BOOTSTRAP, describe
 from ttbsim.indicators.evaluation import evaluations
 from ttbsim.indicators.limits import SITUATIONS, Limit, not_judged, safety
 from ttbsim.io.atomic import atomic_path, write_text
-from ttbsim.io.hdf5 import open_hdf5
-from ttbsim.io.sweep import read_summary
+from ttbsim.io.sweep import BASELINE, SweepData, read_sweep_file
 from ttbsim.report import ida as ida_report
 from ttbsim.report.figures import (
     fragility_figure,
@@ -59,91 +56,6 @@ from ttbsim.report.figures import (
 )
 from ttbsim.report.fragility import FragilityResult, compute_fragilities, counts_text, probability_text, sentence
 from ttbsim.report.thresholds import Threshold, conclusion, threshold
-from ttbsim.scenario.schema import Scenario
-from ttbsim.sweep.records import read_record_metadata
-from ttbsim.sweep.runner import BASELINE
-
-
-@dataclass
-class SweepData:
-    path: Path
-    rows: list[dict[str, object]]
-    scenario: dict
-    attrs: dict[str, object]
-
-    def records(self) -> list[str]:
-        """The records of the sweep (the no-earthquake baseline is none of them)."""
-        return list(dict.fromkeys(str(r["record"]) for r in self.rows if r["record"] != BASELINE))
-
-    def seeds(self) -> list[int]:
-        return sorted({int(r["seed"]) for r in self.rows})
-
-    def speeds(self) -> list[float]:
-        return sorted({float(r["speed_kmh"]) for r in self.rows})
-
-    @property
-    def multi(self) -> bool:
-        """True if the sweep has several irregularity seeds or speeds."""
-        return len(self.seeds()) > 1 or len(self.speeds()) > 1
-
-    def baselines(self) -> list[dict[str, object]]:
-        """The no-earthquake jobs' summary rows (one per seed and speed)."""
-        return [r for r in self.rows if r["record"] == BASELINE]
-
-    def baseline(self, seed: int | None = None, speed_kmh: float | None = None) -> dict[str, object] | None:
-        """The no-earthquake job's summary row (of a seed and speed), if the sweep has one."""
-        return next((r for r in self.baselines() if (seed is None or int(r["seed"]) == seed)
-                     and (speed_kmh is None or float(r["speed_kmh"]) == speed_kmh)), None)
-
-    def scenario_model(self) -> Scenario:
-        return Scenario.model_validate(self.scenario)
-
-    @functools.cached_property
-    def record_metadata(self) -> dict | None:
-        """The records' events and measures as the sweep wrote them (None: a file from before ttbsim kept them)."""
-        return read_record_metadata(self.attrs)
-
-    @functools.cached_property
-    def earthquake_start_s(self) -> float | None:
-        """The model time at which the records start, from a finished job (the same for every job of a speed)."""
-        keys = [str(r["job"]) for r in self.rows if r["record"] != BASELINE and r["status"] == "done"]
-        if not keys:
-            return None
-        with h5py.File(self.path, "r") as f:
-            solver = json.loads(str(f["jobs"][keys[0]].attrs.get("solver", "{}")))
-        start = solver.get("earthquake_start_s")
-        return None if start is None else float(start)
-
-    def events(self) -> dict[str, str]:
-        """Record label -> its earthquake (ttbsim.sweep.records; every record its own where the file does not say)."""
-        return ida_report.record_events(self.rows, self.record_metadata)
-
-
-def load_sweep(path: Path) -> SweepData:
-    """A sweep file as the report needs it: the summary rows (ttbsim.io.sweep), the scenario, the attributes."""
-    with open_hdf5(path, "ttbsim sweep") as f:
-        if "summary" not in f or not f.attrs.get("complete", False):
-            raise TtbsimError(f"'{path}' has no complete sweep summary; run `ttbsim sweep` to the end first")
-        columns = read_summary(f)
-        rows = [{n: (v.item() if hasattr(v, "item") else v) for n, v in zip(columns, values)}
-                for values in zip(*columns.values())]
-        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-        lacking = [name for name in ("scenario", "ttbsim_version") if name not in attrs]
-        lacking += [f"group {name}" for name in ("jobs",) if name not in f]
-        if lacking:
-            raise TtbsimError(f"'{path}' is not a sweep file ttbsim wrote (no {', '.join(lacking)}); give the .h5 "
-                              "that `ttbsim sweep` wrote")
-    data = SweepData(path, rows, json.loads(attrs["scenario"]), attrs)
-    try:
-        data.scenario_model()
-    except ValidationError:
-        raise TtbsimError(f"'{path}' was made by ttbsim {attrs.get('ttbsim_version', '?')}, whose scenario this "
-                          f"version ({__version__}) cannot read; run the sweep again with this version") from None
-    for r in rows:  # sweeps made before the seed and speed axes: every job at the base scenario's
-        r.setdefault("seed", int(data.scenario["irregularity"]["seed"]))
-        r.setdefault("speed_kmh", float(data.scenario["train"]["speed_kmh"]))
-        r.setdefault("event", "")  # ... and before the event column
-    return data
 
 
 def compute_thresholds(data: SweepData, limits: list[Limit]) -> list[Threshold]:
@@ -351,7 +263,7 @@ def compute_report(sweep: str | Path, *, limits: list[Limit] | None = None, at_g
 
     sweep = Path(sweep)
     limits = with_raw_unloading(LIMITS) if limits is None else limits
-    data = load_sweep(sweep)
+    data = read_sweep_file(sweep)
     missing = sorted({lim.key for lim in limits if data.rows and lim.key not in data.rows[0]})
     if missing:
         raise TtbsimError(f"'{sweep}' has no summary column {', '.join(missing)} (made by ttbsim "
@@ -370,7 +282,8 @@ def compute_report(sweep: str | Path, *, limits: list[Limit] | None = None, at_g
         at_g = sorted(set((at_g or []) + [a for a, _ in design]))
     judged = safety(limits)  # under earthquake: the running-safety limits alone
     thresholds = compute_thresholds(data, judged)
-    fragilities = compute_fragilities(data.rows, judged, data.speeds(), BASELINE, at_g, n_bootstrap, data.events())
+    fragilities = compute_fragilities(data.rows, judged, data.speeds(), BASELINE, at_g, n_bootstrap,
+                                      ida_report.record_events(data.rows, data.record_metadata))
     idas = ida_report.compute_ida(data.rows, judged, data.speeds(), BASELINE, data.record_metadata, n_bootstrap)
     failed = [r for r in data.rows if r["status"] != "done"]
     missing_records = json.loads(str(data.attrs.get("missing_records", "[]")))
@@ -822,7 +735,7 @@ def _ida_table(rp: Report) -> tuple[list[str], list[list[str]]]:
 
 def _events_text(data: SweepData) -> str:
     """The records grouped by their earthquake, with where the grouping comes from."""
-    events = data.events()
+    events = ida_report.record_events(data.rows, data.record_metadata)
     meta = data.record_metadata
     groups: dict[str, list[str]] = {}
     for record in data.records():

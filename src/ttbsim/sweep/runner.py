@@ -39,6 +39,7 @@ from ttbsim.convergence import (
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.ground_motion import check_vertical, read_record
 from ttbsim.io.atomic import check_output, write_text
+from ttbsim.io.sweep import BASELINE, JobRow, sweep_attributes
 from ttbsim.pipeline import TtbsimWarning, batch_signature, prepare, run_batch
 from ttbsim.result import Result
 from ttbsim.scenario.load import load_scenario
@@ -53,7 +54,7 @@ from ttbsim.sweep.spec import (
     resolve_records,
     speed_tag,
 )
-from ttbsim.sweep.store import JobRow, SweepStore, trim
+from ttbsim.sweep.store import SweepStore, trim
 from ttbsim.workers import die_with
 
 
@@ -118,9 +119,6 @@ class SweepPlan:
         return f"{len(self.jobs)} jobs ({' × '.join(axes)}, and {base} without earthquake)"
 
 
-#: The no-earthquake job of every sweep: its record label and key.
-BASELINE = "baseline"
-BASELINE_KEY = "baseline_0g"
 
 
 def job_key(label: str, amplitude_g: float, seed: int | None = None, speed_kmh: float | None = None) -> str:
@@ -504,18 +502,14 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
                 on_progress(progress)
     for marker in store.jobs_dir.glob("*.started"):
         marker.unlink(missing_ok=True)
-    attrs = {"sweep": plan.source, "scenario": plan.base.model_dump_json(), "histories": plan.histories,
-             "missing_records": json.dumps([r.label for r in plan.missing]),
-             "plan_fingerprint": plan_fingerprint(plan),
-             "record_hashes": json.dumps(getattr(store, "record_hashes", {})),
-             "time_step_s": plan.base.simulation.time_step_s,
-             "time_step_proof": json.dumps(plan.time_step_proof) if plan.time_step_proof else "",
-             "time_step_proof_key": (plan.time_step_proof or {}).get("key", "")}
-    attrs["seeds"] = json.dumps(list(plan.seeds) if plan.seeds is not None else None)
-    attrs["speeds_kmh"] = json.dumps(list(plan.speeds_kmh) if plan.speeds_kmh is not None else None)
     meta = record_metadata({j.record.label: str(j.record.path) for j in plan.jobs if j.record.label != BASELINE},
                            plan.base, plan.events)
-    attrs["records"] = json.dumps(meta)
+    attrs = sweep_attributes(sweep=plan.source, scenario_json=plan.base.model_dump_json(), histories=plan.histories,
+                             missing_records=[r.label for r in plan.missing], plan_fingerprint=plan_fingerprint(plan),
+                             record_hashes=getattr(store, "record_hashes", {}),
+                             time_step_s=plan.base.simulation.time_step_s, time_step_proof=plan.time_step_proof,
+                             seeds=list(plan.seeds) if plan.seeds is not None else None,
+                             speeds_kmh=list(plan.speeds_kmh) if plan.speeds_kmh is not None else None, records=meta)
     events = {label: r["event"] for label, r in meta["records"].items()}
     rows = store.assemble([(j.key, j.record.label, j.amplitude_g, j.seed, j.speed_kmh) for j in plan.jobs], attrs,
                           events)

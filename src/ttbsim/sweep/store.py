@@ -15,52 +15,23 @@ assembled file. A lock (``OUT.lock``, flock) refuses a second sweep on the same 
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import fcntl
 import glob
 import json
 import os
 import shutil
-from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
 
 from ttbsim import __version__
-from ttbsim.channels import summary_peak_columns, summary_values
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import atomic_path, check_output, write_text
-from ttbsim.io.hdf5 import read_group, write_group, write_result
-from ttbsim.io.sweep import write_summary
+from ttbsim.io.hdf5 import read_group, write_result
+from ttbsim.io.sweep import JobRow, job_status, write_summary_csv, write_sweep_file
 from ttbsim.result import Result
 from ttbsim.sweep.spec import DECIMATION
-
-#: Summary columns from a job's peaks (ttbsim.channels.PEAKS): column -> (peak, column index or None).
-SUMMARY_PEAKS = summary_peak_columns()
-
-
-@dataclass(frozen=True)
-class JobRow:
-    key: str
-    record: str
-    amplitude_g: float
-    seed: int
-    speed_kmh: float
-    status: str          # "done" | "failed" | "missing"
-    message: str
-    peaks: dict[str, float]
-    wall_time_s: float
-    event: str = ""      # the record's earthquake (ttbsim.sweep.records); "" for the jobs without earthquake
-
-
-def _status(group: h5py.Group) -> str | None:
-    """'done' or 'failed' for a job's group written in full, None otherwise (files before the
-    status attribute knew only complete = True)."""
-    status = group.attrs.get("status")
-    if status is not None:
-        return str(status)
-    return "done" if group.attrs.get("complete", False) else None
 
 
 class SweepStore:
@@ -168,7 +139,7 @@ class SweepStore:
             with h5py.File(self.output, "r") as f:
                 if not f.attrs.get("complete", False) or "jobs" not in f:
                     return set()
-                return {k for k, g in f["jobs"].items() if _status(g) is not None}
+                return {k for k, g in f["jobs"].items() if job_status(g) is not None}
         except OSError:
             return set()
 
@@ -198,49 +169,28 @@ class SweepStore:
         seed, speed km/h) and the CSV; ``events`` maps a record label to its earthquake. Returns the rows."""
         events = events or {}
         previous = self._assembled_keys()
-        rows: list[JobRow] = []
         with atomic_path(self.output) as tmp:
-            with h5py.File(tmp, "w") as out:
-                group = out.create_group("jobs")
-                old = h5py.File(self.output, "r") if previous else None
-                try:
+            old = h5py.File(self.output, "r") if previous else None
+            try:
+                def sources():
                     for key, record, amplitude, seed, speed in jobs:
                         source = self._job_file(key)
-                        # read back and written again, not h5py's copy: a copy keeps the dimension
-                        # scales' object references of the source file, which then point nowhere
+                        # read back and written again, not h5py's copy: a copy keeps the dimension scales'
+                        # object references of the source file, which then point nowhere
                         if source.is_file():
                             with h5py.File(source, "r") as src:
-                                write_group(group.create_group(key), read_group(src))
+                                result: Result | str | None = read_group(src)
                         elif old is not None and key in previous:
-                            write_group(group.create_group(key), read_group(old["jobs"][key]))
+                            result = read_group(old["jobs"][key])
                         else:
-                            message = self.failure(key)
-                            status = "failed" if message is not None else "missing"
-                            rows.append(JobRow(key, record, amplitude, seed, speed, status, message or "not run",
-                                               summary_values({}), float("nan"), events.get(record, "")))
-                            continue
-                        g = group[key]
-                        status = _status(g) or "done"
-                        if status == "done":  # a failed job's partial peaks stay in its group, not here
-                            peaks = summary_values({n: d[()] for n, d in g["peaks"].items()})
-                        else:
-                            peaks = summary_values({})
-                        rows.append(JobRow(key, record, amplitude, seed, speed, status,
-                                           str(g.attrs.get("message", "")), peaks, float(g.attrs["wall_time_s"]),
-                                           events.get(record, "")))
-                        g.attrs["record"] = record
-                        g.attrs["amplitude_g"] = amplitude
-                        g.attrs["seed"] = seed
-                        g.attrs["speed_kmh"] = speed
-                finally:
-                    if old is not None:
-                        old.close()
-                _write_summary(out, rows)
-                for k, v in attrs.items():
-                    out.attrs[k] = v
-                out.attrs["ttbsim_version"] = __version__
-                out.attrs["complete"] = True
-        _write_csv(self.csv_path, rows)
+                            result = self.failure(key)
+                        yield (key, record, amplitude, seed, speed, events.get(record, "")), result
+
+                rows = write_sweep_file(tmp, sources(), attrs)
+            finally:
+                if old is not None:
+                    old.close()
+        write_summary_csv(self.csv_path, rows)
         if not any(self._failed_file(r.key).is_file() or r.status == "missing" for r in rows):
             shutil.rmtree(self.jobs_dir, ignore_errors=True)
         return rows
@@ -254,29 +204,3 @@ def trim(result: Result, histories: str) -> Result:
     return dataclasses.replace(result, time_s=result.time_s[::step],
                                histories={k: v[::step] for k, v in result.histories.items()},
                                info=dataclasses.replace(result.info, histories=histories))
-
-
-def summary_columns() -> list[str]:
-    return ["job", "record", "event", "amplitude_g", "seed", "speed_kmh", "status", *SUMMARY_PEAKS, "wall_time_s",
-            "message"]
-
-
-def _write_summary(out: h5py.File, rows: list[JobRow]) -> None:
-    columns: dict[str, list] = {"job": [r.key for r in rows], "record": [r.record for r in rows],
-                                "event": [r.event for r in rows],
-                                "amplitude_g": [r.amplitude_g for r in rows], "seed": [r.seed for r in rows],
-                                "speed_kmh": [r.speed_kmh for r in rows], "status": [r.status for r in rows]}
-    for column in SUMMARY_PEAKS:
-        columns[column] = [r.peaks[column] for r in rows]
-    columns["wall_time_s"] = [r.wall_time_s for r in rows]
-    columns["message"] = [r.message for r in rows]
-    write_summary(out, columns)
-
-
-def _write_csv(path: Path, rows: list[JobRow]) -> None:
-    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(summary_columns())
-        for r in rows:
-            w.writerow([r.key, r.record, r.event, f"{r.amplitude_g:g}", r.seed, f"{r.speed_kmh:g}", r.status,
-                        *(f"{v:.6g}" for v in r.peaks.values()), f"{r.wall_time_s:.3f}", r.message])
