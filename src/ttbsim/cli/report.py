@@ -8,7 +8,6 @@ from typing import Optional
 import typer
 
 from ttbsim.cli.common import console, handle_errors
-from ttbsim.errors import TtbsimError
 
 
 @handle_errors
@@ -35,22 +34,10 @@ def report_command(
 ) -> None:
     """Write report.md, report.html, thresholds.csv, fragility.csv, ida.csv, crossings.csv, peaks.csv and
     PNG figures."""
-    from ttbsim.indicators.limits import load_limits, on_raw, with_raw_unloading
     from ttbsim.report.build import build_report
+    from ttbsim.report.spec import report_spec
 
-    out = output or sweep.with_name(sweep.stem + "-report")
-    chosen = load_limits(limits, lrr_limit)
-    at_g = _pgas(at, "--at") if at is not None else None
-    at_ag_g = _pgas(at_ag, "--at-ag") if at_ag is not None else None
-    # the unloading limits on the evaluated and on the raw peaks side by side, unless --raw moves all onto the raw
-    files = build_report(sweep, out_dir=out, limits=on_raw(chosen) if raw else with_raw_unloading(chosen),
-                         history_jobs=history_job, at_g=at_g, im=im, at_ag_g=at_ag_g, spectrum_type=spectrum_type)
-    for f in files:
+    spec = report_spec(limits_file=limits, lrr_limit=lrr_limit, raw=raw, history_jobs=history_job, at_g=at,
+                       at_ag_g=at_ag, spectrum_type=spectrum_type, im=im)
+    for f in build_report(sweep, out_dir=output, **spec.options()):
         console.print(f"wrote {f}", highlight=False)
-
-
-def _pgas(text: str, option: str) -> list[float]:
-    try:
-        return [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise TtbsimError(f"{option} '{text}' is not a comma list of PGAs in g, e.g. {option} 0.2,0.4") from None
