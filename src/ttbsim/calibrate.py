@@ -19,8 +19,10 @@ import math
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from ttbsim.errors import TtbsimError
 from ttbsim.result import Result
@@ -230,3 +232,56 @@ def calibrate_spans(base: Scenario, *, spans: Sequence[int] = (5, 7, 9, 11), ref
     comparisons = [compare(r, reference, x0, probe.train.length_m) for r in loops]
     return Calibration(base, reference, n_ref, comparisons, decay_bound(base, probe.train.length_m, tolerance),
                        tolerance, recommend(comparisons, tolerance))
+
+
+class CalibrateSpec(BaseModel):
+    """What ``ttbsim calibrate-spans`` is asked for, validated in one place (the command's flags load into
+    it; ``spans`` may be given as ``"5,7,9,11"``); :func:`calibrate_spans` takes :meth:`options`."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    spans: tuple[int, ...] = Field((5, 7, 9, 11), description="The closed loops' span counts, each once.")
+    reference_spans: int | Literal["auto"] = Field("auto", description=(
+        "The conventional reference's span count, or 'auto': the shortest the train does not leave."))
+    tolerance: float = Field(0.01, description=(
+        "Of the midspan and force peaks, for the recommendation, between 0 and 1."))
+    jobs: int = Field(2, ge=1, description="Worker processes.")
+
+    @field_validator("spans", mode="before")
+    @classmethod
+    def _spans(cls, v: object) -> object:
+        if isinstance(v, str):
+            try:
+                v = [int(x) for x in v.split(",") if x.strip()]
+            except ValueError:
+                raise ValueError(f"--spans '{v}' is not a comma list of span counts, e.g. 5,7,9,11") from None
+        if isinstance(v, (list, tuple)) and (not v or min(v) < 1):
+            raise ValueError("--spans needs positive span counts, e.g. 5,7,9,11")
+        return tuple(sorted(set(v))) if isinstance(v, (list, tuple)) else v
+
+    @field_validator("tolerance")
+    @classmethod
+    def _tolerance(cls, v: float) -> float:
+        if not 0.0 < v < 1.0:
+            raise ValueError(f"--tolerance {v:g} must lie between 0 and 1 (e.g. 0.01 for 1 %)")
+        return v
+
+    @field_validator("reference_spans", mode="before")
+    @classmethod
+    def _reference(cls, v: object) -> object:
+        return int(v) if isinstance(v, str) and v.strip().isdigit() else v
+
+    def options(self) -> dict[str, object]:
+        """The keywords of :func:`calibrate_spans`."""
+        return {"spans": self.spans, "reference_spans": self.reference_spans, "tolerance": self.tolerance,
+                "jobs": self.jobs}
+
+
+def calibrate_spec(**fields: object) -> CalibrateSpec:
+    """A :class:`CalibrateSpec` of ``fields`` (None: not given), or one sentence on what does not validate."""
+    from ttbsim.scenario.load import format_validation_error
+
+    try:
+        return CalibrateSpec.model_validate({k: v for k, v in fields.items() if v is not None})
+    except ValidationError as exc:
+        raise TtbsimError(format_validation_error(exc, "ttbsim calibrate-spans")) from None

@@ -49,6 +49,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ttbsim.errors import TtbsimError
 from ttbsim.indicators.limits import FLANGE_HEIGHT_M
@@ -350,3 +351,44 @@ def elongation_step_s(omega_rad_s: float, tolerance: float) -> float:
     """The time step at which the average-acceleration rule lengthens a period 2 pi / omega by
     ``tolerance`` to first order: (omega dt)^2 / 12 = tolerance."""
     return float(np.sqrt(12.0 * tolerance) / omega_rad_s)
+
+
+class ConvergeSpec(BaseModel):
+    """What ``ttbsim converge`` is asked for, validated in one place (the command's flags load into it;
+    ``time_steps_s`` may be given as ``"1e-4,2e-4,4e-4"``); :func:`converge` takes :meth:`options`."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    time_steps_s: tuple[float, ...] = Field(DEFAULT_TIME_STEPS_S, description=(
+        "The candidate time steps, s, finest (the reference) first."))
+    tolerance: float = Field(DEFAULT_TOLERANCE, description=(
+        "The largest relative change of any indicator from the finest step, between 0 and 1."))
+    duration_s: float | None = Field(None, description="Shorten every run to this, s (the proof covers only it).")
+    jobs: int = Field(2, ge=1, description="Worker processes.")
+
+    @field_validator("time_steps_s", mode="before")
+    @classmethod
+    def _steps(cls, v: object) -> object:
+        if isinstance(v, str):
+            return parse_time_steps(v)
+        return v
+
+    @model_validator(mode="after")
+    def _candidates(self) -> "ConvergeSpec":
+        check_candidates(self.time_steps_s, self.tolerance, "--time-steps")
+        return self
+
+    def options(self) -> dict[str, object]:
+        """The keywords of :func:`converge`."""
+        return {"time_steps": self.time_steps_s, "tolerance": self.tolerance, "jobs": self.jobs,
+                "duration_s": self.duration_s}
+
+
+def converge_spec(**fields: object) -> ConvergeSpec:
+    """A :class:`ConvergeSpec` of ``fields`` (None: not given), or one sentence on what does not validate."""
+    from ttbsim.scenario.load import format_validation_error
+
+    try:
+        return ConvergeSpec.model_validate({k: v for k, v in fields.items() if v is not None})
+    except ValidationError as exc:
+        raise TtbsimError(format_validation_error(exc, "ttbsim converge")) from None

@@ -11,7 +11,7 @@ import typer
 from ttbsim.cli import render
 from ttbsim.cli.common import console, handle_errors, naming
 from ttbsim.cli.run import record_path
-from ttbsim.convergence import DEFAULT_TOLERANCE, converge, parse_time_steps
+from ttbsim.convergence import DEFAULT_TOLERANCE, converge, converge_spec
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import check_output
 from ttbsim.io.convergence import write_convergence
@@ -34,13 +34,13 @@ def converge_command(
     set_: list[str] = typer.Option([], "--set", help="Override a field: PATH=VALUE (TOML value), repeatable."),
 ) -> None:
     """Run the scenario at each candidate time step and recommend the largest that changes no indicator."""
-    steps = parse_time_steps(time_steps)
+    spec = converge_spec(time_steps_s=time_steps, tolerance=tolerance, duration_s=duration, jobs=jobs)
     sc = load_scenario(scenario, overrides=set_)
     out = output or Path(f"{scenario.stem if scenario else 'quickstart'}-converge.h5")
     check_output(out, inputs=[p for p in (scenario, record_path(sc)) if p is not None])
-    render.converge_plan(sc, steps, duration, jobs)
+    render.converge_plan(sc, spec.time_steps_s, spec.duration_s, spec.jobs)
     with console.status("integrating"), naming(scenario):
-        conv = converge(sc, time_steps=steps, tolerance=tolerance, jobs=jobs, duration_s=duration)
+        conv = converge(sc, **spec.options())
     render.converge_runs(conv)
     write_convergence(out, conv)
     if conv.recommended_s is None:

@@ -266,6 +266,36 @@ def converge_verdict(conv: Convergence, out) -> None:
     console.print(f"wrote {out}", highlight=False)
 
 
+# --- ttbsim calibrate-spans ---------------------------------------------------------------------
+
+
+def calibration_report(cal, base, spans, tolerance: float) -> None:
+    """The loops against the reference, the kinematic bound and the recommendation."""
+    reference, comparisons, bound, best = cal.reference, cal.comparisons, cal.bound, cal.best
+    n_ref = cal.reference_spans
+    table = Table(title=f"closed loops vs a {n_ref}-span conventional bridge ({reference.dofs} DOFs, "
+                        f"{reference.wall_time_s:.0f} s); damping ratio {base.damping.ratio:g}", box=box.SIMPLE_HEAD)
+    for col in ("spans", "DOFs", "wall s", "midspan peak mm", "ref mm", "peak err", "RMS err",
+                "force err", "car-body err", "note"):
+        table.add_column(col, justify="left" if col == "note" else "right")
+    for c in comparisons:
+        note = "< train" if c.shorter_than_train else ("ok" if c.worst_error <= tolerance else "")
+        table.add_row(str(c.n_spans), str(c.dofs), f"{c.wall_time_s:.0f}", f"{c.peak_loop_m * 1e3:.3f}",
+                      f"{c.peak_reference_m * 1e3:.3f}", f"{c.peak_error:+.2%}", f"{c.rms_error:.2%}",
+                      f"{c.force_error:+.2%}", f"{c.carbody_error:+.2%}", note)
+    console.print(table)
+    console.print(f"kinematic lower bound: the ring must exceed the train ({bound.train_length_m:.1f} m: "
+                  f"{bound.min_spans_train} spans or more); with the free vibration decaying as exp(-xi w1 t) "
+                  f"(xi = {base.damping.ratio:g} at {base.damping.frequencies_hz[0]:.2f} Hz) it falls to "
+                  f"{tolerance:g} of its amplitude in {bound.decay_distance_m:.0f} m, so a conservative ring has "
+                  f"{bound.min_spans_decay} spans", highlight=False)
+    if best is None:
+        console.print(f"[red]no loop of {spans} spans is within {tolerance:.1%}[/]: try more spans", highlight=False)
+    else:
+        console.print(f"recommended: [bold]{best.n_spans} spans[/] (the smallest loop not shorter than the train "
+                      f"whose midspan and force peaks are within {tolerance:.1%})")
+
+
 # --- ttbsim sweep -------------------------------------------------------------------------------
 
 

@@ -1,5 +1,5 @@
-"""The report's typed options: the command's text forms read once, every bad value one sentence, and the
-limits chosen as the report judges them."""
+"""The studies' typed options (report, converge, calibrate-spans): the commands' text forms read once, every
+bad value one sentence, and the report's limits chosen as the report judges them."""
 
 from __future__ import annotations
 
@@ -38,3 +38,24 @@ def test_raw_moves_every_limit_onto_the_raw_peaks_and_lrr_limit_replaces_the_lad
 def test_a_bad_option_is_one_sentence(fields: dict, says: str) -> None:
     with pytest.raises(TtbsimError, match=says):
         report_spec(**fields)
+
+
+def test_the_converge_and_calibrate_specs_read_the_text_forms_and_refuse_in_one_sentence() -> None:
+    from ttbsim.calibrate import calibrate_spec
+    from ttbsim.convergence import converge_spec
+
+    spec = converge_spec(time_steps_s="1e-4, 2e-4,5e-4", tolerance=0.01, jobs=1)
+    assert spec.time_steps_s == (1e-4, 2e-4, 5e-4)
+    assert spec.options() == {"time_steps": (1e-4, 2e-4, 5e-4), "tolerance": 0.01, "jobs": 1, "duration_s": None}
+    for bad, says in (({"time_steps_s": "4e-4,2e-4"}, "must increase"), ({"time_steps_s": "1e-4"}, "at least two"),
+                      ({"tolerance": 1.5}, "must lie between 0 and 1"), ({"jobs": 0}, "jobs")):
+        with pytest.raises(TtbsimError, match=says):
+            converge_spec(**bad)
+    cal = calibrate_spec(spans="11,5,7,5", reference_spans="34")
+    assert cal.spans == (5, 7, 11) and cal.reference_spans == 34
+    assert calibrate_spec().options()["reference_spans"] == "auto"
+    for bad, says in (({"spans": "5,x"}, "--spans '5,x'"), ({"spans": "0,5"}, "positive span counts"),
+                      ({"tolerance": 0.0}, "--tolerance 0 must lie between 0 and 1"),
+                      ({"reference_spans": "many"}, "reference_spans")):
+        with pytest.raises(TtbsimError, match=says):
+            calibrate_spec(**bad)
