@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from ttbsim.errors import TtbsimError
 from ttbsim.result import Result
@@ -279,9 +279,6 @@ class CalibrateSpec(BaseModel):
 
 def calibrate_spec(**fields: object) -> CalibrateSpec:
     """A :class:`CalibrateSpec` of ``fields`` (None: not given), or one sentence on what does not validate."""
-    from ttbsim.scenario.load import format_validation_error
+    from ttbsim.scenario.load import validated
 
-    try:
-        return CalibrateSpec.model_validate({k: v for k, v in fields.items() if v is not None})
-    except ValidationError as exc:
-        raise TtbsimError(format_validation_error(exc, "ttbsim calibrate-spans")) from None
+    return validated(CalibrateSpec, "ttbsim calibrate-spans", **fields)  # type: ignore[return-value]

@@ -49,7 +49,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from ttbsim.errors import TtbsimError
 from ttbsim.indicators.limits import FLANGE_HEIGHT_M
@@ -386,9 +386,6 @@ class ConvergeSpec(BaseModel):
 
 def converge_spec(**fields: object) -> ConvergeSpec:
     """A :class:`ConvergeSpec` of ``fields`` (None: not given), or one sentence on what does not validate."""
-    from ttbsim.scenario.load import format_validation_error
+    from ttbsim.scenario.load import validated
 
-    try:
-        return ConvergeSpec.model_validate({k: v for k, v in fields.items() if v is not None})
-    except ValidationError as exc:
-        raise TtbsimError(format_validation_error(exc, "ttbsim converge")) from None
+    return validated(ConvergeSpec, "ttbsim converge", **fields)  # type: ignore[return-value]

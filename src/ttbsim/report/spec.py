@@ -9,12 +9,10 @@ import math
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from ttbsim.errors import TtbsimError
 from ttbsim.excitation.intensity import MEASURES
 from ttbsim.fragility import N_BOOTSTRAP
-from ttbsim.scenario.load import format_validation_error
 
 
 def _pgas(value: object, name: str) -> object:
@@ -86,7 +84,6 @@ class ReportSpec(BaseModel):
 
 def report_spec(**fields: object) -> ReportSpec:
     """A :class:`ReportSpec` of ``fields`` (None: not given), or one sentence on what does not validate."""
-    try:
-        return ReportSpec.model_validate({k: v for k, v in fields.items() if v is not None})
-    except ValidationError as exc:
-        raise TtbsimError(format_validation_error(exc, "ttbsim report")) from None
+    from ttbsim.scenario.load import validated
+
+    return validated(ReportSpec, "ttbsim report", **fields)  # type: ignore[return-value]

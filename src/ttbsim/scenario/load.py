@@ -186,3 +186,13 @@ def load_scenario(path: str | Path | None = None, *, overrides: Iterable[str] = 
 def resolved_dict(scenario: BaseModel) -> dict[str, Any]:
     """The fully resolved scenario as plain JSON-able data (every default filled in)."""
     return scenario.model_dump(mode="json")
+
+
+def validated(model: type[BaseModel], where: str, **fields: object) -> BaseModel:
+    """``model`` of ``fields`` (None: not given, the default holds), or one sentence naming ``where`` and the
+    field that does not validate: the typed options of every study (ttbsim.report.spec, ttbsim.convergence,
+    ttbsim.calibrate) load the command's flags through it."""
+    try:
+        return model.model_validate({k: v for k, v in fields.items() if v is not None})
+    except ValidationError as exc:
+        raise TtbsimError(format_validation_error(exc, where)) from None
