@@ -154,7 +154,6 @@ class Peak:
     description: str = ""
     short: str = ""                 # a short name for files (the report's figures)
     evaluated: bool = False         # of the channel filtered as its evaluation says, not raw
-    units: str | None = None        # the peak's SI unit when it is not its channel's (a count, a time)
     #: For an evaluated peak of the wheel force: what the quantity is once the wheels have left the rail
     #: (the force 0, the LRR 1). A low-passed force is no force after contact loss, so the peak of a
     #: wheelset that lost contact is not defined (NaN, "contact lost"), and a verdict takes this value.
@@ -188,7 +187,7 @@ PEAKS: tuple[Peak, ...] = (
          "analysis window (ISO 2631-1 §6.3.1, for transients; not defined for a window under 1 s)", "mtvv"),
     Peak("carbody_vdv", "train/carbody_acceleration", "vdv", "car-body VDV", 1.0, "m/s^1.75",
          "carbody_vdv_m_s1_75", None, "the fourth-power vibration dose value of the Wk-weighted acceleration "
-         "over the analysis window (ISO 2631-1 §6.3.2)", "vdv", units="m/s^1.75"),
+         "over the analysis window (ISO 2631-1 §6.3.2)", "vdv"),
     Peak("midspan_displacement_max_abs", "bridge/midspan_displacement", "max_abs", "midspan disp. max |w|",
          1e3, "mm", "midspan_displacement_max_m", short="midspan-displacement"),
     # raw: every step of the analysis window, unfiltered
@@ -205,10 +204,10 @@ PEAKS: tuple[Peak, ...] = (
     # wheel lift-off, every step: the short nonlinear events a peak can hide (and a larger time step lose)
     Peak("wheel_lift_off_count", "train/wheel_rail_force", "lift_off_count", "wheel lift-off events", 1.0, "-",
          "wheel_lift_off_count", "wheel_lift_off_ws1_count",
-         "events with the axle force <= 0 (the wheels carry no load), every step", "lift-off-count", units="1"),
+         "events with the axle force <= 0 (the wheels carry no load), every step", "lift-off-count"),
     Peak("wheel_lift_off_time", "train/wheel_rail_force", "lift_off_time", "wheel lift-off time", 1e3, "ms",
          "wheel_lift_off_time_s", "wheel_lift_off_ws1_time_s",
-         "time with the axle force <= 0, summed over the events, every step", "lift-off-time", units="s"),
+         "time with the axle force <= 0, summed over the events, every step", "lift-off-time"),
     Peak("wheel_lift_max", "train/wheel_lift", "max", "wheel lift height", 1e3, "mm", "wheel_lift_max_m",
          "wheel_lift_ws1_max_m", "the largest gap between wheel and rail, every step", "lift-height"),
     # suspension travel, every step: where the linear suspension would run into its stops
@@ -243,8 +242,14 @@ def peaks_for(sprung: bool) -> tuple[Peak, ...]:
     return tuple(p for p in PEAKS if p.channel in names)
 
 
+#: The unit a reduction gives its peak where it is not its channel's: the one place a peak's unit comes from
+#: (a count and an index are numbers, a time off the rail is seconds, a dose value m/s^1.75).
+REDUCTION_UNITS = {"sperling": "1", "lift_off_count": "1", "lift_off_time": "s", "vdv": "m/s^1.75"}
+
+
 def peak_units(peak: Peak) -> str:
-    return peak.units or CHANNEL[peak.channel].units
+    """A peak's SI unit: its reduction's (:data:`REDUCTION_UNITS`), else its channel's."""
+    return REDUCTION_UNITS.get(peak.reduction, CHANNEL[peak.channel].units)
 
 
 def peak_index(peak: Peak) -> str:

@@ -183,7 +183,9 @@ def limits_on(peak: str, limits: tuple[Limit, ...] | list[Limit] = LIMITS) -> li
 def _peak_of(key: object) -> str | None:
     """A limit file's key: a peak name or its sweep summary column, raw or evaluated; the limit goes
     on the evaluated peak where there is one (the report's --raw moves every limit onto the raw)."""
-    name = str(key) if key in PEAK else next((p.name for p in PEAK.values() if p.summary == key), None)
+    if not isinstance(key, str):  # a list or a table is no key (and cannot be looked up)
+        return None
+    name = key if key in PEAK else next((p.name for p in PEAK.values() if p.summary == key), None)
     if name is None:
         return None
     return name if f"{name}_evaluated" not in PEAK else f"{name}_evaluated"

@@ -238,7 +238,8 @@ class Irregularity(_Component):
         None, description=(
             "The vertical profile: a random sample of a spectrum ('china-ballastless' TB/T 3352-2014, "
             "'german-low', 'german-high'), 'none', 'harmonic' or 'file'; default the track's own."))
-    seed: NonNegativeInt = Field(0, description="Seed of a random profile's sample (same spectrum, another sample).")
+    seed: NonNegativeInt = Field(0, le=2**63 - 1, description=(
+        "Seed of a random profile's sample (same spectrum, another sample), at most 2^63 - 1."))
     amplitude_m: NonNegativeFloat = Field(
         0.0, description="Amplitude of the harmonic profile r(x) = amplitude cos(2 pi x / wavelength).")
     wavelength_m: PositiveFloat = Field(20.0, description="Wavelength of the harmonic profile.")
@@ -308,7 +309,8 @@ class Earthquake(_Component):
         "auto", description="The record's file format; 'auto' tells it from the file.")
     unit: Literal["g", "m/s2"] = Field("g", description="Unit of a text record's accelerations.")
     record_time_step_s: PositiveFloat | None = Field(None, description="Sample interval of a one-column text record.")
-    synthetic_seed: NonNegativeInt = Field(0, description="Seed of the synthetic record.")
+    synthetic_seed: NonNegativeInt = Field(
+        0, le=2**63 - 1, description="Seed of the synthetic record, at most 2^63 - 1.")
     horizontal_component: Literal["refuse", "run"] = Field(
         "refuse", description=(
             "A record whose header names a horizontal component: 'refuse' it (the model is vertical) or 'run'"

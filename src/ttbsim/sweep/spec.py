@@ -58,9 +58,15 @@ def parse_seeds(text: str) -> list[int]:
     return check_seeds(values, f"seeds '{text}'")
 
 
+#: The largest seed a sweep can store (its summary's seed column is a 64-bit integer).
+MAX_SEED = 2**63 - 1
+
+
 def check_seeds(values: list[int], where: str) -> list[int]:
-    if not values or any(v < 0 for v in values):
+    if not values or any(isinstance(v, bool) or not isinstance(v, int) or v < 0 for v in values):
         raise TtbsimError(f"{where} must be one or more integers >= 0 (the irregularity's random seed)")
+    if any(v > MAX_SEED for v in values):
+        raise TtbsimError(f"{where}: a seed above {MAX_SEED} (2^63 - 1) cannot be stored; use a smaller seed")
     if len(set(values)) != len(values):
         raise TtbsimError(f"{where} repeat a seed; list each once")
     return values
@@ -76,7 +82,7 @@ def parse_speeds(text: str) -> list[float]:
 
 
 def check_speeds(values: list[float], where: str) -> list[float]:
-    if not values or any(not (math.isfinite(v) and v > 0) for v in values):
+    if not values or any(isinstance(v, (bool, str)) or not (math.isfinite(v) and v > 0) for v in values):
         raise TtbsimError(f"{where} must be one or more finite speeds > 0 in km/h")
     if len({speed_tag(v) for v in values}) != len(values):
         raise TtbsimError(f"{where} repeat a speed; list each once")
@@ -198,15 +204,15 @@ class SweepSpec(BaseModel):
             raise ValueError("amplitudes_g needs one or more non-negative values in g")
         return v
 
-    @field_validator("seeds")
+    @field_validator("seeds", mode="before")
     @classmethod
-    def _seeds(cls, v: list[int] | None) -> list[int] | None:
-        return None if v is None else check_seeds(v, "seeds")
+    def _seeds(cls, v: object) -> object:
+        return check_seeds(v, "seeds") if isinstance(v, list) else v  # a bool or a string is no seed
 
-    @field_validator("speeds_kmh")
+    @field_validator("speeds_kmh", mode="before")
     @classmethod
-    def _speeds(cls, v: list[float] | None) -> list[float] | None:
-        return None if v is None else check_speeds(v, "speeds_kmh")
+    def _speeds(cls, v: object) -> object:
+        return check_speeds(v, "speeds_kmh") if isinstance(v, list) else v  # ... and no speed
 
     @model_validator(mode="after")
     def _a_proof_needs_auto(self) -> "SweepSpec":
@@ -293,6 +299,8 @@ def load_sweep_spec(path: str | Path, **changes: object) -> SweepSpec:
         return SweepSpec.model_validate({**data, **given})
     except ValidationError as exc:
         raise TtbsimError(format_validation_error(exc, str(path))) from None
+    except TtbsimError as exc:  # a check of the spec's own (seeds, speeds, amplitudes): name the file
+        raise TtbsimError(f"{path}: {exc}") from None
 
 
 def updated(spec: SweepSpec, **changes: object) -> SweepSpec:
