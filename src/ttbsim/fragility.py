@@ -298,6 +298,8 @@ def describe(f: Fragility) -> str:
         lo, hi = f.theta_interval_g
         blo, bhi = f.beta_interval
         bound = f" ({f.at_bound})" if f.at_bound else ""
+        if math.isnan(lo) or math.isnan(blo):  # one event: nothing to resample, no interval to print
+            return f"θ = {f.theta_g:.2f} g, β = {f.beta:.2f} (no interval: one event){bound}"
         return (f"θ = {f.theta_g:.2f} g ({lo:.2f}–{hi:.2f}), β = {f.beta:.2f} ({blo:.2f}–{bhi:.2f}){bound}")
     total = int(f.trials.sum())
     if f.kind == "none-exceed":

@@ -133,3 +133,20 @@ def test_exceedances_at_one_amplitude_are_flagged_as_not_resolving_the_fit() -> 
     spread = fit_fragility(records, amplitudes_g=amplitudes,
                            values=[0.1] * 10 + [0.7] * 2 + [0.1] * 8 + [0.7] * 5 + [0.1] * 5, limit=0.6, n_bootstrap=20)
     assert spread.at_bound == ""
+
+
+def test_a_fit_on_one_event_prints_no_interval_rather_than_nan() -> None:
+    """With one earthquake there is nothing to resample: the table and the probabilities say so in words
+    (they printed "nan–nan" and "—–—")."""
+    from ttbsim.indicators.limits import LIMITS
+    from ttbsim.report.fragility import FragilityResult, probability_text
+
+    f = fit_fragility(["A"] * 6, amplitudes_g=[0.2, 0.2, 0.4, 0.4, 0.8, 0.8], values=[0, 0, 0, 1, 1, 1], limit=0.5,
+                      n_bootstrap=20)
+    assert f.kind == "fit" and math.isnan(f.theta_interval_g[0])
+    text = describe(f)
+    assert "no interval: one event" in text and "nan" not in text
+    lim = next(lim for lim in LIMITS if lim.key == "load_reduction_ratio_max_evaluated")
+    r = FragilityResult(lim, 300.0, f, (0.4,), (0.5,), ((math.nan, math.nan),))
+    shown = probability_text(r, 0)
+    assert "no interval" in shown and "—–—" not in shown and "nan" not in shown

@@ -109,7 +109,8 @@ def probability_text(r: FragilityResult, i: int, label_tail: bool = True) -> str
     if math.isnan(p):
         return bound or "—"
     tail = ", fit's tail" if label_tail and in_tail(r, i) else ""
-    text = f"{percent(p)} ({percent(lo)}–{percent(hi)}){tail}"
+    band = "no interval" if math.isnan(lo) or math.isnan(hi) else f"{percent(lo)}–{percent(hi)}"
+    text = f"{percent(p)} ({band}){tail}"
     return f"{text}; {bound}" if bound and label_tail else text
 
 
