@@ -127,11 +127,10 @@ def write_sweep_file(path: Path, jobs: Iterable[tuple[tuple[str, str, float, int
                 continue
             g = group.create_group(key)
             write_group(g, result)
-            status = job_status(g) or "done"
             # a failed job's partial peaks stay in its group, not in the summary
-            peaks = summary_values({n: d[()] for n, d in g["peaks"].items()} if status == "done" else {})
-            rows.append(JobRow(key, record, amplitude, seed, speed, status, str(g.attrs.get("message", "")), peaks,
-                               float(g.attrs["wall_time_s"]), event))
+            peaks = summary_values(result.peaks if result.status == "done" else {})
+            rows.append(JobRow(key, record, amplitude, seed, speed, result.status, result.message, peaks,
+                               float(result.wall_time_s), event))
             g.attrs["record"] = record
             g.attrs["amplitude_g"] = amplitude
             g.attrs["seed"] = seed
@@ -203,6 +202,12 @@ def read_summary(f: h5py.File) -> dict[str, np.ndarray]:
     return out
 
 
+def _require_complete(f: h5py.File, path: str | Path) -> None:
+    """One sentence for a file without the summary a finished sweep writes."""
+    if "summary" not in f or not f.attrs.get("complete", False):
+        raise TtbsimError(f"'{path}' has no complete sweep summary; run `ttbsim sweep` to the end first")
+
+
 def read_sweep(path: str | Path) -> Any:
     """A sweep's summary, one row per job.
 
@@ -223,8 +228,7 @@ def read_sweep(path: str | Path) -> Any:
         One sentence when the file is not a sweep's.
     """
     with open_hdf5(path, "ttbsim sweep") as f:
-        if "summary" not in f or not f.attrs.get("complete", False):
-            raise TtbsimError(f"'{path}' has no complete sweep summary; run `ttbsim sweep` to the end first")
+        _require_complete(f, path)
         columns = read_summary(f)
     try:
         import pandas as pd
@@ -294,8 +298,7 @@ def read_sweep_file(path: Path) -> SweepData:
     """A sweep file as the report needs it: the summary rows, the base scenario, the attributes (one
     sentence for a file that is not a complete sweep of a version this one reads)."""
     with open_hdf5(path, "ttbsim sweep") as f:
-        if "summary" not in f or not f.attrs.get("complete", False):
-            raise TtbsimError(f"'{path}' has no complete sweep summary; run `ttbsim sweep` to the end first")
+        _require_complete(f, path)
         columns = read_summary(f)
         rows = [{n: (v.item() if hasattr(v, "item") else v) for n, v in zip(columns, values)}
                 for values in zip(*columns.values())]

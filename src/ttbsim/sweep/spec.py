@@ -119,7 +119,7 @@ def parse_amplitudes(text: str) -> list[float]:
 
 class SweepSpec(BaseModel):
     """A sweep, typed: a sweep file loads into it (:func:`load_sweep_spec`), and the command line's flags are
-    changes of its fields, validated with them (:func:`updated`). Paths are absolute once loaded.
+    changes of its fields, validated with them as a whole. Paths are absolute once loaded.
 
     The text forms a sweep file may use are read here, once: ``amplitudes = "0.1:1.0:0.1"`` (or a comma
     list) for ``amplitudes_g``, ``irregularity_samples = N`` for ``seeds = [1, ..., N]``, ``"1:10"`` for
@@ -271,7 +271,8 @@ def load_sweep_spec(path: str | Path, **changes: object) -> SweepSpec:
     if not path.is_file():
         raise TtbsimError(f"sweep file '{path}' does not exist; give a sweep or scenario .toml file")
     folder = path.resolve().parent
-    if is_sweep_file(path):
+    sweep_file = is_sweep_file(path)
+    if sweep_file:
         data = dict(read_toml(path, "sweep file"))
         for key in _PATH_FIELDS:
             if isinstance(data.get(key), str):
@@ -286,7 +287,7 @@ def load_sweep_spec(path: str | Path, **changes: object) -> SweepSpec:
     given = {k: v for k, v in changes.items() if v is not None}
     if isinstance(given.get("records"), list):
         given["records"] = [_record_entry(str(e), Path.cwd()) for e in given["records"]]
-    elif is_sweep_file(path) and data.get("records_dir") is None:
+    elif sweep_file and data.get("records_dir") is None:
         data["records_dir"] = str(folder)  # the file's manifest keys are looked up beside it
     if given.get("set") is not None:  # the changes' overrides apply after the file's own
         given["set"] = [*data.get("set", []), *given["set"]]
@@ -301,15 +302,6 @@ def load_sweep_spec(path: str | Path, **changes: object) -> SweepSpec:
         raise TtbsimError(format_validation_error(exc, str(path))) from None
     except TtbsimError as exc:  # a check of the spec's own (seeds, speeds, amplitudes): name the file
         raise TtbsimError(f"{path}: {exc}") from None
-
-
-def updated(spec: SweepSpec, **changes: object) -> SweepSpec:
-    """``spec`` with ``changes`` to its fields, validated as a whole (``model_copy(update=...)`` would not
-    validate)."""
-    try:
-        return SweepSpec.model_validate({**spec.model_dump(), **changes})
-    except ValidationError as exc:
-        raise TtbsimError(format_validation_error(exc, "the sweep")) from None
 
 
 def _record_entry(entry: str, folder: Path) -> str:
