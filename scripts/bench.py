@@ -45,10 +45,10 @@ import h5py  # noqa: E402
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ttbsim.io.sweep import read_summary  # noqa: E402
 from ttbsim.pipeline import integrate, prepare, run, run_batch  # noqa: E402
 from ttbsim.scenario.load import load_scenario, scenario_from_dict  # noqa: E402
 from ttbsim.scenario.schema import Scenario  # noqa: E402
+from ttbsim.sweep.file import read_summary  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -55,16 +55,16 @@ from ttbsim.excitation.manifest import load_manifest  # noqa: E402
 from ttbsim.indicators.evaluation import evaluations  # noqa: E402
 from ttbsim.indicators.limits import LIMITS  # noqa: E402
 from ttbsim.integrate.compiled import CompiledEngine  # noqa: E402
-from ttbsim.io.sweep import (  # noqa: E402
-    BASELINE,
-    BASELINE_KEY,
-    read_summary,  # noqa: E402
-)
 from ttbsim.model.track_bridge import build_track_bridge  # noqa: E402
 from ttbsim.modes import natural_modes  # noqa: E402
 from ttbsim.pipeline import build_system, prepare, run  # noqa: E402
 from ttbsim.report.thresholds import threshold  # noqa: E402
 from ttbsim.scenario.load import load_scenario  # noqa: E402
+from ttbsim.sweep.file import (  # noqa: E402
+    BASELINE,
+    BASELINE_KEY,
+    read_summary,  # noqa: E402
+)
 
 CONFIGS = ROOT / "configs"
 G = 9.81
@@ -328,7 +328,7 @@ def sweep_columns(record: str, done: list[dict], baseline: dict | None = None) -
 
 
 def summary_rows(f: h5py.File) -> list[dict]:
-    """A sweep file's summary as one dict per job (ttbsim.io.sweep)."""
+    """A sweep file's summary as one dict per job (ttbsim.sweep.file)."""
     columns = read_summary(f)
     return [{n: (v.item() if hasattr(v, "item") else str(v)) for n, v in zip(columns, values)}
             for values in zip(*columns.values())]

@@ -11,6 +11,7 @@ time step.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -91,6 +92,13 @@ class Result:
     @property
     def success(self) -> bool:
         return self.status == "done"
+
+    def write(self, path: str | Path) -> Path:
+        """The run as one HDF5 file, written atomically (:func:`ttbsim.io.hdf5.write_result`; read it back
+        with :func:`ttbsim.io.hdf5.read_result`)."""
+        from ttbsim.io.hdf5 import write_result
+
+        return write_result(path, result=self)
 
     def to_xarray(self):
         """The run as an ``xarray.Dataset``: one variable per channel, named by its HDF5 path with ``/``

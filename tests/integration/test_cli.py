@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from ttbsim.channels import CHANNELS, PEAKS
 from ttbsim.cli.main import app
 from ttbsim.excitation.ground_motion import component_axis, read_record
-from ttbsim.sweep.runner import plan_sweep
+from ttbsim.sweep.plan import plan_sweep
 from ttbsim.sweep.spec import load_sweep_spec
 
 runner = CliRunner()
@@ -308,6 +308,10 @@ def test_calibrate_spans_on_a_short_train(tmp_path: Path) -> None:
         assert f["loops/1"].attrs["shorter_than_train"]
         assert abs(f["loops/3"].attrs["peak_error"]) < 0.05 < abs(f["loops/1"].attrs["peak_error"])
         assert f["loops/3/span1_midspan_displacement"].shape == f["time"].shape
+    from ttbsim.calibrate import read_calibration
+
+    cal = read_calibration(out)
+    assert cal.best is not None and cal.best.n_spans == 3 and [c.n_spans for c in cal.comparisons] == [1, 3]
 
 
 def test_peaks_are_the_extremes_of_the_full_resolution_window(tmp_path: Path) -> None:

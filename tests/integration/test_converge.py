@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from ttbsim.channels import summary_peak_columns
 from ttbsim.cli.main import app
-from ttbsim.convergence import at_time_step
+from ttbsim.convergence import at_time_step, read_convergence
 from ttbsim.scenario.load import load_scenario
 
 runner = CliRunner()
@@ -60,6 +60,9 @@ def test_converge_prints_every_indicator_and_recommends_one_of_the_candidates(co
         assert (f["status"].asstr()[()] == "done").all()
         assert (f["wall_time_s"][()] > 0).all()
         assert json.loads(f.attrs["scenario"])["simulation"]["time_step_s"] == 2e-4
+    # the file reads back as the typed result, whose verdict is the file's
+    conv = read_convergence(out)
+    assert conv.recommended_s == best and conv.passes() == agrees.tolist() and conv.shortened
 
 
 def test_the_output_interval_stays_a_time_at_every_candidate() -> None:

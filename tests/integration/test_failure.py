@@ -21,7 +21,8 @@ from ttbsim.integrate.compiled import CompiledEngine
 from ttbsim.io.hdf5 import write_result
 from ttbsim.pipeline import ENGINES, build_system, prepare, run, run_batch
 from ttbsim.scenario.load import scenario_from_dict
-from ttbsim.sweep.runner import plan_sweep, run_sweep
+from ttbsim.sweep.plan import plan_sweep
+from ttbsim.sweep.runner import run_sweep
 from ttbsim.sweep.spec import load_sweep_spec
 from ttbsim.sweep.store import SweepStore
 

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from tests.integration.conftest import write_at2
 from ttbsim.cli.main import app
-from ttbsim.io.sweep import read_sweep
+from ttbsim.sweep.file import read_sweep
 from ttbsim.sweep.store import SweepStore
 
 runner = CliRunner()

@@ -13,8 +13,8 @@ from typer.testing import CliRunner
 from tests.integration.conftest import write_at2
 from ttbsim.cli.main import app
 from ttbsim.indicators.limits import LIMITS, safety, with_raw_unloading
-from ttbsim.io.sweep import read_summary
 from ttbsim.report.thresholds import threshold
+from ttbsim.sweep.file import read_summary
 
 runner = CliRunner()
 
@@ -221,7 +221,7 @@ def test_the_fragility_is_fitted_and_its_probabilities_are_given_at_the_requeste
     import numpy as np
 
     from ttbsim.fragility import fit_fragility
-    from ttbsim.io.sweep import read_sweep
+    from ttbsim.sweep.file import read_sweep
 
     table = read_sweep(sweep_file)
     quakes = table[table["record"] != "baseline"]
@@ -304,7 +304,8 @@ def test_the_report_is_computed_in_memory_then_written(sweep_file: Path, tmp_pat
     """compute_report holds what the files say (a notebook reads θ and the thresholds without parsing a
     file); write_report writes exactly what build_report does."""
     from ttbsim.indicators.limits import load_limits
-    from ttbsim.report.build import build_report, compute_report, write_report
+    from ttbsim.report.compute import compute_report
+    from ttbsim.report.render import build_report, write_report
 
     limits = load_limits(None, 0.3)
     report = compute_report(sweep_file, limits=limits, n_bootstrap=40)

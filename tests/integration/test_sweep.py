@@ -12,8 +12,9 @@ from typer.testing import CliRunner
 
 from tests.integration.conftest import BASE, kill_mid_sweep, write_at2
 from ttbsim.cli.main import app
-from ttbsim.io.sweep import SUMMARY_PEAKS, read_summary
-from ttbsim.sweep.runner import plan_sweep, run_sweep
+from ttbsim.sweep.file import SUMMARY_PEAKS, read_summary
+from ttbsim.sweep.plan import plan_sweep
+from ttbsim.sweep.runner import run_sweep
 from ttbsim.sweep.spec import load_sweep_spec
 from ttbsim.sweep.store import SweepStore
 
@@ -174,7 +175,7 @@ def test_time_step_auto_proves_the_step_on_each_records_top_amplitude_and_uses_i
                                                                                 monkeypatch) -> None:
     import json
 
-    import ttbsim.sweep.runner as runner_module
+    import ttbsim.sweep.time_step as time_step_module
 
     out = tmp_path / "auto.h5"
     args = ["sweep", str(case), "-o", str(out), "--time-step", "auto", "--time-steps", "2e-4,4e-4,1e-3",
@@ -199,7 +200,7 @@ def test_time_step_auto_proves_the_step_on_each_records_top_amplitude_and_uses_i
     md = (tmp_path / "rep" / "report.md").read_text()
     assert "## Time step" in md and f"| {dt:g} s (used) |" in md and "proven by `ttbsim converge` on A_0.6g" in md
     # a resume reuses the proof (and the jobs): no convergence run the second time
-    monkeypatch.setattr(runner_module, "converge", lambda *a, **k: pytest.fail("the proof ran again"))
+    monkeypatch.setattr(time_step_module, "converge", lambda *a, **k: pytest.fail("the proof ran again"))
     again = runner.invoke(app, args)
     assert again.exit_code == 0, again.output
     with h5py.File(out) as f:
@@ -219,8 +220,8 @@ def test_a_given_time_step_is_every_jobs_with_the_output_interval_kept(case: Pat
 
 def test_the_sweep_files_events_table_names_a_records_earthquake(case: Path, tmp_path: Path) -> None:
     from ttbsim.errors import TtbsimError
+    from ttbsim.sweep.plan import plan_sweep
     from ttbsim.sweep.records import record_metadata
-    from ttbsim.sweep.runner import plan_sweep
 
     case.write_text(case.read_text() + '[events]\nB = "Synthetic 1"\n')
     plan = plan_sweep(load_sweep_spec(case), case)

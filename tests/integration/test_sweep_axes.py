@@ -13,8 +13,9 @@ from typer.testing import CliRunner
 
 from tests.integration.conftest import kill_mid_sweep, write_case
 from ttbsim.cli.main import app
-from ttbsim.io.sweep import SUMMARY_PEAKS, read_summary
-from ttbsim.sweep.runner import make_batches, plan_sweep, run_sweep
+from ttbsim.sweep.file import SUMMARY_PEAKS, read_summary
+from ttbsim.sweep.plan import make_batches, plan_sweep
+from ttbsim.sweep.runner import run_sweep
 from ttbsim.sweep.spec import load_sweep_spec
 from ttbsim.sweep.store import SweepStore
 
@@ -164,7 +165,7 @@ def test_the_time_estimate_counts_the_axes_batches(axes_case: Path, tmp_path: Pa
     workers that is 2 rounds of the proof's batch at the chosen step (5 s): 10 s."""
     import dataclasses
 
-    from ttbsim.sweep.runner import time_estimate_s
+    from ttbsim.sweep.time_step import time_estimate_s
 
     plan = dataclasses.replace(plan_sweep(load_sweep_spec(axes_case), axes_case), time_step_proof={
         "recommended_s": 4e-4, "time_steps_s": [2e-4, 4e-4], "wall_time_s": [10.0, 5.0], "labels": ["a", "b"]})

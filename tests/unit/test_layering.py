@@ -36,7 +36,7 @@ def test_only_the_compiled_loop_needs_numba() -> None:
 
 def test_the_report_leaves_matplotlibs_backend_alone(tmp_path) -> None:
     """A notebook's backend must survive importing ttbsim and drawing a report figure."""
-    code = ("import matplotlib; matplotlib.use('svg'); import numpy as np; import ttbsim, ttbsim.report.build;"
+    code = ("import matplotlib; matplotlib.use('svg'); import numpy as np; import ttbsim, ttbsim.report.render;"
             "from ttbsim.report.figures import peaks_figure, record_colours;"
             f"peaks_figure(__import__('pathlib').Path({str(tmp_path / 'f.png')!r}), "
             "{'A': (np.array([0.1, 0.2]), np.array([0.3, 0.5]))}, [], 'y', 1.0, record_colours(['A']), 't');"

@@ -167,7 +167,7 @@ def test_the_block_height_follows_the_vector_width() -> None:
 
 def test_the_sweep_batches_fill_whole_lane_groups() -> None:
     from ttbsim.integrate import kernel
-    from ttbsim.sweep.runner import DEFAULT_BATCH_SIZE
+    from ttbsim.sweep.plan import DEFAULT_BATCH_SIZE
 
     assert DEFAULT_BATCH_SIZE % kernel.LANES == 0
     lanes = kernel.LANES

@@ -10,7 +10,6 @@ import typer
 from ttbsim.calibrate import calibrate_spans, calibrate_spec
 from ttbsim.cli import render
 from ttbsim.cli.common import console, handle_errors
-from ttbsim.io.calibration import write_calibration
 
 
 @handle_errors
@@ -33,10 +32,7 @@ def calibrate_command(
         cal = calibrate_spans(base, **spec.options(), on_status=lambda text: console.print(text, highlight=False))
     render.calibration_report(cal, base, spans, spec.tolerance)
     out = output or Path(f"{scenario.stem}-spans.h5")
-    best = cal.best
-    write_calibration(out, cal.reference.time_s, cal.comparisons, cal.reference_spans, cal.reference.dofs,
-                      cal.reference.wall_time_s, cal.bound, spec.tolerance, best.n_spans if best else None,
-                      base.model_dump_json())
+    cal.write(out)
     console.print(f"wrote {out}", highlight=False)
-    if best is None:
+    if cal.best is None:
         raise typer.Exit(code=1)

@@ -14,7 +14,6 @@ from ttbsim.cli.run import record_path
 from ttbsim.convergence import DEFAULT_TOLERANCE, converge, converge_spec
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import check_output
-from ttbsim.io.convergence import write_convergence
 from ttbsim.scenario.load import load_scenario
 
 
@@ -42,7 +41,7 @@ def converge_command(
     with console.status("integrating"), naming(scenario):
         conv = converge(sc, **spec.options())
     render.converge_runs(conv)
-    write_convergence(out, conv)
+    conv.write(out)
     if conv.recommended_s is None:
         raise TtbsimError("no indicator was computed at the finest time step")
     render.converge_verdict(conv, out)

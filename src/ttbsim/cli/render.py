@@ -27,8 +27,9 @@ from ttbsim.indicators.limits import (
     run_has_earthquake,
 )
 from ttbsim.result import Result
+from ttbsim.sweep.plan import SweepPlan, estimated_bytes
 from ttbsim.sweep.runner import Progress as SweepProgress
-from ttbsim.sweep.runner import SweepPlan, SweepResult, estimated_bytes
+from ttbsim.sweep.runner import SweepResult
 
 # --- ttbsim schema, ttbsim check --------------------------------------------------------------
 
@@ -271,10 +272,10 @@ def converge_verdict(conv: Convergence, out) -> None:
 
 def calibration_report(cal, base, spans, tolerance: float) -> None:
     """The loops against the reference, the kinematic bound and the recommendation."""
-    reference, comparisons, bound, best = cal.reference, cal.comparisons, cal.bound, cal.best
-    n_ref = cal.reference_spans
-    table = Table(title=f"closed loops vs a {n_ref}-span conventional bridge ({reference.dofs} DOFs, "
-                        f"{reference.wall_time_s:.0f} s); damping ratio {base.damping.ratio:g}", box=box.SIMPLE_HEAD)
+    comparisons, bound, best = cal.comparisons, cal.bound, cal.best
+    table = Table(title=f"closed loops vs a {cal.reference_spans}-span conventional bridge "
+                        f"({cal.reference_dofs} DOFs, {cal.reference_wall_time_s:.0f} s); "
+                        f"damping ratio {base.damping.ratio:g}", box=box.SIMPLE_HEAD)
     for col in ("spans", "DOFs", "wall s", "midspan peak mm", "ref mm", "peak err", "RMS err",
                 "force err", "car-body err", "note"):
         table.add_column(col, justify="left" if col == "note" else "right")

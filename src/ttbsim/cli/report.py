@@ -34,7 +34,7 @@ def report_command(
 ) -> None:
     """Write report.md, report.html, thresholds.csv, fragility.csv, ida.csv, crossings.csv, peaks.csv and
     PNG figures."""
-    from ttbsim.report.build import build_report
+    from ttbsim.report.render import build_report
     from ttbsim.report.spec import report_spec
 
     spec = report_spec(limits_file=limits, lrr_limit=lrr_limit, raw=raw, history_jobs=history_job, at_g=at,

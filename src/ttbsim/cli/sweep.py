@@ -9,7 +9,8 @@ import typer
 
 from ttbsim.cli import render
 from ttbsim.cli.common import handle_errors
-from ttbsim.sweep.runner import DEFAULT_BATCH_SIZE, sweep
+from ttbsim.sweep.plan import DEFAULT_BATCH_SIZE
+from ttbsim.sweep.runner import sweep
 from ttbsim.sweep.spec import load_sweep_spec
 
 

@@ -1,6 +1,6 @@
 """A report, typed: what ``ttbsim report`` is asked for, validated in one place. The command's flags
 load into :class:`ReportSpec` (the text forms ``"0.2,0.4"`` are read by its validators), and
-:func:`ttbsim.report.build.build_report` takes :meth:`ReportSpec.options`.
+:func:`ttbsim.report.render.build_report` takes :meth:`ReportSpec.options`.
 """
 
 from __future__ import annotations
@@ -77,7 +77,7 @@ class ReportSpec(BaseModel):
         return on_raw(chosen) if self.raw else with_raw_unloading(chosen)
 
     def options(self) -> dict[str, object]:
-        """The keywords of :func:`ttbsim.report.build.build_report` (and of its compute and write steps)."""
+        """The keywords of :func:`ttbsim.report.render.build_report` (and of its compute and write steps)."""
         return {"limits": self.limits(), "history_jobs": self.history_jobs, "at_g": self.at_g, "im": self.im,
                 "at_ag_g": self.at_ag_g, "spectrum_type": self.spectrum_type, "n_bootstrap": self.n_bootstrap}
 

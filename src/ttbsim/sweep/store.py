@@ -29,8 +29,8 @@ from ttbsim import __version__
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import atomic_path, check_output, write_text
 from ttbsim.io.hdf5 import read_group, write_result
-from ttbsim.io.sweep import JobRow, job_status, write_summary_csv, write_sweep_file
 from ttbsim.result import Result
+from ttbsim.sweep.file import JobRow, job_status, write_summary_csv, write_sweep_file
 from ttbsim.sweep.spec import DECIMATION
 
 

@@ -1,0 +1,125 @@
+"""``time_step_s = "auto"``: a sweep's time step proven on its own jobs before they run (ttbsim.convergence).
+
+The proof runs the highest amplitude of each record at every candidate time step (:func:`proof_jobs`),
+keeps its result in the output's jobs folder so that a resumed sweep does not repeat it, and returns
+the plan at the recommended step with the proof attached (:func:`resolve_time_step`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from collections.abc import Callable
+
+import h5py
+
+from ttbsim.convergence import (
+    RULES_VERSION,
+    at_time_step,
+    converge,
+)
+from ttbsim.errors import TtbsimError
+from ttbsim.io.atomic import write_text
+from ttbsim.sweep.file import BASELINE
+from ttbsim.sweep.plan import Job, SweepPlan, check_records, make_batches, plan_fingerprint, record_hashes
+from ttbsim.sweep.store import SweepStore
+
+
+def proof_jobs(plan: SweepPlan) -> list[Job]:
+    """The jobs ``time_step_s = "auto"`` proves its time step on: the highest amplitude of each record,
+    at the sweep's first irregularity seed and its highest speed.
+
+    Why these: the response grows with the amplitude, and the short nonlinear events a coarse step
+    can lose (wheel lift-off) appear first at the highest amplitude; the records differ in frequency
+    content, so each gets its own. The highest speed passes the irregularity's wavelengths at the
+    highest frequencies (v / lambda), the hardest case for a step; the seeds are samples of one
+    spectrum, so one of them stands for all. They share the base scenario, so they run as one batch
+    at each candidate (ttbsim.convergence.converge).
+    """
+    top: dict[str, Job] = {}
+    seed = plan.seeds[0] if plan.seeds else None
+    fastest = max(plan.speeds_kmh) if plan.speeds_kmh else None
+    for job in plan.jobs:
+        if job.record.label == BASELINE or (seed is not None and job.seed != seed) or \
+                (fastest is not None and job.speed_kmh != fastest):
+            continue
+        best = top.get(job.record.label)
+        if best is None or job.amplitude_g > best.amplitude_g:
+            top[job.record.label] = job
+    return list(top.values())
+
+
+def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
+                      on_status: Callable[[str], None] | None = None) -> SweepPlan:
+    """A plan with ``time_step_s = "auto"`` -> the same plan at the proven time step, its proof attached.
+
+    The proof is kept in the output's jobs folder (and file), so a resumed sweep does not repeat it.
+    When the base scenario, the proof's jobs or their records, the candidates or the tolerance changed,
+    it is redone if no job has finished yet, and refused if one has (its jobs ran at the old step).
+    Records that do not read are left out of the proof; their jobs fail on their own later.
+    """
+    if plan.time_step is None:
+        return plan
+    unreadable = check_records(plan.jobs)
+    jobs = [j for j in proof_jobs(plan) if j.key not in unreadable]  # a bad record fails its own jobs later
+    if not jobs:
+        raise TtbsimError("--time-step auto has no job to prove the step on: no record of the sweep reads; "
+                          "check the records, or give --time-step in seconds")
+    rule = plan.time_step
+    hashes = record_hashes(plan)
+    key = hashlib.sha256(json.dumps([plan_fingerprint(plan), [j.key for j in jobs], list(rule.candidates_s),
+                                     rule.tolerance, [hashes.get(j.record.label, "") for j in jobs],
+                                     RULES_VERSION]).encode()).hexdigest()[:16]
+    saved = store.jobs_dir / "time-step-proof.json"
+    proof, previous_key = None, None
+    if saved.is_file():  # a sweep under way
+        stored = json.loads(saved.read_text())
+        previous_key = stored.get("key")
+        proof = stored["proof"] if previous_key == key else None
+    elif store.output.is_file():  # a sweep assembled (its jobs folder is gone)
+        try:
+            with h5py.File(store.output, "r") as f:
+                previous_key = str(f.attrs.get("time_step_proof_key", "")) or None
+                if previous_key == key:
+                    proof = json.loads(f.attrs["time_step_proof"])
+        except OSError:
+            previous_key = None  # not an HDF5 file: claim() refuses it below, after no proof
+    if proof is None and previous_key is not None and store.completed():
+        raise TtbsimError(f"'{store.output}' holds jobs run at a time step proven on other jobs, records, candidates "
+                          "or tolerance; give another -o, or delete it (and its .jobs folder) to prove again")
+    if proof is None:
+        if on_status:
+            on_status(f"proving the time step on {len(jobs)} job(s) at {len(rule.candidates_s)} candidates")
+        conv = converge([j.scenario for j in jobs], time_steps=rule.candidates_s, tolerance=rule.tolerance, jobs=n_jobs,
+                        labels=[j.key for j in jobs])
+        proof = conv.to_json()
+        write_text(saved, json.dumps({"key": key, "proof": proof}))
+    if proof.get("recommended_s") is None:
+        raise TtbsimError("--time-step auto: the proof computed no indicator at the finest candidate; give "
+                          "--time-step in seconds")
+    dt = float(proof["recommended_s"])
+    return dataclasses.replace(plan, jobs=[j.retimed(dt) for j in plan.jobs], base=at_time_step(plan.base, dt)[0],
+                               time_step_proof={**proof, "key": key})
+
+
+def time_estimate_s(plan: SweepPlan, store: SweepStore, n_jobs: int, batch_size: int) -> float | None:
+    """The sweep's remaining wall time from its time-step proof: the proof ran its jobs (at most a few lane
+    groups) as one batch at the chosen step, and a batch of up to ``batch_size`` costs about as much when
+    both fill the same lane groups; None without a proof. A rough guide."""
+    proof = plan.time_step_proof
+    if not proof or proof.get("recommended_s") is None:
+        return None
+    try:
+        wall = proof["wall_time_s"][proof["time_steps_s"].index(proof["recommended_s"])]
+    except (KeyError, ValueError, IndexError):
+        return None
+    done = store.completed()
+    todo = [j for j in plan.jobs if j.key not in done]
+    batches = make_batches(todo, batch_size)
+    n_proof = max(len(proof.get("labels") or [1]), 1)
+    from ttbsim.integrate.kernel import batch_width  # the lane groups' columns a batch fills
+
+    per_batch = wall * max(batch_width(min(batch_size, len(todo) or 1)) / batch_width(n_proof), 1.0)
+    return math.ceil(len(batches) / max(n_jobs, 1)) * per_batch
