@@ -64,11 +64,11 @@ def test_an_output_that_is_an_input_is_refused(case: Path, tmp_path: Path) -> No
     hdf5_named.write_bytes(before)  # a record that happens to end in .h5 is still an input
     result = runner.invoke(app, ["sweep", str(case), "-o", str(hdf5_named), "--records", str(hdf5_named),
                                  "--amplitudes", "0.2"])
-    one_sentence(result, "is an input of this run")
+    one_sentence(result, "is an input of this command")
     assert hdf5_named.read_bytes() == before
     scenario = tmp_path / "s.h5"
     scenario.write_text((case.parent / "base.toml").read_text())
-    one_sentence(runner.invoke(app, ["run", str(scenario), "-o", str(scenario)]), "is an input of this run")
+    one_sentence(runner.invoke(app, ["run", str(scenario), "-o", str(scenario)]), "is an input of this command")
 
 
 def test_a_symlink_to_an_output_being_written_shares_its_lock(case: Path, tmp_path: Path) -> None:

@@ -24,14 +24,15 @@ def calibrate_command(
     set_: list[str] = typer.Option([], "--set", help="Override a field: PATH=VALUE (TOML value), repeatable."),
 ) -> None:
     """Run closed loops of each span count and a long conventional bridge; recommend the smallest loop."""
-    from ttbsim.scenario.load import load_scenario
+    from ttbsim.io.atomic import check_output
+    from ttbsim.scenario.load import load_scenario, scenario_files
 
     spec = calibrate_spec(spans=spans, reference_spans=reference_spans, tolerance=tolerance, jobs=jobs)
     base = load_scenario(scenario, overrides=set_)
+    out = check_output(output or Path(f"{scenario.stem}-spans.h5"), inputs=scenario_files(base, scenario))
     with console.status("integrating"):
         cal = calibrate_spans(base, **spec.options(), on_status=lambda text: console.print(text, highlight=False))
     render.calibration_report(cal, base, spans, spec.tolerance)
-    out = output or Path(f"{scenario.stem}-spans.h5")
     cal.write(out)
     console.print(f"wrote {out}", highlight=False)
     if cal.best is None:

@@ -10,11 +10,10 @@ import typer
 
 from ttbsim.cli import render
 from ttbsim.cli.common import console, handle_errors, naming
-from ttbsim.cli.run import record_path
 from ttbsim.convergence import DEFAULT_TOLERANCE, converge, converge_spec
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import check_output
-from ttbsim.scenario.load import load_scenario
+from ttbsim.scenario.load import load_scenario, scenario_files
 
 
 @handle_errors
@@ -36,7 +35,7 @@ def converge_command(
     spec = converge_spec(time_steps_s=time_steps, tolerance=tolerance, duration_s=duration, jobs=jobs)
     sc = load_scenario(scenario, overrides=set_)
     out = output or Path(f"{scenario.stem if scenario else 'quickstart'}-converge.h5")
-    check_output(out, inputs=[p for p in (scenario, record_path(sc)) if p is not None])
+    check_output(out, inputs=scenario_files(sc, scenario))
     render.converge_plan(sc, spec.time_steps_s, spec.duration_s, spec.jobs)
     with console.status("integrating"), naming(scenario):
         conv = converge(sc, **spec.options())

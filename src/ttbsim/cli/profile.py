@@ -13,9 +13,9 @@ from rich.table import Table
 from ttbsim.cli.common import console, handle_errors
 from ttbsim.excitation.irregularity import profile_statistics, welch_psd
 from ttbsim.excitation.spectra import D1_BAND_M, SPECTRA
-from ttbsim.io.atomic import atomic_path
+from ttbsim.io.atomic import atomic_path, check_output
 from ttbsim.pipeline import prepare
-from ttbsim.scenario.load import load_scenario
+from ttbsim.scenario.load import load_scenario, scenario_files
 
 
 def _mm(value: float | None) -> str:
@@ -34,6 +34,10 @@ def profile_command(
     """Write the irregularity profile the run of SCENARIO uses, and print its RMS against its spectrum's."""
     sc = load_scenario(scenario, overrides=set_)
     out = output or Path(f"{scenario.stem if scenario else 'quickstart'}-profile.csv")
+    inputs = scenario_files(sc, scenario)
+    check_output(out, (".csv",), inputs, outputs=[plot] if plot else [])
+    if plot is not None:
+        check_output(plot, (".png",), inputs, flag="--plot")
     p = prepare(sc)
     profile, irr = p.profile, sc.irregularity
     x = profile.x0_m + profile.dx_m * np.arange(len(profile.values_m))

@@ -13,13 +13,7 @@ from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import check_output
 from ttbsim.io.hdf5 import write_result
 from ttbsim.pipeline import run
-from ttbsim.scenario.load import load_scenario
-
-
-def record_path(sc) -> Path | None:
-    """The ground-motion file a scenario reads, if any."""
-    rec = sc.earthquake.record
-    return None if rec in ("none", "synthetic") else Path(rec)
+from ttbsim.scenario.load import load_scenario, scenario_files
 
 
 @handle_errors
@@ -32,7 +26,7 @@ def run_command(
     """Simulate one scenario and write its histories and peaks to HDF5."""
     sc = load_scenario(scenario, overrides=set_)
     out = output or Path(f"{scenario.stem if scenario else 'quickstart'}.h5")
-    check_output(out, inputs=[p for p in (scenario, record_path(sc)) if p is not None])
+    check_output(out, inputs=scenario_files(sc, scenario))
     bar, progress, status = render.run_progress()
     with bar, naming(scenario):
         result = run(sc, progress=progress, on_status=status)

@@ -196,3 +196,14 @@ def validated(model: type[BaseModel], where: str, **fields: object) -> BaseModel
         return model.model_validate({k: v for k, v in fields.items() if v is not None})
     except ValidationError as exc:
         raise TtbsimError(format_validation_error(exc, where)) from None
+
+
+def scenario_files(sc: Scenario, source: str | Path | None = None) -> list[Path]:
+    """Every file a run of ``sc`` reads: its scenario file ``source`` (None: the built-in), the
+    earthquake's record and the irregularity's profile file, where it has them (an output must be none)."""
+    files = [Path(source)] if source is not None else []
+    if sc.earthquake.record not in ("none", "synthetic"):
+        files.append(Path(sc.earthquake.record))
+    if sc.irregularity.spectrum == "file" and sc.irregularity.file:
+        files.append(Path(sc.irregularity.file))
+    return files

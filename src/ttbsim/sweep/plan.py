@@ -29,7 +29,7 @@ from ttbsim.convergence import (
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.ground_motion import check_vertical, read_record
 from ttbsim.pipeline import batch_signature
-from ttbsim.scenario.load import load_scenario
+from ttbsim.scenario.load import load_scenario, scenario_files
 from ttbsim.scenario.schema import Scenario
 from ttbsim.sweep.file import BASELINE
 from ttbsim.sweep.spec import (
@@ -81,6 +81,7 @@ class SweepPlan:
     seeds: tuple[int, ...] | None = None     # the seeds axis (None: the base scenario's seed only)
     speeds_kmh: tuple[float, ...] | None = None  # the speeds axis (None: the base scenario's speed only)
     events: dict[str, str] | None = None       # record label -> event where the sweep file names it
+    scenario_path: str = ""                    # the base scenario's file ("" or "quickstart": built in)
 
     @property
     def records(self) -> list[str]:
@@ -195,12 +196,17 @@ def plan_sweep(spec: SweepSpec, source: str | Path = "") -> SweepPlan:
                     jobs.append(Job(job_key(ref.label, amp, seed, speed), ref, amp, sc))
     return SweepPlan(jobs, missing, spec.histories, base, str(source or spec.scenario), rule,
                      seeds=None if seeds is None else tuple(seeds),
-                     speeds_kmh=None if speeds_kmh is None else tuple(speeds_kmh), events=dict(spec.events) or None)
+                     speeds_kmh=None if speeds_kmh is None else tuple(speeds_kmh), events=dict(spec.events) or None,
+                     scenario_path=str(spec.scenario or ""))
 
 
 def plan_inputs(plan: SweepPlan) -> list[Path]:
-    """The files a sweep reads: its sweep (or scenario) file and its records (an output must be none)."""
-    return [Path(plan.source), *{j.record.path for j in plan.jobs if j.record.label != BASELINE}]
+    """The files a sweep reads: its sweep file, its base scenario's file, the irregularity's profile file
+    and its records (an output must be none)."""
+    scenario = [Path(plan.scenario_path)] if plan.scenario_path else []
+    base = scenario_files(plan.base.model_copy(update={"earthquake": plan.base.earthquake.model_copy(
+        update={"record": "none"})}), plan.source)
+    return [*base, *scenario, *{j.record.path for j in plan.jobs if j.record.label != BASELINE}]
 
 
 def estimated_bytes(plan: SweepPlan) -> int:
