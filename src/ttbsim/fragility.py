@@ -28,7 +28,10 @@ which says why each; the coverage on independent records is held by tests/valida
 clustered IDA data by tests/validation/test_ida.py).
 
 Where every job or no job exceeds the limit, there is nothing to fit (the likelihood has no
-maximum): the result says so (``kind``) and carries no parameters.
+maximum); where the data cannot identify θ and β (one amplitude; a fit that runs to a bound of the
+parameters: a step from none to all exceeding, a probability that hardly grows or is near its top
+from the first amplitude; every exceedance at one amplitude) the fit's numbers would be its bounds or
+its start. Both cases say so (``kind``, and ``at_bound`` for the second) and carry no parameters.
 """
 
 from __future__ import annotations
@@ -45,7 +48,7 @@ from ttbsim.ida import basic_interval, cluster_bootstrap
 
 #: Bounds of the fit, so that a sample with every job below (above) some amplitude and above (below)
 #: the next, which the likelihood would fit by beta -> 0, stays finite: beta in [0.01, 10], theta
-#: within a factor of 100 of the tested range. A fit at a bound is flagged (``Fragility.at_bound``).
+#: within a factor of 100 of the tested range. A fit at a bound is not a result (kind "unresolved").
 BETA_BOUNDS = (0.01, 10.0)
 THETA_RANGE = 100.0
 
@@ -129,8 +132,10 @@ class Fragility:
 
     ``kind``: "fit"; "none-exceed" or "all-exceed" (no fit: every finished job at every amplitude is
     below, or above, the limit); "without-earthquake" (every no-earthquake job already exceeds it);
-    "no-data" (no finished job computed the indicator). theta, beta and the intervals are NaN when
-    there is no fit; the counts are always there.
+    "unresolved" (the data cannot identify θ and β: one amplitude, a response that hardly grows with
+    the PGA, a step from none to all exceeding, every exceedance at one amplitude; ``at_bound`` says
+    which, and no number is given); "no-data" (no finished job computed the indicator). theta, beta and
+    the intervals are NaN when there is no fit; the counts are always there.
     """
 
     kind: str
@@ -145,7 +150,7 @@ class Fragility:
     beta: float = math.nan
     theta_interval_g: tuple[float, float] = (math.nan, math.nan)
     beta_interval: tuple[float, float] = (math.nan, math.nan)
-    at_bound: str = ""              # why the fit stopped at a bound of BETA_BOUNDS / THETA_RANGE ("" if it did not)
+    at_bound: str = ""              # kind "unresolved": why the data cannot identify θ and β
     confidence: float = CONFIDENCE
     n_bootstrap: int = 0
     bootstrap: np.ndarray | None = None   # (n_bootstrap, 2): theta, beta of each resample (theta inf and beta
@@ -252,19 +257,35 @@ def fit_fragility(records: Sequence[str], *, amplitudes_g: Sequence[float], valu
     if z.sum() == n.sum():
         return Fragility("all-exceed", **common)
     p0 = 0.0 if math.isnan(floor) else floor
+    tested = levels[n > 0]
+    if len(tested) == 1:  # one fraction at one PGA: any θ with a matching β fits it exactly
+        i = int(np.flatnonzero(n > 0)[0])
+        return Fragility("unresolved", **common, at_bound=(
+            f"one amplitude ({float(tested[0]):g} g): one observed fraction, {int(z[i])} of {int(n[i])}, "
+            "cannot resolve θ and β"))
+    zt, nt = z[n > 0], n[n > 0]
+    steps = [k for k in range(1, len(tested)) if not zt[:k].any() and (zt[k:] == nt[k:]).all()]
+    if steps:  # none exceed up to one amplitude, all from the next: the likelihood grows as β -> 0
+        k = steps[0]
+        return Fragility("unresolved", **common, at_bound=(
+            f"the jobs pass from none to all exceeding between {float(tested[k - 1]):g} and "
+            f"{float(tested[k]):g} g: θ lies there, and β, the spread, is not resolved"))
     theta, beta = fit_lognormal(levels, n, z, p0)
     lo_t, hi_t = math.log(levels.min() / THETA_RANGE), math.log(levels.max() * THETA_RANGE)
-    at_bound = ""
+    reason = ""
     if abs(math.log(beta) - math.log(BETA_BOUNDS[0])) < 1e-6:
-        at_bound = "β at its lower bound: the jobs pass from none to all exceeding between two amplitudes"
+        reason = "β runs to its lower bound: the jobs pass from few to nearly all exceeding between two amplitudes"
     elif abs(math.log(theta) - hi_t) < 1e-6 or abs(math.log(beta) - math.log(BETA_BOUNDS[1])) < 1e-6:
-        at_bound = ("at a bound of the fit: the probability hardly grows with the PGA over the tested range, so "
-                    "θ and β are not resolved by it")
+        reason = ("the probability hardly grows with the PGA over the tested range: θ and β are not resolved (the "
+                  "fit runs to a bound)")
     elif abs(math.log(theta) - lo_t) < 1e-6:
-        at_bound = "θ at its lower bound: the probability is near its top from the lowest amplitude on"
+        reason = ("the probability is near its top from the lowest amplitude on: θ and β are not resolved (the fit "
+                  "runs to a bound)")
     elif np.count_nonzero(z) == 1:
-        at_bound = (f"every exceedance is at one amplitude ({float(levels[z > 0][0]):g} g): one observed fraction "
-                    "cannot resolve both θ and β")
+        reason = (f"every exceedance is at one amplitude ({float(levels[z > 0][0]):g} g): one observed fraction "
+                  "cannot resolve both θ and β")
+    if reason:
+        return Fragility("unresolved", **common, at_bound=reason)
     # the cluster bootstrap (ttbsim.ida): events with replacement, then records within them, each record
     # with all its jobs; basic intervals of ln theta and ln beta
     by_record = [(computed & (rec == r)) for r in labels]
@@ -288,7 +309,7 @@ def fit_fragility(records: Sequence[str], *, amplitudes_g: Sequence[float], valu
             ln_b = basic_interval(math.log(beta), np.log(draws[:, 1]), confidence, units)
     return Fragility("fit", **common, theta_g=theta, beta=beta,
                      theta_interval_g=(math.exp(ln_t[0]), math.exp(ln_t[1])),
-                     beta_interval=(math.exp(ln_b[0]), math.exp(ln_b[1])), at_bound=at_bound,
+                     beta_interval=(math.exp(ln_b[0]), math.exp(ln_b[1])),
                      n_bootstrap=n_bootstrap, bootstrap=draws, n_events=units)
 
 
@@ -297,10 +318,11 @@ def describe(f: Fragility) -> str:
     if f.kind == "fit":
         lo, hi = f.theta_interval_g
         blo, bhi = f.beta_interval
-        bound = f" ({f.at_bound})" if f.at_bound else ""
         if math.isnan(lo) or math.isnan(blo):  # one event: nothing to resample, no interval to print
-            return f"θ = {f.theta_g:.2f} g, β = {f.beta:.2f} (no interval: one event){bound}"
-        return (f"θ = {f.theta_g:.2f} g ({lo:.2f}–{hi:.2f}), β = {f.beta:.2f} ({blo:.2f}–{bhi:.2f}){bound}")
+            return f"θ = {f.theta_g:.2f} g, β = {f.beta:.2f} (no interval: one event)"
+        return (f"θ = {f.theta_g:.2f} g ({lo:.2f}–{hi:.2f}), β = {f.beta:.2f} ({blo:.2f}–{bhi:.2f})")
+    if f.kind == "unresolved":
+        return f"no fit: {f.at_bound}"
     total = int(f.trials.sum())
     if f.kind == "none-exceed":
         return f"no fit: none of the {total} finished jobs exceeds the limit up to {f.amplitudes_g.max():g} g"

@@ -358,3 +358,71 @@ def test_readers_name_a_missing_or_non_hdf5_file_in_one_sentence(tmp_path: Path)
                 reader(path)
             assert command in str(err.value)
         one_sentence(runner.invoke(app, ["report", str(path), "-o", str(tmp_path / "r")]), fragment)
+
+
+def test_a_job_is_matched_by_the_exact_amplitude_it_ran_with(case: Path, tmp_path: Path) -> None:
+    """Job keys once kept 6 significant digits: 0.3000004 g reused the 0.3-g job and relabelled it."""
+    out = tmp_path / "s.h5"
+    record = str(case.parent / "rec" / "A.AT2")
+    first = runner.invoke(app, ["sweep", str(case), "-o", str(out), "--records", record, "--amplitudes", "0.3"])
+    assert first.exit_code == 0, first.output
+    args = ["sweep", str(case), "-o", str(out), "--records", record, "--amplitudes", "0.3000004"]
+    one_sentence(runner.invoke(app, args), "1 finished job(s) this sweep does not plan (A_0.3g)", "--drop-unplanned")
+    assert read_sweep(out).loc["A_0.3g", "status"] == "done"  # refused: nothing dropped
+    again = runner.invoke(app, [*args, "--drop-unplanned"])
+    assert again.exit_code == 0, again.output
+    table = read_sweep(out)
+    assert list(table.index) == ["baseline_0g", "A_0.3000004g"]
+    assert table.loc["A_0.3000004g", "amplitude_g"] == 0.3000004
+    import json
+
+    import h5py
+
+    with h5py.File(out) as f:  # the job's own scenario ran at the amplitude its key and row name
+        assert json.loads(f["jobs/A_0.3000004g"].attrs["scenario"])["earthquake"]["amplitude_g"] == 0.3000004
+    assert "A_0.3000004g,A,Synthetic 1,0.3000004," in out.with_suffix(".csv").read_text()
+
+
+def test_a_change_of_seeds_on_an_existing_output_does_not_drop_its_finished_jobs(case: Path, tmp_path: Path) -> None:
+    out = tmp_path / "s.h5"
+    record = str(case.parent / "rec" / "A.AT2")
+    base = ["sweep", str(case), "-o", str(out), "--records", record, "--amplitudes", "0.2"]
+    assert runner.invoke(app, [*base, "--seeds", "0"]).exit_code == 0
+    one_sentence(runner.invoke(app, [*base, "--seeds", "1,2"]),
+                 "2 finished job(s) this sweep does not plan (A_0.2g_seed0, baseline_0g_seed0)")
+    assert sorted(read_sweep(out).index) == ["A_0.2g_seed0", "baseline_0g_seed0"]
+    wider = runner.invoke(app, [*base, "--seeds", "0,1"])  # what adds to the plan keeps what it had
+    assert wider.exit_code == 0, wider.output
+    assert sorted(read_sweep(out).index) == ["A_0.2g_seed0", "A_0.2g_seed1", "baseline_0g_seed0", "baseline_0g_seed1"]
+
+
+def test_a_time_step_given_after_a_proven_one_keeps_the_proof_or_refuses_to_drop_it(case: Path,
+                                                                                   tmp_path: Path) -> None:
+    import json
+
+    import h5py
+
+    out = tmp_path / "s.h5"
+    records = ["--records", str(case.parent / "rec" / "A.AT2")]
+    auto = runner.invoke(app, ["sweep", str(case), "-o", str(out), *records, "--amplitudes", "0.2",
+                               "--time-step", "auto", "--time-steps", "2e-4,4e-4", "--tolerance", "0.5"])
+    assert auto.exit_code == 0, auto.output
+    with h5py.File(out) as f:
+        proof = json.loads(f.attrs["time_step_proof"])
+    dt = proof["recommended_s"]
+    # the proven step given in seconds, on the same jobs plus an amplitude below: the proof stands
+    again = runner.invoke(app, ["sweep", str(case), "-o", str(out), *records, "--amplitudes", "0.1,0.2",
+                                "--time-step", f"{dt!r}"])
+    assert again.exit_code == 0, again.output
+    with h5py.File(out) as f:
+        assert json.loads(f.attrs["time_step_proof"])["recommended_s"] == dt
+    # another record's top amplitude is not what the proof ran: keeping it would claim too much
+    both = ["--records", str(case.parent / "rec")]
+    one_sentence(runner.invoke(app, ["sweep", str(case), "-o", str(out), *both, "--amplitudes", "0.1,0.2",
+                                     "--time-step", f"{dt!r}"]),
+                 "the proof of its time step, which this sweep's time step does not rest on", "--drop-unplanned")
+    dropped = runner.invoke(app, ["sweep", str(case), "-o", str(out), *both, "--amplitudes", "0.1,0.2",
+                                  "--time-step", f"{dt!r}", "--drop-unplanned"])
+    assert dropped.exit_code == 0, dropped.output
+    with h5py.File(out) as f:
+        assert f.attrs["time_step_proof"] == ""

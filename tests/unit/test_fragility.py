@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from ttbsim.fragility import describe, fit_fragility, probability
 
@@ -64,14 +65,15 @@ def test_the_floor_is_the_fraction_of_baselines_exceeding_and_the_curve_starts_t
 
 
 def test_the_bootstrap_resamples_records_not_jobs() -> None:
-    # one record of four exceeds at every amplitude, the others never: a resample has no exceedance
-    # when it misses that record, (3/4)^4 = 32 % of resamples; resampling the 12 jobs instead would
-    # miss all 3 exceeding ones in only (9/12)^12 = 3 %
-    records, amplitudes, values = jobs({a: [0.9, 0.1, 0.1, 0.1] for a in AMPS})
+    # of four records r0 exceeds at every amplitude, r1 at the highest, the others never: a resample has
+    # no exceedance when it misses both, (2/4)^4 = 6.25 % of resamples; resampling the 12 jobs instead
+    # would miss all 4 exceeding ones in only (8/12)^12 = 0.77 %
+    records, amplitudes, values = jobs({0.2: [0.9, 0.1, 0.1, 0.1], 0.4: [0.9, 0.1, 0.1, 0.1],
+                                        0.6: [0.9, 0.9, 0.1, 0.1]})
     f = fit_fragility(records, amplitudes_g=amplitudes, values=values, limit=0.6, n_bootstrap=400)
-    assert f.kind == "fit" and f.exceed.tolist() == [1, 1, 1]
+    assert f.kind == "fit" and f.exceed.tolist() == [1, 1, 2]
     without = float(np.mean(np.isposinf(f.bootstrap[:, 0])))
-    assert 0.22 < without < 0.42, without  # 400 draws: 0.32 +- 0.023 (1 sd)
+    assert 0.03 < without < 0.10, without  # 400 draws: 0.0625 +- 0.012 (1 sd); jobs would give 0.008
 
 
 def test_a_median_beyond_the_tested_amplitudes_is_called_an_extrapolation() -> None:
@@ -126,10 +128,12 @@ def test_exceedances_at_one_amplitude_are_flagged_as_not_resolving_the_fit() -> 
     amplitudes = [0.6] * 10 + [0.8] * 10 + [1.0] * 10
     values = [0.1] * 20 + [0.7] * 3 + [0.1] * 7  # three jobs exceed, all at 1.0 g
     f = fit_fragility(records, amplitudes_g=amplitudes, values=values, limit=0.6, n_bootstrap=20)
-    assert f.kind == "fit" and f.at_bound.startswith("every exceedance is at one amplitude (1 g)")
+    assert f.kind == "unresolved" and f.at_bound.startswith("every exceedance is at one amplitude (1 g)")
+    assert math.isnan(f.theta_g) and math.isnan(f.beta)  # no number the data cannot give
     lim = next(lim for lim in LIMITS if lim.key == "load_reduction_ratio_max_evaluated")
-    r = FragilityResult(lim, 300.0, f, (1.0,), (0.5,), ((0.0, 1.0),))
-    assert "cannot resolve both θ and β" in sentence(r, explicit_at=False)
+    r = FragilityResult(lim, 300.0, f, (1.0,), (math.nan,), ((math.nan, math.nan),))
+    text = sentence(r, explicit_at=False)
+    assert "cannot resolve both θ and β" in text and "θ =" not in text and "β =" not in text
     spread = fit_fragility(records, amplitudes_g=amplitudes,
                            values=[0.1] * 10 + [0.7] * 2 + [0.1] * 8 + [0.7] * 5 + [0.1] * 5, limit=0.6, n_bootstrap=20)
     assert spread.at_bound == ""
@@ -150,3 +154,47 @@ def test_a_fit_on_one_event_prints_no_interval_rather_than_nan() -> None:
     r = FragilityResult(lim, 300.0, f, (0.4,), (0.5,), ((math.nan, math.nan),))
     shown = probability_text(r, 0)
     assert "no interval" in shown and "—–—" not in shown and "nan" not in shown
+
+
+def _lrr():
+    from ttbsim.indicators.limits import LIMITS
+
+    return next(lim for lim in LIMITS if lim.key == "load_reduction_ratio_max_evaluated")
+
+
+@pytest.mark.parametrize("values_by_amplitude, says", [
+    ({0.3: [0.1, 0.7, 0.1, 0.7]}, "one amplitude (0.3 g): one observed fraction, 2 of 4, cannot resolve θ and β"),
+    ({0.2: [0.1] * 4, 0.4: [0.7] * 4, 0.6: [0.7] * 4},
+     "the jobs pass from none to all exceeding between 0.2 and 0.4 g: θ lies there, and β, the spread, is not"),
+    ({0.2: [0.7, 0.1, 0.1, 0.1], 0.4: [0.7, 0.1, 0.1, 0.1], 0.6: [0.7, 0.1, 0.1, 0.1]},
+     "the probability hardly grows with the PGA over the tested range: θ and β are not resolved"),
+])
+def test_what_the_data_cannot_identify_gets_words_and_no_number(values_by_amplitude, says: str) -> None:
+    """One amplitude reported θ = the amplitude and β = 0.50, the optimiser's start; a fit at a bound
+    printed the bound (β = 0.01 or 10.00, θ from 0.00 to inf) in the conclusions."""
+    from ttbsim.report.fragility import FragilityResult, sentence
+
+    f = fit_fragility(**trials(values_by_amplitude), limit=0.6, n_bootstrap=20)
+    assert f.kind == "unresolved" and not f.fitted and math.isnan(f.theta_g) and math.isnan(f.beta)
+    assert describe(f) == f"no fit: {f.at_bound}" and says in f.at_bound
+    r = FragilityResult(_lrr(), 300.0, f, (0.3,), (math.nan,), ((math.nan, math.nan),))
+    text = sentence(r, explicit_at=True)
+    assert says in text and "θ =" not in text and "β =" not in text and "inf" not in text
+
+
+def test_the_sentence_says_where_the_curve_is_halfway_from_its_floor() -> None:
+    """With a floor p0 the curve is p0 + (1 - p0)/2 at θ, not one half."""
+    from ttbsim.report.fragility import FragilityResult, sentence
+
+    rng = np.random.default_rng(3)
+    a = np.repeat([0.1, 0.2, 0.4, 0.8], 20)
+    values = (rng.random(len(a)) < probability(a, 0.3, 0.5, 0.5)).astype(float)
+    records = [f"r{i % 20}" for i in range(len(a))]
+    f = fit_fragility(records, amplitudes_g=a, values=values, limit=0.5, baseline=[1, 0], n_bootstrap=20)
+    assert f.kind == "fit" and f.floor == 0.5
+    assert f.curve(f.theta_g) == pytest.approx(0.75)  # the words below say what the model gives
+    text = sentence(FragilityResult(_lrr(), 300.0, f, (0.4,), (0.5,), ((0.4, 0.6),)), explicit_at=False)
+    assert "halfway from the floor 50 % to 1 (P = 75 %) at a PGA of θ" in text and "one half" not in text
+    none = fit_fragility(records, amplitudes_g=a, values=values, limit=0.5, baseline=[0, 0], n_bootstrap=20)
+    assert "reaches one half at a PGA of θ" in sentence(FragilityResult(_lrr(), 300.0, none, (0.4,), (0.5,),
+                                                                        ((0.4, 0.6),)), explicit_at=False)

@@ -4,6 +4,7 @@ anything runs, and a sweep file's bools and strings are no seeds and no speeds."
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -64,3 +65,26 @@ def test_a_flags_seed_beyond_the_range_and_a_scenarios_are_refused() -> None:
     with pytest.raises(TtbsimError, match="irregularity.seed"):
         load_scenario(None, overrides=[f"irregularity.seed={2**63}"])
     assert load_scenario(None, overrides=[f"irregularity.seed={2**63 - 1}"]).irregularity.seed == 2**63 - 1
+
+
+def test_job_keys_name_the_exact_values_the_job_ran_with() -> None:
+    from ttbsim.sweep.plan import job_key
+
+    assert job_key("A", 0.3) == "A_0.3g" and job_key("A", 1.0) == "A_1g"  # as before for the values users type
+    assert job_key("A", 0.3000004) == "A_0.3000004g" != job_key("A", 0.3)  # once both "A_0.3g"
+    assert job_key("A", 0.2, 1, 300.0000001) == "A_0.2g_seed1_300.0000001kmh" != job_key("A", 0.2, 1, 300.0)
+
+
+@pytest.mark.parametrize("amplitudes, says", [
+    ('"0.1:1.0:0.25"', "do not land on 1: they give 0.1, 0.35, 0.6, 0.85; give a STOP the steps land on "
+                       "(0.1:0.85:0.25)"),
+    ('"0:0.4:0.2"', "includes 0 g, the baseline"),
+    ("[0.0, 0.2]", "includes 0 g, the baseline"),
+])
+def test_a_range_that_misses_its_stop_or_repeats_the_baseline_is_refused(tmp_path: Path, amplitudes: str,
+                                                                          says: str) -> None:
+    path = tmp_path / "sweep.toml"
+    key = "amplitudes_g" if amplitudes.startswith("[") else "amplitudes"
+    path.write_text(f'scenario = "{ROOT / "configs" / "quickstart.toml"}"\nrecords = ["x.AT2"]\n{key} = {amplitudes}\n')
+    with pytest.raises(TtbsimError, match=re.escape(says)):
+        load_sweep_spec(path)

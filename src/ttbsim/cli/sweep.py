@@ -41,6 +41,8 @@ def sweep_command(
                                           "(as --seeds 1:N)."),
     speeds: Optional[str] = typer.Option(None, "--speeds", help="Train speeds in km/h, a comma list (an axis of the "
                                          "sweep, e.g. 250,300,350)."),
+    drop_unplanned: bool = typer.Option(False, "--drop-unplanned", help="Drop the finished jobs (and a time-step "
+                                        "proof) an existing output holds that this sweep does not plan."),
 ) -> None:
     """Run every record × amplitude (× seed × speed) on the base scenario; re-running resumes where it stopped."""
     spec = load_sweep_spec(sweep_file, records=records, amplitudes_g=amplitudes, histories=histories, set=set_ or None,
@@ -50,7 +52,7 @@ def sweep_command(
     try:
         result = sweep(spec, output=output, source=sweep_file, n_jobs=jobs, backend=backend, scheduler=scheduler,
                        batch_size=batch_size, on_plan=view.plan, on_proof_status=view.proof_status,
-                       on_proof=view.proof, on_progress=view.progress)
+                       on_proof=view.proof, on_progress=view.progress, drop_unplanned=drop_unplanned)
     finally:
         view.close()
     render.sweep_summary(result)

@@ -141,10 +141,11 @@ def sentence(r: FragilityResult, explicit_at: bool) -> str:
         units = f"the {f.n_events} events of its {n_rec} records" if f.n_events != n_rec else f"the {n_rec} records"
         interval = (f"90 % interval {lo:.2f}–{hi:.2f} g by cluster bootstrap over {units}" if not math.isnan(lo)
                     else "no interval: one event, nothing to resample")
-        text = (f"{head}: its probability reaches one half at a PGA of θ = {f.theta_g:.2f} g ({interval}){beyond}, "
+        p0 = f.floor_or_zero
+        where = ("its probability reaches one half" if p0 == 0 else
+                 f"its probability is halfway from the floor {percent(p0)} to 1 (P = {percent(p0 + (1 - p0) / 2)})")
+        text = (f"{head}: {where} at a PGA of θ = {f.theta_g:.2f} g ({interval}){beyond}, "
                 f"β = {f.beta:.2f}, from {basis}")
-        if f.at_bound:
-            text += f" — {f.at_bound}"
         if explicit_at:
             text += "; P = " + ", ".join(f"{probability_text(r, i, label_tail=False)} at {a:g} g"
                                          + (f" (the fit's tail; {bound_text(r, i)})" if bound_text(r, i)

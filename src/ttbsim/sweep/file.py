@@ -179,12 +179,15 @@ def write_summary(out: h5py.File | h5py.Group, rows: list[JobRow]) -> None:
 
 
 def write_summary_csv(path: Path, rows: list[JobRow]) -> None:
-    """The summary as CSV (atomically), its numbers as the command's tables round them."""
+    """The summary as CSV (atomically): the job's amplitude and speed exactly as it ran with them
+    (ttbsim.sweep.spec.exact_text), the peaks as the command's tables round them."""
+    from ttbsim.sweep.spec import exact_text
+
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(summary_columns())
         for r in rows:
-            w.writerow([r.key, r.record, r.event, f"{r.amplitude_g:g}", r.seed, f"{r.speed_kmh:g}", r.status,
+            w.writerow([r.key, r.record, r.event, exact_text(r.amplitude_g), r.seed, exact_text(r.speed_kmh), r.status,
                         *(f"{v:.6g}" for v in r.peaks.values()), f"{r.wall_time_s:.3f}", r.message])
 
 

@@ -37,6 +37,7 @@ from ttbsim.sweep.spec import (
     MAX_JOBS,
     RecordRef,
     SweepSpec,
+    exact_text,
     resolve_records,
     speed_tag,
 )
@@ -108,7 +109,7 @@ class SweepPlan:
 
 def job_key(label: str, amplitude_g: float, seed: int | None = None, speed_kmh: float | None = None) -> str:
     """``kobe1995_0.3g``, with ``_seed4`` on a seeds axis and ``_300kmh`` on a speeds axis."""
-    key = f"{label}_{amplitude_g:.6g}g"
+    key = f"{label}_{exact_text(amplitude_g)}g"
     if seed is not None:
         key += f"_seed{seed}"
     if speed_kmh is not None:

@@ -8,6 +8,7 @@ run, assemble.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import os
 import warnings
@@ -38,7 +39,7 @@ from ttbsim.sweep.spec import (
     load_sweep_spec,
 )
 from ttbsim.sweep.store import SweepStore, trim
-from ttbsim.sweep.time_step import resolve_time_step, time_estimate_s
+from ttbsim.sweep.time_step import carried_proof, resolve_time_step, time_estimate_s
 from ttbsim.workers import die_with
 
 
@@ -87,9 +88,32 @@ class Progress:
 MAX_POOL_RESTARTS = 3
 
 
+def keep_or_drop(plan: SweepPlan, store: SweepStore, drop_unplanned: bool) -> SweepPlan:
+    """A change of plan on an existing output keeps what it does not re-run, or says what it would drop.
+
+    Finished jobs of the output that the plan does not list (another seed, amplitude, record or speed)
+    would vanish from the assembled file, and a time-step proof the plan no longer rests on (a step
+    now given in seconds that is not the proven one, or proven on other jobs) from its attributes:
+    both are refused in one sentence unless ``drop_unplanned``. A proof of the given step on the same
+    jobs is carried over (ttbsim.sweep.time_step.carried_proof)."""
+    planned = {j.key for j in plan.jobs}
+    unplanned = sorted(store.completed() - planned)
+    proof, proof_left = carried_proof(plan, store)
+    if (unplanned or proof_left) and not drop_unplanned:
+        what = []
+        if unplanned:
+            shown = ", ".join(unplanned[:3]) + (", …" if len(unplanned) > 3 else "")
+            what.append(f"{len(unplanned)} finished job(s) this sweep does not plan ({shown})")
+        if proof_left:
+            what.append("the proof of its time step, which this sweep's time step does not rest on")
+        raise TtbsimError(f"'{store.output}' holds {' and '.join(what)}; list them in the sweep to keep them, "
+                          "give another -o, or pass --drop-unplanned to drop them")
+    return dataclasses.replace(plan, time_step_proof=proof) if proof is not plan.time_step_proof else plan
+
+
 def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str = "loky",
               scheduler: str | None = None, batch_size: int = DEFAULT_BATCH_SIZE,
-              on_progress: Callable[[Progress], None] | None = None) -> list[JobRow]:
+              on_progress: Callable[[Progress], None] | None = None, drop_unplanned: bool = False) -> list[JobRow]:
     """Run the jobs not yet done, write each as it finishes, assemble the output; returns the summary.
 
     Checked in this process before any job starts: the plan matches the one the finished jobs were
@@ -101,6 +125,7 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     check_backend(backend)
     if plan.time_step is not None and plan.time_step_proof is None:
         raise TtbsimError("the sweep's time step is 'auto' but was not resolved; call resolve_time_step first")
+    plan = keep_or_drop(plan, store, drop_unplanned)
     done = store.completed()
     finished = {j.record.label for j in plan.jobs if j.key in done and j.record.label != BASELINE}
     store.claim(plan_fingerprint(plan), record_hashes(plan), finished)
@@ -197,7 +222,7 @@ def sweep(spec: SweepSpec, *, output: str | Path | None = None, source: str | Pa
           on_plan: Callable[[SweepPlan, Path], None] | None = None,
           on_proof_status: Callable[[str], None] | None = None,
           on_proof: Callable[[SweepPlan, float | None], None] | None = None,
-          on_progress: Callable[[Progress], None] | None = None) -> SweepResult:
+          on_progress: Callable[[Progress], None] | None = None, drop_unplanned: bool = False) -> SweepResult:
     """Plan, run (resuming what an earlier run finished) and assemble a sweep: what ``ttbsim sweep`` does.
 
     Parameters
@@ -216,6 +241,9 @@ def sweep(spec: SweepSpec, *, output: str | Path | None = None, source: str | Pa
         Called with the plan and the output before anything runs; with the proof's state while the time
         step is proven; with the plan at its proven step and the estimated seconds of the jobs left
         (None without a proof); with the progress as jobs finish.
+    drop_unplanned
+        Drop what the output holds that this sweep does not plan (finished jobs it does not list, a
+        time-step proof it no longer rests on) instead of refusing (:func:`keep_or_drop`).
 
     Returns
     -------
@@ -235,12 +263,13 @@ def sweep(spec: SweepSpec, *, output: str | Path | None = None, source: str | Pa
     if on_plan:
         on_plan(plan, out)
     with SweepStore(out) as store:
+        keep_or_drop(plan, store, drop_unplanned)  # before a proof runs
         if plan.time_step is not None:
             plan = resolve_time_step(plan, store, n_jobs, on_proof_status)
             if on_proof:
                 on_proof(plan, time_estimate_s(plan, store, n_jobs, batch_size))
         rows = run_sweep(plan, store, n_jobs=n_jobs, backend=backend, scheduler=scheduler, batch_size=batch_size,
-                         on_progress=on_progress)
+                         on_progress=on_progress, drop_unplanned=drop_unplanned)
         return SweepResult(out, store.csv_path, plan, rows)
 
 

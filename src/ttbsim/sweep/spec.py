@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from ttbsim.errors import TtbsimError
@@ -89,9 +90,16 @@ def check_speeds(values: list[float], where: str) -> list[float]:
     return values
 
 
+def exact_text(value: float) -> str:
+    """A number as job keys and the summary CSV show it: every digit it has and none more (0.3, 1,
+    0.3000004, 297.5), so that two values that differ never share a key and a key names the value the
+    job ran with (the shortest text that reads back as the same float, without an exponent)."""
+    return np.format_float_positional(float(value), trim="-")
+
+
 def speed_tag(speed_kmh: float) -> str:
-    """A speed as job keys show it: ``300kmh``, ``297.5kmh``."""
-    return f"{speed_kmh:.6g}kmh"
+    """A speed as job keys show it: ``300kmh``, ``297.5kmh`` (:func:`exact_text`)."""
+    return f"{exact_text(speed_kmh)}kmh"
 
 
 def parse_amplitudes(text: str) -> list[float]:
@@ -108,6 +116,11 @@ def parse_amplitudes(text: str) -> list[float]:
                 raise TtbsimError(f"amplitudes '{text}' give {n + 1} values, more than a sweep may have "
                                   f"({MAX_JOBS} jobs); use a larger step")
             values = [round(start + i * step, 10) for i in range(n + 1)]
+            if not math.isclose(values[-1], stop, rel_tol=1e-9, abs_tol=1e-12):
+                shown = ", ".join(exact_text(v) for v in values[:6]) + (", …" if len(values) > 6 else "")
+                raise TtbsimError(f"amplitudes '{text}' do not land on {stop:g}: they give {shown}; give a STOP "
+                                  f"the steps land on ({start:g}:{exact_text(values[-1])}:{step:g}) or another "
+                                  "step")
         else:
             values = [float(x) for x in text.split(",") if x.strip()]
     except (ValueError, OverflowError):
@@ -199,9 +212,12 @@ class SweepSpec(BaseModel):
 
     @field_validator("amplitudes_g")
     @classmethod
-    def _non_negative(cls, v: list[float]) -> list[float]:
+    def _positive(cls, v: list[float]) -> list[float]:
         if any(a < 0 for a in v):
-            raise ValueError("amplitudes_g needs one or more non-negative values in g")
+            raise ValueError("amplitudes_g needs one or more positive values in g")
+        if any(a == 0 for a in v):
+            raise ValueError("amplitudes_g includes 0 g, the baseline every sweep runs already (its job "
+                             "baseline_0g); start at a positive amplitude, e.g. 0.1:1.0:0.1")
         return v
 
     @field_validator("seeds", mode="before")

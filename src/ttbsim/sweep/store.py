@@ -148,6 +148,24 @@ class SweepStore:
         done = {p.name[:-3] for p in self.jobs_dir.glob("*.h5")} if self.jobs_dir.is_dir() else set()
         return done | self._assembled_keys()
 
+    def stored_proof(self) -> tuple[str | None, dict | None]:
+        """The time-step proof an earlier run of this output kept (``time_step_s = "auto"``): its key and
+        the proof (ttbsim.convergence.Convergence.to_json), from the jobs folder of a sweep under way or
+        the assembled file; (None, None) without one."""
+        saved = self.jobs_dir / "time-step-proof.json"
+        if saved.is_file():
+            stored = json.loads(saved.read_text())
+            return stored.get("key"), stored.get("proof")
+        if self.output.is_file():
+            try:
+                with h5py.File(self.output, "r") as f:
+                    key = str(f.attrs.get("time_step_proof_key", "")) or None
+                    text = str(f.attrs.get("time_step_proof", "") or "")
+                    return key, (json.loads(text) if text else None)
+            except OSError:
+                return None, None  # not an HDF5 file: claim() refuses it
+        return None, None
+
     def save(self, key: str, result: Result) -> None:
         """Write a job's result, done or failed on the way (already trimmed to the sweep's histories,
         see :func:`trim`)."""

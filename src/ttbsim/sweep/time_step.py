@@ -13,8 +13,6 @@ import json
 import math
 from collections.abc import Callable
 
-import h5py
-
 from ttbsim.convergence import (
     RULES_VERSION,
     at_time_step,
@@ -73,19 +71,8 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
                                      rule.tolerance, [hashes.get(j.record.label, "") for j in jobs],
                                      RULES_VERSION]).encode()).hexdigest()[:16]
     saved = store.jobs_dir / "time-step-proof.json"
-    proof, previous_key = None, None
-    if saved.is_file():  # a sweep under way
-        stored = json.loads(saved.read_text())
-        previous_key = stored.get("key")
-        proof = stored["proof"] if previous_key == key else None
-    elif store.output.is_file():  # a sweep assembled (its jobs folder is gone)
-        try:
-            with h5py.File(store.output, "r") as f:
-                previous_key = str(f.attrs.get("time_step_proof_key", "")) or None
-                if previous_key == key:
-                    proof = json.loads(f.attrs["time_step_proof"])
-        except OSError:
-            previous_key = None  # not an HDF5 file: claim() refuses it below, after no proof
+    previous_key, stored = store.stored_proof()
+    proof = stored if previous_key == key else None
     if proof is None and previous_key is not None and store.completed():
         raise TtbsimError(f"'{store.output}' holds jobs run at a time step proven on other jobs, records, candidates "
                           "or tolerance; give another -o, or delete it (and its .jobs folder) to prove again")
@@ -102,6 +89,23 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
     dt = float(proof["recommended_s"])
     return dataclasses.replace(plan, jobs=[j.retimed(dt) for j in plan.jobs], base=at_time_step(plan.base, dt)[0],
                                time_step_proof={**proof, "key": key})
+
+
+def carried_proof(plan: SweepPlan, store: SweepStore) -> tuple[dict | None, bool]:
+    """For a plan with a time step given in seconds, on an output an earlier ``"auto"`` run made: the
+    stored proof, when it proved this very step on the jobs this plan would prove it on (then the
+    jobs it keeps and those it adds stand on it as before), and whether a stored proof is left behind
+    (it proved another step, or on other jobs). A plan that has its own proof keeps it."""
+    if plan.time_step is not None or plan.time_step_proof is not None:
+        return plan.time_step_proof, False
+    key, proof = store.stored_proof()
+    if proof is None:
+        return None, False
+    same_step = proof.get("recommended_s") == plan.base.simulation.time_step_s
+    same_jobs = sorted(proof.get("labels") or []) == sorted(j.key for j in proof_jobs(plan))
+    if same_step and same_jobs:
+        return {**proof, "key": key or proof.get("key", "")}, False
+    return None, True
 
 
 def time_estimate_s(plan: SweepPlan, store: SweepStore, n_jobs: int, batch_size: int) -> float | None:
