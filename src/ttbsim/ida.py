@@ -219,7 +219,8 @@ class IdaFragility:
     """The IDA fit of one limit in one intensity measure (see the module docstring).
 
     ``kind``: "fit"; "none-exceed" (no record's job exceeds up to the largest amplitude), "all-exceed"
-    (every one at the lowest), "too-few" (fewer than two records with a crossing), "no-data".
+    (every one at the lowest), "too-few" (fewer than two records with a crossing), "unresolved" (every
+    value censored at one intensity, one amplitude run: θ and β not identified), "no-data".
     θ is in the measure's unit; the intervals are the basic bootstrap intervals over events."""
 
     kind: str
@@ -334,6 +335,9 @@ def fit_ida(c: RecordCrossings, measure: str = "pga", log_im: dict[str, float] |
         return IdaFragility("all-exceed", **common)
     if len({r for r, k in zip(c.records, c.kinds) if k != "not-reached"}) < 2:
         return IdaFragility("too-few", **common)
+    bounds = np.concatenate([low, high])
+    if np.ptp(bounds[np.isfinite(bounds)]) == 0:  # every value censored at one intensity: one amplitude run
+        return IdaFragility("unresolved", **common)
     mu, beta = censored_normal_fit(low, high)
     b_rec, b_seed = dispersion_split(rec, low, high, beta)
     # the sufficiency check of Luco & Cornell (2007) in the IDA's terms: the residual of ln IM* against

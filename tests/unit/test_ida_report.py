@@ -75,3 +75,16 @@ def test_a_median_beyond_the_largest_amplitude_is_called_an_extrapolation() -> N
     assert "beyond the largest amplitude tested (1 g): the fit's extrapolation" in sentence(res, None)
     (inside,) = compute_ida(_rows({"r1": 0.3, "r2": 0.5}), [LRR], [300.0], "baseline", None, n_bootstrap=20)
     assert "extrapolation" not in sentence(inside, None)
+
+
+def test_one_amplitude_gives_no_ida_numbers() -> None:
+    """At one amplitude every record × seed value is censored there (exceeded at or below it, or not
+    reached): the censored fit would print its optimiser's start."""
+    from ttbsim.report.ida import describe_ida, sentence
+
+    rows = [r for r in _rows({"r1": 0.2, "r2": 0.5, "r3": 0.3, "r4": 0.9}) if r["amplitude_g"] == 0.4]
+    (res,) = compute_ida(rows, [LRR], [300.0], "baseline", None, n_bootstrap=20)
+    f = res.fits["pga"]
+    assert f.kind == "unresolved" and not f.fitted and "θ and β are not resolved" in describe_ida(f)
+    text = sentence(res, None)
+    assert "not resolved" in text and "θ =" not in text and "β =" not in text

@@ -118,6 +118,9 @@ def describe_ida(f: IdaFragility) -> str:
         return "no fit: every record × seed exceeds the limit at the lowest amplitude"
     if f.kind == "too-few":
         return "no fit: fewer than two records exceed the limit in the tested range"
+    if f.kind == "unresolved":
+        return ("no fit: every value is censored at the one amplitude run (exceeded at or below it, or not "
+                "reached up to it), so θ and β are not resolved")
     if f.kind == "no-data":
         return "no fit: no finished job computed the indicator"
     return "fit"

@@ -291,7 +291,8 @@ def _events_text(data: SweepData) -> str:
     source = ("the events are read from each record's header (PEER line 2), or named in the sweep file's events table"
               if meta else "the sweep file holds no record metadata (written before ttbsim kept it): every record "
                            "counts as its own event, which overstates the independent evidence")
-    return (f"{len(groups)} events, {len(data.records())} records ({source}): "
+    n_events, n_records = len(groups), len(data.records())
+    return (f"{n_events} event{'s' * (n_events != 1)}, {n_records} record{'s' * (n_records != 1)} ({source}): "
             + "; ".join(f"{e} ({', '.join(rs)})" for e, rs in groups.items()))
 
 
