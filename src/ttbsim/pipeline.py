@@ -158,9 +158,10 @@ def prepare(sc: Scenario) -> Prepared:
     n_steps = int(round(sc.simulation.duration_s / dt))
     if n_steps < 1:
         raise TtbsimError("simulation.duration_s is shorter than one time step; lengthen it")
-    tb = build_track_bridge(sc)
     vehicles = [sc.vehicles[name] for name in sc.train.cars]
     train = build_train(vehicles, -sc.train.approach_length_m)
+    _check_memory(sc, n_steps, train.length_m)  # before anything of the run's size is allocated
+    tb = build_track_bridge(sc)
     if sc.train.bump_stops == "vehicle" and sc.train.model == "sprung":
         train = replace(train, stops=bump_stops(vehicles, train))
     if sc.train.start == "on-bridge":  # the last wheelset exactly at x = 0, none on the approach
@@ -221,7 +222,6 @@ def prepare(sc: Scenario) -> Prepared:
         _warn(messages, f"irregularity band {irr.min_wavelength_m:g}-{irr.max_wavelength_m:g} m reaches outside "
                         f"{lo:g}-{hi:g} m, the band in which {irr.spectrum} is defined; the profile extrapolates "
                         "the spectrum there (irregularity.min_wavelength_m / max_wavelength_m)")
-    _check_memory(sc, n_steps, len(sc.train.cars), tb.layout.n_spans)
     _plausibility(sc, messages)
     profile = profile_for(sc, train)
     record, eq_start, ground = ground_motion(sc, entry, n_steps)
@@ -264,22 +264,69 @@ def _plausibility(sc: Scenario, messages: list[str]) -> None:
                         "than any wheel-rail train has run; the model and its parameters are untested there")
 
 
-def _check_memory(sc: Scenario, n_steps: int, n_cars: int, n_spans: int, batch: int = 1) -> None:
-    """Refuse, before allocating, a run (or a batch of ``batch`` columns) whose histories, the block sums of
-    the evaluated channels and the ground motion would not fit in memory."""
+#: Bytes a station of the track–bridge costs once assembled and factored (the model's sparse matrices,
+#: the banded effective matrix and its factor, the system's per-DOF arrays): 7 kB for the model alone
+#: and 18-100 kB with the system on the quickstart at 9, 36 and 120 spans (tracemalloc, 2026-12-24),
+#: the larger figures with the contact compliance's cache, which has its own cap (COMPLIANCE_CAP_BYTES).
+BYTES_PER_STATION = 30_000
+COMPLIANCE_CAP_BYTES = 512e6
+
+
+def memory_estimate(sc: Scenario, n_steps: int, train_length_m: float, batch: int = 1) -> dict[str, float]:
+    """What a run of ``sc`` (a batch of ``batch`` columns) will allocate, in bytes, by part, before it does:
+
+    - ``histories``: the recorded channels (every ``output_every``-th of ``n_steps``), the block sums of the
+      evaluated channels and the ground motion at every step;
+    - ``track_bridge``: the model and the coupled system, per station (:data:`BYTES_PER_STATION`) and the
+      compliance cache's cap;
+    - ``profile``: the irregularity on its grid over the wheels' path, and for a random profile one
+      period of its inverse FFT (complex, a power of two of points: ttbsim.excitation.irregularity).
+    """
+    from ttbsim.excitation.irregularity import PERIOD_M, grid_step_m
+
+    n_cars, n_spans = len(sc.train.cars), sc.bridge.n_spans
     n_rows = n_steps // sc.simulation.output_every + 1
     columns = 2 + n_cars * (1 + 2 * 4) + 2 * n_spans  # ground, time, car bodies, 2 per wheelset, 2 per span
     evaluated = n_cars + 4 * n_cars + n_spans  # block sums: car bodies, wheel forces, deck accelerations
-    need = 8.0 * batch * (n_rows * (columns + evaluated) + 3 * (n_steps + 1))
+    histories = 8.0 * batch * (n_rows * (columns + evaluated) + 3 * (n_steps + 1))
+    stations = float(n_spans) * (sc.bridge.elements_per_span + 1)
+    track_bridge = BYTES_PER_STATION * stations + COMPLIANCE_CAP_BYTES
+    extent = train_length_m + sc.speed_m_s * sc.simulation.duration_s + 2.0
+    irr = sc.irregularity
+    if irr.spectrum in SPECTRA:
+        dx = grid_step_m(irr.min_wavelength_m)
+        period = 2.0 ** math.ceil(math.log2(max(PERIOD_M, extent) / dx))
+        profile = 40.0 * period + 8.0 * extent / dx  # coefficients, the inverse FFT, its real part; the values
+    else:
+        profile = 16.0 * extent / 0.01  # x and the values every centimetre (a file's: as read)
+    return {"histories": histories, "track_bridge": track_bridge, "profile": profile}
+
+
+#: What to change when a part of :func:`memory_estimate` is too large.
+MEMORY_FIXES = {"histories": "shorten simulation.duration_s or raise simulation.output_every",
+                "track_bridge": "use fewer bridge.n_spans (ttbsim calibrate-spans finds the smallest valid ring) or "
+                                "bridge.elements_per_span",
+                "profile": "raise irregularity.min_wavelength_m or shorten simulation.duration_s"}
+
+
+def _check_memory(sc: Scenario, n_steps: int, train_length_m: float, batch: int = 1) -> None:
+    """Refuse, before allocating, a run (or a batch of ``batch`` columns) that would need more than half of
+    this machine's memory (:func:`memory_estimate`; half: two workers run side by side, and numpy's
+    temporaries come on top), naming the part and the fields that make it."""
+    parts = memory_estimate(sc, n_steps, train_length_m, batch)
+    need = sum(parts.values())
     try:
         total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):  # not POSIX: no bound known
         return
     if need > 0.5 * total:
-        raise TtbsimError(f"simulation.duration_s = {sc.simulation.duration_s:g} s at time_step_s = "
-                          f"{sc.simulation.time_step_s:g} s ({n_steps} steps) needs about {need / 2**30:.1f} GiB for "
-                          f"its histories, more than half of this machine's {total / 2**30:.0f} GiB; shorten the run, "
-                          "or raise simulation.output_every")
+        part = max(parts, key=parts.get)
+        what = {"histories": f"its histories ({n_steps} steps of {sc.simulation.time_step_s:g} s)",
+                "track_bridge": f"its {sc.bridge.n_spans} spans of {sc.bridge.elements_per_span} elements",
+                "profile": f"its irregularity profile (wavelengths from {sc.irregularity.min_wavelength_m or 0:g} m "
+                           f"over {sc.speed_m_s * sc.simulation.duration_s:.3g} m of track)"}[part]
+        raise TtbsimError(f"the run needs about {need / 2**30:.3g} GiB, mostly for {what}, more than half of this "
+                          f"machine's {total / 2**30:.0f} GiB; {MEMORY_FIXES[part]}")
 
 
 ENGINES = ("compiled", "reference")
@@ -466,7 +513,7 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status, shar
         raise TtbsimError(f"engine '{engine}' is not one of {', '.join(ENGINES)}")
     p = prepare(first)
     if len(scenarios) > 1:
-        _check_memory(first, p.n_steps, len(first.train.cars), p.track_bridge.layout.n_spans, len(scenarios))
+        _check_memory(first, p.n_steps, p.train.length_m, len(scenarios))
     grounds = [(p.record, p.earthquake_start_s, p.ground_m_s2)]
     grounds += [ground_motion(sc, p.entry_time_s, p.n_steps) for sc in scenarios[1:]]
     built = {_irregularity_key(first): p.profile}  # one profile per distinct irregularity (seed)

@@ -113,7 +113,9 @@ class Train(_Component):
         "approach", description=(
             "'approach': from rest on the rigid approach; 'on-bridge': the whole train on the bridge in "
             "static equilibrium."))
-    speed_kmh: PositiveFloat = Field(300.0, description="Constant running speed.")
+    speed_kmh: PositiveFloat = Field(300.0, le=1000.0, description=(
+        "Constant running speed, at most 1000 km/h (the wheel-rail record is 574.8 km/h; beyond 600 a run "
+        "warns that the model is untested)."))
     cars: list[str] = Field(
         default_factory=lambda: list(builtin.ICE3_TRAIN), min_length=1, description=(
             "The cars from front to back, each a built-in vehicle (ICE3-motor, ICE3-trailer) or a "
@@ -176,7 +178,9 @@ class Bridge(_FromPreset):
         "closed-loop", description=(
             "'closed-loop': rail and slab of n_spans closed into a ring by one pseudo-element; "
             "'conventional': an open line with abutments and rigid approach."))
-    n_spans: PositiveInt = Field(9, description="Number of simply supported spans.")
+    n_spans: PositiveInt = Field(9, le=10_000, description=(
+        "Number of simply supported spans, at most 10 000 (over 300 km of 32-m spans; the longest railway "
+        "viaducts are about 160 km, background knowledge)."))
     elements_per_span: int = Field(
         ge=2, description="Girder elements per span; the span is elements_per_span x track.element_length_m long.")
     girder: BeamLayer = Field(description="The girder layer (Euler-Bernoulli beam), simply supported on each span.")
@@ -437,6 +441,18 @@ class Scenario(_Component):
             damping = self.damping.model_copy(update={"frequencies_hz": (f[0], f[1])})
             # an after-validator must return self (pydantic drops a copy when called as Scenario(...))
             object.__setattr__(self, "damping", damping)
+        irr = self.irregularity
+        shortest = 2.0 * self.speed_m_s * self.simulation.time_step_s  # the wheel samples the rail once a step
+        if irr.spectrum in SPECTRA and irr.min_wavelength_m is not None and irr.min_wavelength_m < shortest:
+            raise ValueError(
+                f"irregularity.min_wavelength_m = {irr.min_wavelength_m:g} m is shorter than two time steps of the "
+                f"wheel's travel (2 x speed x time_step_s = {shortest:.3g} m): the run samples the rail once a step "
+                "and cannot see it; raise it, or shorten simulation.time_step_s")
+        if irr.spectrum == "harmonic" and irr.wavelength_m < shortest:
+            raise ValueError(
+                f"irregularity.wavelength_m = {irr.wavelength_m:g} m is shorter than two time steps of the wheel's "
+                f"travel (2 x speed x time_step_s = {shortest:.3g} m): the run cannot sample it; raise it, or "
+                "shorten simulation.time_step_s")
         return self
 
     @property
