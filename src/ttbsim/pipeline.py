@@ -417,8 +417,8 @@ def integrate(p: Prepared, ground_m_s2: np.ndarray, engine: str = "compiled",
                        0 if start is None else start[0].steps)
 
 
-def run(sc: Scenario, *, engine: str = "compiled", progress: Callable[[int, int], None] | None = None,
-        on_status: Callable[[str], None] | None = None) -> Result:
+def run(sc: Scenario | str | os.PathLike, *, engine: str = "compiled",
+        progress: Callable[[int, int], None] | None = None, on_status: Callable[[str], None] | None = None) -> Result:
     """Simulate one scenario.
 
     From the start: one run has no other column to share its first steps with (:func:`run_batch` does).
@@ -426,7 +426,8 @@ def run(sc: Scenario, *, engine: str = "compiled", progress: Callable[[int, int]
     Parameters
     ----------
     sc
-        The validated scenario (:func:`ttbsim.load_scenario`).
+        The validated scenario (:func:`ttbsim.load_scenario`), or the path of a scenario file, which is
+        loaded with it.
     engine
         ``"compiled"`` (the numba time loop) or ``"reference"`` (the numpy stepper it is tested against).
     progress
@@ -451,7 +452,20 @@ def run(sc: Scenario, *, engine: str = "compiled", progress: Callable[[int, int]
     >>> result = ttbsim.run(ttbsim.load_scenario(None))   # doctest: +SKIP
     >>> result.peaks["load_reduction_ratio_max_evaluated"].max()   # doctest: +SKIP
     """
-    return run_batch([sc], engine=engine, progress=progress, on_status=on_status, share_steps=False)[0]
+    return run_batch([as_scenario(sc, "run")], engine=engine, progress=progress, on_status=on_status,
+                     share_steps=False)[0]
+
+
+def as_scenario(sc: object, what: str) -> Scenario:
+    """``sc`` as a Scenario: itself, or the scenario file it names; one sentence for anything else."""
+    if isinstance(sc, Scenario):
+        return sc
+    if isinstance(sc, (str, os.PathLike)):
+        from ttbsim.scenario.load import load_scenario
+
+        return load_scenario(sc)
+    raise TtbsimError(f"ttbsim.{what} needs a Scenario or a scenario file's path, not {type(sc).__name__}; "
+                      "ttbsim.load_scenario(None) gives the built-in quickstart")
 
 
 def run_batch(scenarios: list[Scenario], *, engine: str = "compiled",
@@ -490,6 +504,7 @@ def run_batch(scenarios: list[Scenario], *, engine: str = "compiled",
     """
     if not scenarios:
         return []
+    scenarios = [as_scenario(sc, "run_batch") for sc in scenarios]
     with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
         return _run_batch(scenarios, engine, progress, on_status, share_steps)
 

@@ -1,10 +1,15 @@
-"""Worker processes that die with the process that started them (loky's workers of a sweep or a proof).
+"""Worker processes that die with the process that started them (loky's workers of a sweep, a time-step
+proof or a span calibration).
 
-loky keeps its workers for reuse and gives an idle one 300 s before it exits; a worker in the middle
-of a 45-s job does not notice that its sweep was killed. :func:`die_with`, called at the start of
-the work a worker is handed, starts a daemon thread that ends the worker within a second of its
-parent's death (SIGKILL, SIGTERM, a crash), so that a resumed sweep does not share the cores with
-work nobody will read.
+The rule, for every pool ttbsim starts: a worker lives while its parent does and while it has work.
+
+- loky keeps its workers for reuse and by default gives an idle one 300 s before it exits, whether
+  its parent lives or not; ttbsim's pools give it :data:`IDLE_WORKER_TIMEOUT_S` (an idle worker of a
+  killed proof used to live on for minutes).
+- A worker in the middle of a 45-s job does not notice that its sweep was killed. :func:`die_with`,
+  called at the start of the work a worker is handed, starts a daemon thread that ends the worker
+  within a second of its parent's death (SIGKILL, SIGTERM, a crash), so that a resumed sweep does not
+  share the cores with work nobody will read.
 """
 
 from __future__ import annotations
@@ -12,6 +17,11 @@ from __future__ import annotations
 import os
 import threading
 import time
+
+#: Seconds an idle worker of ttbsim's pools waits for more work before it exits (loky's default: 300).
+#: A sweep hands its workers batch after batch, so they are idle only between a proof and the jobs, or
+#: after the last batch; a new worker costs a second or two (an interpreter and the cached loop).
+IDLE_WORKER_TIMEOUT_S = 10
 
 _WATCHING: list[int] = []  # the sweep process this worker process watches (at most one)
 

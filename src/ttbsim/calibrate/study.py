@@ -7,6 +7,7 @@ recommendation, and writes and reads itself (ttbsim.calibrate.file).
 
 from __future__ import annotations
 
+import os
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -29,6 +30,7 @@ from ttbsim.calibrate.rules import (
 from ttbsim.errors import TtbsimError
 from ttbsim.result import Result
 from ttbsim.scenario.schema import Scenario
+from ttbsim.workers import IDLE_WORKER_TIMEOUT_S, die_with
 
 #: A comparison's scalar fields and their units (the file's and the xarray view's attributes).
 COMPARISON_UNITS = {"dofs": "1", "wall_time_s": "s", "peak_loop_m": "m", "peak_reference_m": "m", "peak_error": "1",
@@ -93,8 +95,12 @@ class Calibration:
         return xr.Dataset(variables, coords=coords, attrs=attrs)
 
 
-def _run_quietly(sc: Scenario) -> Result:
+def _run_quietly(sc: Scenario, parent_pid: int | None = None) -> Result:
+    """One run in a worker that ends with its parent (ttbsim.workers), its warnings dropped."""
     from ttbsim.pipeline import TtbsimWarning, run
+
+    if parent_pid is not None:
+        die_with(parent_pid)
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TtbsimWarning)  # a short loop is flagged in the comparison instead
@@ -160,7 +166,8 @@ def calibrate_spans(base: Scenario, *, spans: Sequence[int] = (5, 7, 9, 11), ref
         on_status(f"running a {n_ref}-span conventional reference and loops of {', '.join(map(str, counts))} "
                   f"spans on {jobs} worker{'s' if jobs > 1 else ''} "
                   f"({base.simulation.duration_s:g} s at {base.simulation.time_step_s:g} s)")
-    results = joblib.Parallel(n_jobs=jobs, backend="loky")(joblib.delayed(_run_quietly)(s) for s in scenarios)
+    pool = joblib.Parallel(n_jobs=jobs, backend="loky", idle_worker_timeout=IDLE_WORKER_TIMEOUT_S)
+    results = pool(joblib.delayed(_run_quietly)(s, os.getpid()) for s in scenarios)
     for sc, r in zip(scenarios, results):
         if not r.success:
             raise TtbsimError(f"the {sc.bridge.model} {sc.bridge.n_spans}-span run stopped: {r.message}")
@@ -218,4 +225,8 @@ def calibrate_spec(**fields: object) -> CalibrateSpec:
     """A :class:`CalibrateSpec` of ``fields`` (None: not given), or one sentence on what does not validate."""
     from ttbsim.scenario.load import validated
 
-    return validated(CalibrateSpec, "ttbsim calibrate-spans", **fields)  # type: ignore[return-value]
+    return validated(CalibrateSpec, "ttbsim calibrate-spans", FLAGS, **fields)  # type: ignore[return-value]
+
+
+#: The command line's name of each field of :class:`CalibrateSpec`, for the sentence of a bad one.
+FLAGS = {"spans": "--spans", "reference_spans": "--reference-spans", "tolerance": "--tolerance", "jobs": "--jobs"}

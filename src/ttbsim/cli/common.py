@@ -46,11 +46,12 @@ def handle_errors(func: F) -> F:
 
 @contextlib.contextmanager
 def naming(path) -> Iterator[None]:
-    """Errors raised inside name the scenario file they come from (the field is in the message)."""
+    """Errors raised inside name the scenario file they come from (the field is in the message); those of
+    a flag (their sentence starts with it) are the command line's, not the file's."""
     try:
         yield
     except TtbsimError as exc:
         text = str(exc)
-        if path is None or str(path) in text:
+        if path is None or str(path) in text or text.startswith("--"):
             raise
         raise TtbsimError(f"{path}: {text}") from None

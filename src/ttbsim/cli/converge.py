@@ -36,9 +36,8 @@ def converge_command(
     sc = load_scenario(scenario, overrides=set_)
     out = output or Path(f"{scenario.stem if scenario else 'quickstart'}-converge.h5")
     check_output(out, inputs=scenario_files(sc, scenario))
-    render.converge_plan(sc, spec.time_steps_s, spec.duration_s, spec.jobs)
     with console.status("integrating"), naming(scenario):
-        conv = converge(sc, **spec.options())
+        conv = converge(sc, **spec.options(), on_plan=render.converge_plan)
     render.converge_runs(conv)
     conv.write(out)
     if conv.recommended_s is None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,6 +31,7 @@ from ttbsim.convergence.rules import (
 )
 from ttbsim.errors import TtbsimError
 from ttbsim.scenario.schema import Scenario
+from ttbsim.workers import IDLE_WORKER_TIMEOUT_S
 
 
 @dataclass(frozen=True)
@@ -180,7 +181,8 @@ def run_candidate(scenarios: Sequence[Scenario], labels: Sequence[str], dt: floa
 
 def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] = DEFAULT_TIME_STEPS_S,
              tolerance: float = DEFAULT_TOLERANCE, jobs: int = 2, duration_s: float | None = None,
-             labels: Sequence[str] = ()) -> Convergence:
+             labels: Sequence[str] = (),
+             on_plan: Callable[[Scenario, tuple[float, ...], float | None, int], None] | None = None) -> Convergence:
     """Run a scenario at every candidate time step and recommend the largest whose indicators agree.
 
     ``sc`` may be several scenarios that differ only in their earthquake (a sweep's proof jobs, named
@@ -200,6 +202,9 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
         Shorten every run to this (the proof then covers only that window).
     labels
         Names of the scenarios, for the table.
+    on_plan
+        Called with the (first) scenario, the candidates, ``duration_s`` and ``jobs`` once the input is
+        checked, before any run.
 
     Returns
     -------
@@ -226,12 +231,18 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
     check_candidates(time_steps, tolerance)
     if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
         raise TtbsimError(f"--duration {duration_s:g} must be a positive number of seconds")
+    if duration_s is not None and duration_s > scenarios[0].simulation.duration_s:
+        raise TtbsimError(f"--duration {duration_s:g} s is longer than the scenario's "
+                          f"{scenarios[0].simulation.duration_s:g} s; it shortens the runs, so give at most "
+                          f"{scenarios[0].simulation.duration_s:g} (or change simulation.duration_s with --set)")
     for dt in time_steps:  # bad input fails here, for every candidate, before any run
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             prepared = prepare(at_time_step(scenarios[0], dt, duration_s)[0])
     force_scale = float(np.min(prepared.train.static_axle_load_n))  # P0, the forces' scale
-    runs = Parallel(n_jobs=min(jobs, len(time_steps)), backend="loky")(
+    if on_plan is not None:
+        on_plan(scenarios[0], time_steps, duration_s, jobs)
+    runs = Parallel(n_jobs=min(jobs, len(time_steps)), backend="loky", idle_worker_timeout=IDLE_WORKER_TIMEOUT_S)(
         delayed(run_candidate)(scenarios, labels, dt, duration_s, os.getpid()) for dt in time_steps)
     if runs[0].status != "done" and all(math.isnan(x) for x in runs[0].values.values()):
         raise TtbsimError(f"the run at the finest time step, {time_steps[0]:g} s, stopped ({runs[0].message}); "
@@ -256,9 +267,10 @@ class ConvergeSpec(BaseModel):
 
     time_steps_s: tuple[float, ...] = Field(DEFAULT_TIME_STEPS_S, description=(
         "The candidate time steps, s, finest (the reference) first."))
-    tolerance: float = Field(DEFAULT_TOLERANCE, description=(
+    tolerance: float = Field(DEFAULT_TOLERANCE, gt=0.0, lt=1.0, description=(
         "The largest relative change of any indicator from the finest step, between 0 and 1."))
-    duration_s: float | None = Field(None, description="Shorten every run to this, s (the proof covers only it).")
+    duration_s: float | None = Field(None, gt=0.0, description=(
+        "Shorten every run to this, s (the proof covers only it); at most the scenario's duration."))
     jobs: int = Field(2, ge=1, description="Worker processes.")
 
     @field_validator("time_steps_s", mode="before")
@@ -283,4 +295,8 @@ def converge_spec(**fields: object) -> ConvergeSpec:
     """A :class:`ConvergeSpec` of ``fields`` (None: not given), or one sentence on what does not validate."""
     from ttbsim.scenario.load import validated
 
-    return validated(ConvergeSpec, "ttbsim converge", **fields)  # type: ignore[return-value]
+    return validated(ConvergeSpec, "ttbsim converge", FLAGS, **fields)  # type: ignore[return-value]
+
+
+#: The command line's name of each field of :class:`ConvergeSpec`, for the sentence of a bad one.
+FLAGS = {"time_steps_s": "--time-steps", "tolerance": "--tolerance", "duration_s": "--duration", "jobs": "--jobs"}

@@ -602,9 +602,17 @@ def scaled_acceleration(record: GroundMotion, amplitude_g: float, start_s: float
     if record.pga_m_s2 == 0:
         raise _error(record.source, "holds only zeros, so it cannot be scaled to a peak",
                      "use another record")
+    factor = amplitude_g * GRAVITY_M_S2 / record.pga_m_s2
+    with np.errstate(over="ignore", invalid="ignore"):
+        peak = factor * float(np.max(np.abs(record.acceleration_m_s2)))
+    if not (math.isfinite(factor) and math.isfinite(peak)
+            and math.isclose(peak, amplitude_g * GRAVITY_M_S2, rel_tol=1e-9)):
+        raise TtbsimError(f"earthquake.amplitude_g = {amplitude_g:g} g cannot be reached by scaling "
+                          f"{record.source} (its peak {record.pga_m_s2 / GRAVITY_M_S2:.4g} g, the factor "
+                          f"{factor:.3g}): the scaled record is not finite; give an amplitude of a few g at most")
     tau = times - start_s
     inside = (tau >= 0) & (tau <= record.duration_s)
     record_times = np.arange(record.npts) * record.time_step_s
-    out[inside] = -(amplitude_g * GRAVITY_M_S2 / record.pga_m_s2) * np.interp(
+    out[inside] = -factor * np.interp(
         tau[inside], record_times, record.acceleration_m_s2)
     return out

@@ -162,7 +162,8 @@ def _random_profile(name: str, lmin: float, lmax: float, seed: int, x_min_m: flo
 def _profile_from_file(path: Path, x_min_m: float, x_max_m: float) -> Profile:
     where = f"irregularity.file '{path}'"
     if not path.is_file():
-        raise TtbsimError(f"{where} does not exist; give a two-column file (distance m, irregularity m)")
+        there = "is a folder" if path.is_dir() else "does not exist"
+        raise TtbsimError(f"{where} {there}; give a two-column file (distance m, irregularity m)")
     try:
         data = np.loadtxt(path, comments="#", ndmin=2)
     except ValueError as exc:

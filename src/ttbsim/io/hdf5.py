@@ -166,7 +166,8 @@ def open_hdf5(path: str | Path, command: str) -> h5py.File:
 
     path = Path(path)
     if not path.is_file():
-        raise TtbsimError(f"'{path}' does not exist; give the .h5 that `{command}` wrote")
+        there = "is a folder" if path.is_dir() else "does not exist"
+        raise TtbsimError(f"'{path}' {there}; give the .h5 that `{command}` wrote")
     try:
         return h5py.File(path, "r")
     except OSError:

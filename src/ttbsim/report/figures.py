@@ -32,6 +32,10 @@ def record_colours(records: list[str]) -> dict[str, str]:
     return {r: cycle[i % len(cycle)] for i, r in enumerate(records)}
 
 
+#: A limit more than this many times the largest peak drawn is named, not drawn (it would squash the data).
+OFF_SCALE = 10.0
+
+
 def peaks_figure(path: Path, curves: dict[str, tuple[np.ndarray, np.ndarray]], limits: list[Limit],
                  ylabel: str, scale: float, colours: dict[str, str], title: str) -> Path:
     """Peak indicator against amplitude, one line per record, the limits drawn (paper Fig. 16)."""
@@ -40,7 +44,13 @@ def peaks_figure(path: Path, curves: dict[str, tuple[np.ndarray, np.ndarray]], l
     for record, (amps, values) in curves.items():
         ok = ~np.isnan(values)
         ax.plot(amps[ok], values[ok] * scale, "o-", color=colours[record], label=record, ms=4)
-    for lim in limits:
+    shown = [v * scale for _, v in curves.values() if np.any(np.isfinite(v))]
+    top = max((float(np.nanmax(v)) for v in shown), default=0.0)
+    for i, lim in enumerate(limits):
+        if top > 0 and lim.value * scale > OFF_SCALE * top:  # drawn, it would squash the data (or overflow)
+            ax.annotate(f"limit {lim.shown()}: above the scale", xy=(0.01, 0.98 - 0.05 * i), xycoords="axes fraction",
+                        va="top", fontsize=8, color="crimson")
+            continue
         ax.axhline(lim.value * scale, color="crimson", ls="--", lw=1.2)
         ax.annotate(f"limit {lim.shown()}", xy=(0.01, lim.value * scale),
                     xycoords=("axes fraction", "data"), va="bottom", fontsize=8, color="crimson")

@@ -126,6 +126,13 @@ def scenario_from_dict(
         raise TtbsimError(format_validation_error(exc, source)) from None
 
 
+def missing_file(path: Path, what: str, give: str) -> str:
+    """The sentence for a ``what`` at ``path`` that is not a file: a folder, or nothing there."""
+    if path.is_dir():
+        return f"{what} '{path}' is a folder; give {give}"
+    return f"{what} '{path}' does not exist; give {give}"
+
+
 def read_toml(path: Path, what: str) -> dict[str, Any]:
     """A TOML file's table; one sentence for a file that is not UTF-8 text (a binary, an .h5) or not TOML."""
     try:
@@ -174,7 +181,7 @@ def load_scenario(path: str | Path | None = None, *, overrides: Iterable[str] = 
     else:
         p = Path(path)
         if not p.is_file():
-            raise TtbsimError(f"scenario file '{path}' does not exist; give the path of a .toml file")
+            raise TtbsimError(missing_file(p, "scenario file", "the path of a .toml file"))
         return scenario_from_dict(read_toml(p, "scenario"), str(path), overrides, p.resolve().parent)
     try:
         data = tomllib.loads(text)
@@ -188,13 +195,24 @@ def resolved_dict(scenario: BaseModel) -> dict[str, Any]:
     return scenario.model_dump(mode="json")
 
 
-def validated(model: type[BaseModel], where: str, **fields: object) -> BaseModel:
-    """``model`` of ``fields`` (None: not given, the default holds), or one sentence naming ``where`` and the
-    field that does not validate: the typed options of every study (ttbsim.report.spec, ttbsim.convergence,
+def validated(model: type[BaseModel], where: str, flags: dict[str, str] | None = None,
+              **fields: object) -> BaseModel:
+    """``model`` of ``fields`` (None: not given, the default holds), or one sentence naming the field that
+    does not validate: by its flag where ``flags`` maps it to one (``tolerance`` -> ``--tolerance``), else
+    by ``where`` and its name. The typed options of every study (ttbsim.report.spec, ttbsim.convergence,
     ttbsim.calibrate) load the command's flags through it."""
     try:
         return model.model_validate({k: v for k, v in fields.items() if v is not None})
     except ValidationError as exc:
+        errors = exc.errors()
+        if flags and len(errors) == 1 and errors[0]["loc"] and errors[0]["loc"][0] in flags:
+            err = errors[0]
+            got = err.get("input")
+            shown = "" if isinstance(got, (dict, list)) or got is None else f" {got!r}"
+            msg, flag = err["msg"].removeprefix("Value error, "), flags[err["loc"][0]]
+            if msg.startswith(flag):  # the validator's own sentence names the flag already
+                raise TtbsimError(msg) from None
+            raise TtbsimError(f"{flag}{shown}: {msg[:1].lower() + msg[1:]}") from None
         raise TtbsimError(format_validation_error(exc, where)) from None
 
 

@@ -304,7 +304,9 @@ class Earthquake(_Component):
         "none", description=(
             "A record file (PEER .AT2, CSMIP .V2, text columns), 'none', or 'synthetic' (a seeded stochastic "
             "vertical record); a relative path is taken from the scenario file's folder."))
-    amplitude_g: NonNegativeFloat = Field(0.0, description="The record is scaled to this peak ground acceleration.")
+    amplitude_g: NonNegativeFloat = Field(0.0, le=10.0, description=(
+        "The record is scaled to this peak ground acceleration, at most 10 g (the largest vertical peaks "
+        "recorded are about 4 g, background knowledge; beyond 5 g a run warns)."))
     start_s: Union[NonNegativeFloat, Literal["train-on-bridge"]] = Field(
         "train-on-bridge", description=(
             "When the record starts: a time from the run's start, or 'train-on-bridge' (when the last "

@@ -40,7 +40,7 @@ from ttbsim.sweep.spec import (
 )
 from ttbsim.sweep.store import SweepStore, trim
 from ttbsim.sweep.time_step import carried_proof, resolve_time_step, time_estimate_s
-from ttbsim.workers import die_with
+from ttbsim.workers import IDLE_WORKER_TIMEOUT_S, die_with
 
 
 def execute_batch(batch: list[tuple[str, Scenario]], histories: str = "full",
@@ -339,6 +339,7 @@ def _map(func, payloads, n_jobs: int, backend: str, scheduler: str | None, jobli
     if n_jobs == 1:
         yield from (func(p) for p in payloads)
         return
-    yield from joblib.Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered")(
+    yield from joblib.Parallel(n_jobs=n_jobs, backend="loky", return_as="generator_unordered",
+                               idle_worker_timeout=IDLE_WORKER_TIMEOUT_S)(
         joblib.delayed(func)(p) for p in payloads)
 

@@ -32,7 +32,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.ground_motion import RECORD_SUFFIXES, read_record
 from ttbsim.excitation.manifest import load_manifest
-from ttbsim.scenario.load import format_validation_error, read_toml
+from ttbsim.scenario.load import format_validation_error, missing_file, read_toml
 
 #: Histories kept per job: as recorded, every DECIMATION-th recorded row, or peaks only.
 DECIMATION = 10
@@ -285,7 +285,7 @@ def load_sweep_spec(path: str | Path, **changes: object) -> SweepSpec:
     """
     path = Path(path)
     if not path.is_file():
-        raise TtbsimError(f"sweep file '{path}' does not exist; give a sweep or scenario .toml file")
+        raise TtbsimError(missing_file(path, "sweep file", "a sweep or scenario .toml file"))
     folder = path.resolve().parent
     sweep_file = is_sweep_file(path)
     if sweep_file:
