@@ -20,7 +20,7 @@ def imported(modules: str, candidates: tuple[str, ...]) -> list[str]:
 
 def test_core_imports_no_io_or_cli_library() -> None:
     assert imported("ttbsim.pipeline, ttbsim.model.track_bridge, ttbsim.contact.laws, ttbsim.integrate.driver, "
-                    "ttbsim.channels, ttbsim.indicators.limits, ttbsim.result, ttbsim.fragility",
+                    "ttbsim.channels, ttbsim.indicators.limits, ttbsim.result, ttbsim.fragility, ttbsim.checks",
                     ("h5py", "rich", "typer", "matplotlib", "joblib")) == []
     # the fragility fit is numpy and scipy alone: no file, table or compiled-loop library
     assert imported("ttbsim.fragility", ("h5py", "rich", "typer", "matplotlib", "joblib", "numba", "pandas")) == []

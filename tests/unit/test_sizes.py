@@ -1,6 +1,6 @@
 """Sizes that cannot be allocated are refused in one sentence before anything is (the reliability issue):
 fields with a physical bound have it (a train speed, a wavelength the wheel can sample, a span count),
-and a run's memory is estimated by part before its arrays exist (ttbsim.pipeline.memory_estimate)."""
+and a run's memory is estimated by part before its arrays exist (ttbsim.checks.memory_estimate)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,9 @@ import tracemalloc
 
 import pytest
 
+from ttbsim.checks import memory_estimate
 from ttbsim.errors import TtbsimError
-from ttbsim.pipeline import memory_estimate, prepare
+from ttbsim.pipeline import prepare
 from ttbsim.scenario.load import load_scenario
 
 
