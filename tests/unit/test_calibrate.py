@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ttbsim.calibrate import Comparison, decay_bound, equivalent_history, recommend, span_pitch_m
+from ttbsim.calibrate.rules import Comparison, decay_bound, equivalent_history, recommend, span_pitch_m
 from ttbsim.result import Result, RunInfo
 from ttbsim.scenario.load import scenario_from_dict
 

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from ttbsim.convergence import agreement, check_candidates, parse_time_steps, recommend, relative_change
+from ttbsim.convergence.rules import agreement, check_candidates, parse_time_steps, recommend, relative_change
 from ttbsim.errors import TtbsimError
 
 STEPS = (1e-4, 2e-4, 4e-4, 5e-4, 1e-3)

@@ -14,7 +14,8 @@ import h5py
 import numpy as np
 import pytest
 
-from ttbsim.calibrate import Calibration, Comparison, DecayBound, read_calibration
+from ttbsim.calibrate import Calibration, read_calibration
+from ttbsim.calibrate.rules import Comparison, DecayBound
 from ttbsim.convergence import CandidateRun, Convergence, read_convergence
 from ttbsim.errors import TtbsimError
 from ttbsim.scenario.load import load_scenario
@@ -107,5 +108,5 @@ def test_a_file_of_another_kind_is_one_sentence(tmp_path: Path, reader) -> None:
     other = tmp_path / "o.h5"
     with h5py.File(other, "w") as f:
         f["x"] = 1
-    with pytest.raises(TtbsimError, match="is not a file of ttbsim"):
+    with pytest.raises(TtbsimError, match="is not a file of `ttbsim"):
         reader(other)

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from ttbsim.convergence import elongation_step_s, recommend
+from ttbsim.convergence.rules import elongation_step_s, recommend
 from ttbsim.integrate.newmark import NewmarkCoefficients
 
 OMEGA = 2 * math.pi * 150.0   # rad/s: about the wheelset-on-contact mode of the train (~180 Hz)

@@ -23,8 +23,8 @@ import numpy as np
 
 from ttbsim import __version__
 from ttbsim.calibrate.rules import Comparison, DecayBound
-from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import atomic_path
+from ttbsim.io.hdf5 import open_complete
 
 if TYPE_CHECKING:  # the type lives with the study; the file layer needs no runs
     from ttbsim.calibrate.study import Calibration
@@ -83,17 +83,7 @@ def read_calibration(path: str | Path) -> "Calibration":
     from ttbsim.calibrate.study import Calibration
     from ttbsim.scenario.schema import Scenario
 
-    path = Path(path)
-    try:
-        f = h5py.File(path, "r")
-    except (OSError, ValueError):
-        raise TtbsimError(f"{path} is not an HDF5 file of ttbsim calibrate-spans") from None
-    with f:
-        if "loops" not in f or "scenario" not in f.attrs:
-            raise TtbsimError(f"{path} is not a file of ttbsim calibrate-spans (no loops or scenario); "
-                              "write one with ttbsim calibrate-spans -o")
-        if not f.attrs.get("complete", False):
-            raise TtbsimError(f"{path} is incomplete (its writer stopped); run ttbsim calibrate-spans again")
+    with open_complete(path, "ttbsim calibrate-spans", datasets=("loops", "time"), attrs=("scenario",)) as f:
         a = f.attrs
         comparisons = []
         for n in sorted(f["loops"], key=int):

@@ -12,10 +12,10 @@ import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
 from ttbsim.calibrate.rules import (
     Comparison,
@@ -30,6 +30,7 @@ from ttbsim.calibrate.rules import (
 from ttbsim.errors import TtbsimError
 from ttbsim.result import Result
 from ttbsim.scenario.schema import Scenario
+from ttbsim.spec import StudySpec
 from ttbsim.workers import IDLE_WORKER_TIMEOUT_S, die_with
 
 #: A comparison's scalar fields and their units (the file's and the xarray view's attributes).
@@ -178,11 +179,13 @@ def calibrate_spans(base: Scenario, *, spans: Sequence[int] = (5, 7, 9, 11), ref
                        decay_bound(base, probe.train.length_m, tolerance), tolerance)
 
 
-class CalibrateSpec(BaseModel):
+class CalibrateSpec(StudySpec):
     """What ``ttbsim calibrate-spans`` is asked for, validated in one place (the command's flags load into
     it; ``spans`` may be given as ``"5,7,9,11"``); :func:`calibrate_spans` takes :meth:`options`."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    COMMAND: ClassVar[str] = "ttbsim calibrate-spans"
+    FLAGS: ClassVar[dict[str, str]] = {"spans": "--spans", "reference_spans": "--reference-spans",
+                                       "tolerance": "--tolerance", "jobs": "--jobs"}
 
     spans: tuple[int, ...] = Field((5, 7, 9, 11), description="The closed loops' span counts, each once.")
     reference_spans: int | Literal["auto"] = Field("auto", description=(
@@ -221,12 +224,5 @@ class CalibrateSpec(BaseModel):
                 "jobs": self.jobs}
 
 
-def calibrate_spec(**fields: object) -> CalibrateSpec:
-    """A :class:`CalibrateSpec` of ``fields`` (None: not given), or one sentence on what does not validate."""
-    from ttbsim.scenario.load import validated
-
-    return validated(CalibrateSpec, "ttbsim calibrate-spans", FLAGS, **fields)  # type: ignore[return-value]
-
-
-#: The command line's name of each field of :class:`CalibrateSpec`, for the sentence of a bad one.
-FLAGS = {"spans": "--spans", "reference_spans": "--reference-spans", "tolerance": "--tolerance", "jobs": "--jobs"}
+#: ``calibrate_spec(**fields)``: :meth:`CalibrateSpec.of`, the spec of a command's flags.
+calibrate_spec = CalibrateSpec.of

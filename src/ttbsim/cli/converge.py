@@ -10,7 +10,8 @@ import typer
 
 from ttbsim.cli import render
 from ttbsim.cli.common import console, handle_errors, naming
-from ttbsim.convergence import DEFAULT_TOLERANCE, converge, converge_spec
+from ttbsim.convergence import converge, converge_spec
+from ttbsim.convergence.rules import DEFAULT_TOLERANCE
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import check_output
 from ttbsim.scenario.load import load_scenario, scenario_files

@@ -16,7 +16,8 @@ from rich.text import Text
 from ttbsim.channels import PEAK, PEAKS, summary_peak_columns
 from ttbsim.cli.common import console
 from ttbsim.constants import GRAVITY_M_S2
-from ttbsim.convergence import Convergence, proof_rows
+from ttbsim.convergence import Convergence
+from ttbsim.convergence.rules import proof_rows
 from ttbsim.indicators.evaluation import evaluations
 from ttbsim.indicators.limits import (
     CONTACT_LOSS_KEY,

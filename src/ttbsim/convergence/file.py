@@ -24,8 +24,8 @@ import numpy as np
 
 from ttbsim import __version__
 from ttbsim.channels import summary_units
-from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import atomic_path
+from ttbsim.io.hdf5 import open_complete
 
 if TYPE_CHECKING:  # the types live with the study (ttbsim.convergence.study); the file layer needs no runs
     from ttbsim.convergence.study import Convergence
@@ -87,17 +87,7 @@ def read_convergence(path: str | Path) -> "Convergence":
     """
     from ttbsim.convergence.study import CandidateRun, Convergence
 
-    path = Path(path)
-    try:
-        f = h5py.File(path, "r")
-    except (OSError, ValueError):
-        raise TtbsimError(f"{path} is not an HDF5 file of ttbsim converge") from None
-    with f:
-        if "time_step_s" not in f or "scenario" not in f.attrs:
-            raise TtbsimError(f"{path} is not a file of ttbsim converge (no time_step_s or scenario); "
-                              "write one with ttbsim converge -o")
-        if not f.attrs.get("complete", False):
-            raise TtbsimError(f"{path} is incomplete (its writer stopped); run ttbsim converge again")
+    with open_complete(path, "ttbsim converge", datasets=("time_step_s",), attrs=("scenario",)) as f:
         steps = f["time_step_s"][()]
         values = {k: ds[()] for k, ds in _datasets(f["indicators"]).items()} if "indicators" in f else {}
         change_sets = _datasets(f["changes"]) if "changes" in f else {}

@@ -14,9 +14,10 @@ import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from ttbsim.convergence.rules import (
     COUNT_COLUMNS,
@@ -31,6 +32,7 @@ from ttbsim.convergence.rules import (
 )
 from ttbsim.errors import TtbsimError
 from ttbsim.scenario.schema import Scenario
+from ttbsim.spec import StudySpec
 from ttbsim.workers import IDLE_WORKER_TIMEOUT_S
 
 
@@ -259,15 +261,17 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
                        scenarios[0].model_dump_json(), labels, force_scale)
 
 
-class ConvergeSpec(BaseModel):
+class ConvergeSpec(StudySpec):
     """What ``ttbsim converge`` is asked for, validated in one place (the command's flags load into it;
     ``time_steps_s`` may be given as ``"1e-4,2e-4,4e-4"``); :func:`converge` takes :meth:`options`."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    COMMAND: ClassVar[str] = "ttbsim converge"
+    FLAGS: ClassVar[dict[str, str]] = {"time_steps_s": "--time-steps", "tolerance": "--tolerance",
+                                       "duration_s": "--duration", "jobs": "--jobs"}
 
     time_steps_s: tuple[float, ...] = Field(DEFAULT_TIME_STEPS_S, description=(
         "The candidate time steps, s, finest (the reference) first."))
-    tolerance: float = Field(DEFAULT_TOLERANCE, gt=0.0, lt=1.0, description=(
+    tolerance: float = Field(DEFAULT_TOLERANCE, description=(
         "The largest relative change of any indicator from the finest step, between 0 and 1."))
     duration_s: float | None = Field(None, gt=0.0, description=(
         "Shorten every run to this, s (the proof covers only it); at most the scenario's duration."))
@@ -278,6 +282,13 @@ class ConvergeSpec(BaseModel):
     def _steps(cls, v: object) -> object:
         if isinstance(v, str):
             return parse_time_steps(v)
+        return v
+
+    @field_validator("tolerance")
+    @classmethod
+    def _tolerance(cls, v: float) -> float:
+        if not 0.0 < v < 1.0:
+            raise ValueError(f"--tolerance {v:g} must lie between 0 and 1 (e.g. 0.005 for 0.5 %)")
         return v
 
     @model_validator(mode="after")
@@ -291,12 +302,5 @@ class ConvergeSpec(BaseModel):
                 "duration_s": self.duration_s}
 
 
-def converge_spec(**fields: object) -> ConvergeSpec:
-    """A :class:`ConvergeSpec` of ``fields`` (None: not given), or one sentence on what does not validate."""
-    from ttbsim.scenario.load import validated
-
-    return validated(ConvergeSpec, "ttbsim converge", FLAGS, **fields)  # type: ignore[return-value]
-
-
-#: The command line's name of each field of :class:`ConvergeSpec`, for the sentence of a bad one.
-FLAGS = {"time_steps_s": "--time-steps", "tolerance": "--tolerance", "duration_s": "--duration", "jobs": "--jobs"}
+#: ``converge_spec(**fields)``: :meth:`ConvergeSpec.of`, the spec of a command's flags.
+converge_spec = ConvergeSpec.of

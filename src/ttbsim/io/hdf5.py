@@ -175,6 +175,25 @@ def open_hdf5(path: str | Path, command: str) -> h5py.File:
                           "wrote") from None
 
 
+def open_complete(path: str | Path, command: str, *, datasets: tuple[str, ...] = (),
+                  attrs: tuple[str, ...] = ()) -> h5py.File:
+    """A file ``command`` wrote whole, open for reading: one sentence when it is no HDF5 file
+    (:func:`open_hdf5`), lacks one of ``datasets`` or root ``attrs`` (another kind of file), or is not
+    marked complete (its writer stopped)."""
+    from ttbsim.errors import TtbsimError
+
+    f = open_hdf5(path, command)
+    lacking = [d for d in datasets if d not in f] + [a for a in attrs if a not in f.attrs]
+    if lacking:
+        f.close()
+        raise TtbsimError(f"'{path}' is not a file of `{command}` (no {', '.join(lacking)}); write one with "
+                          f"`{command} -o`")
+    if not f.attrs.get("complete", False):
+        f.close()
+        raise TtbsimError(f"'{path}' is incomplete (its writer stopped); run `{command}` again")
+    return f
+
+
 def read_result(path: str | Path) -> Result:
     """Read a run's HDF5 file back into a Result (the inverse of :func:`write_result`).
 

@@ -15,7 +15,7 @@ import numpy as np
 from ttbsim import __version__
 from ttbsim.channels import CHANNEL
 from ttbsim.constants import GRAVITY_M_S2
-from ttbsim.convergence import proof_rows
+from ttbsim.convergence.rules import proof_rows
 from ttbsim.excitation.design import SOURCE as DESIGN_SOURCE
 from ttbsim.excitation.spectra import SPECTRA
 from ttbsim.fragility import N_BOOTSTRAP

@@ -7,12 +7,13 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
 from ttbsim.excitation.intensity import MEASURES
 from ttbsim.fragility import N_BOOTSTRAP
+from ttbsim.spec import StudySpec
 
 
 def _pgas(value: object, name: str) -> object:
@@ -27,10 +28,11 @@ def _pgas(value: object, name: str) -> object:
     return value
 
 
-class ReportSpec(BaseModel):
+class ReportSpec(StudySpec):
     """The options of a report of a sweep file."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    COMMAND: ClassVar[str] = "ttbsim report"
+    FLAGS: ClassVar[dict[str, str]] = {}
 
     limits_file: Path | None = Field(None, description=(
         "A TOML file of [[limit]] tables (key, value in SI units, source) replacing the built-in limits."))
@@ -82,8 +84,5 @@ class ReportSpec(BaseModel):
                 "at_ag_g": self.at_ag_g, "spectrum_type": self.spectrum_type, "n_bootstrap": self.n_bootstrap}
 
 
-def report_spec(**fields: object) -> ReportSpec:
-    """A :class:`ReportSpec` of ``fields`` (None: not given), or one sentence on what does not validate."""
-    from ttbsim.scenario.load import validated
-
-    return validated(ReportSpec, "ttbsim report", **fields)  # type: ignore[return-value]
+#: ``report_spec(**fields)``: :meth:`ReportSpec.of`, the spec of a command's flags.
+report_spec = ReportSpec.of

@@ -20,12 +20,8 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from ttbsim.convergence import (
-    DEFAULT_TIME_STEPS_S,
-    DEFAULT_TOLERANCE,
-    at_time_step,
-    check_candidates,
-)
+from ttbsim.convergence import at_time_step
+from ttbsim.convergence.rules import DEFAULT_TIME_STEPS_S, DEFAULT_TOLERANCE, check_candidates
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.ground_motion import check_vertical, read_record
 from ttbsim.pipeline import batch_signature

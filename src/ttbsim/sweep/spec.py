@@ -240,7 +240,7 @@ class SweepSpec(BaseModel):
 
 
 def _parse_steps(text: str) -> list[float]:
-    from ttbsim.convergence import parse_time_steps  # the candidates' own parser and checks
+    from ttbsim.convergence.rules import parse_time_steps  # the candidates' own parser and checks
 
     return list(parse_time_steps(text))
 

@@ -13,11 +13,8 @@ import json
 import math
 from collections.abc import Callable
 
-from ttbsim.convergence import (
-    RULES_VERSION,
-    at_time_step,
-    converge,
-)
+from ttbsim.convergence import at_time_step, converge
+from ttbsim.convergence.rules import RULES_VERSION
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import write_text
 from ttbsim.sweep.file import BASELINE
