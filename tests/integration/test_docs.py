@@ -120,7 +120,7 @@ def test_the_schema_page_has_every_field_with_its_unit_and_description() -> None
         if suffix in ("s", "m", "g", "hz", "kmh", "pa", "kg", "n", "m2", "m4"):
             assert unit and unit != "-", f"{path}: a unit in the name, none on the page"
     page = ttbsim_reference.schema_markdown()
-    assert "| `train.speed_kmh` | float | 300.0 | km/h | Constant running speed. |" in page
+    assert "| `train.speed_kmh` | float | 300.0 | km/h | Constant running speed, at most 1500 km/h" in page
     assert "| `vehicles.NAME.secondary_stop.stiffness_n_per_m` |" in page
 
 

@@ -41,7 +41,7 @@ def test_a_folder_given_for_a_file_is_called_a_folder(tmp_path: Path, command: l
 
 @pytest.mark.parametrize("flags, says", [
     (["--tolerance", "-0.1"], "error: --tolerance -0.1 must lie between 0 and 1"),
-    (["--duration", "-1"], "error: --duration -1.0: input should be greater than 0"),
+    (["--duration", "-1"], "error: --duration -1 must be a positive number of seconds"),
     (["--duration", "3"], "error: --duration 3 s is longer than the scenario's 2 s; it shortens the runs"),
     (["--time-steps", "2e-4"], "error: --time-steps needs at least two time steps"),
 ])

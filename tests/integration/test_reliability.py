@@ -128,9 +128,11 @@ def test_bad_amplitudes_are_one_sentence(case: Path, tmp_path: Path, amplitudes:
 
 
 def test_an_amplitude_range_never_runs_past_stop() -> None:
+    from ttbsim.errors import TtbsimError
     from ttbsim.sweep.spec import parse_amplitudes
 
-    assert parse_amplitudes("0.1:1.0:0.35") == [0.1, 0.45, 0.8]
+    with pytest.raises(TtbsimError, match="do not land on 1: they give 0.1, 0.45, 0.8"):
+        parse_amplitudes("0.1:1.0:0.35")  # once taken in silence as 0.1, 0.45, 0.8
     assert parse_amplitudes("0.1:1.0:0.1")[-1] == 1.0
 
 
@@ -155,9 +157,9 @@ def test_a_binary_file_given_as_a_scenario_or_sweep_is_one_sentence(tmp_path: Pa
 
 def test_a_run_too_long_for_memory_is_refused_before_allocating(tmp_path: Path) -> None:
     # 1e9 s at 2e-4 s: 5e12 steps, far beyond any machine; refused in milliseconds, by check too
-    one_sentence(runner.invoke(app, ["check", "--set", "simulation.duration_s=1e9"]), "GiB for its histories")
+    one_sentence(runner.invoke(app, ["check", "--set", "simulation.duration_s=1e9"]), "GiB, mostly for its histories")
     one_sentence(runner.invoke(app, ["run", "--set", "simulation.duration_s=1e9", "-o", str(tmp_path / "r.h5")]),
-                 "shorten the run")
+                 "shorten simulation.duration_s")
     assert list(tmp_path.iterdir()) == []
 
 

@@ -15,8 +15,8 @@ from ttbsim.scenario.load import load_scenario
 
 
 @pytest.mark.parametrize("override, says", [
-    ("train.speed_kmh=1e300", "less than or equal to 1000"),  # was numpy's "Maximum allowed size exceeded"
-    ("train.speed_kmh=1e9", "less than or equal to 1000"),    # tried 1 TiB
+    ("train.speed_kmh=1e300", "less than or equal to 1500"),  # was numpy's "Maximum allowed size exceeded"
+    ("train.speed_kmh=1e9", "less than or equal to 1500"),    # tried 1 TiB
     ("bridge.n_spans=100000000", "less than or equal to 10000"),  # tried 38 GiB
     ("irregularity.min_wavelength_m=1e-9", "is shorter than two time steps of the wheel's travel"),  # 256 TiB
     ("irregularity.min_wavelength_m=0.01", "(2 x speed x time_step_s = 0.0333 m)"),

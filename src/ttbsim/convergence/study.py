@@ -273,7 +273,7 @@ class ConvergeSpec(StudySpec):
         "The candidate time steps, s, finest (the reference) first."))
     tolerance: float = Field(DEFAULT_TOLERANCE, description=(
         "The largest relative change of any indicator from the finest step, between 0 and 1."))
-    duration_s: float | None = Field(None, gt=0.0, description=(
+    duration_s: float | None = Field(None, description=(
         "Shorten every run to this, s (the proof covers only it); at most the scenario's duration."))
     jobs: int = Field(2, ge=1, description="Worker processes.")
 
@@ -282,6 +282,13 @@ class ConvergeSpec(StudySpec):
     def _steps(cls, v: object) -> object:
         if isinstance(v, str):
             return parse_time_steps(v)
+        return v
+
+    @field_validator("duration_s")
+    @classmethod
+    def _duration(cls, v: float | None) -> float | None:
+        if v is not None and not v > 0:
+            raise ValueError(f"--duration {v:g} must be a positive number of seconds")
         return v
 
     @field_validator("tolerance")

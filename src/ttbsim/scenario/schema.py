@@ -113,9 +113,9 @@ class Train(_Component):
         "approach", description=(
             "'approach': from rest on the rigid approach; 'on-bridge': the whole train on the bridge in "
             "static equilibrium."))
-    speed_kmh: PositiveFloat = Field(300.0, le=1000.0, description=(
-        "Constant running speed, at most 1000 km/h (the wheel-rail record is 574.8 km/h; beyond 600 a run "
-        "warns that the model is untested)."))
+    speed_kmh: PositiveFloat = Field(300.0, le=1500.0, description=(
+        "Constant running speed, at most 1500 km/h (a moving force at Frýba's dimensionless speed 1 on a "
+        "32-m girder of 5.9 Hz; the wheel-rail record is 574.8 km/h, and beyond 600 a run warns)."))
     cars: list[str] = Field(
         default_factory=lambda: list(builtin.ICE3_TRAIN), min_length=1, description=(
             "The cars from front to back, each a built-in vehicle (ICE3-motor, ICE3-trailer) or a "
