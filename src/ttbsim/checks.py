@@ -57,6 +57,11 @@ BYTES_PER_STATION = 30_000
 COMPLIANCE_CAP_BYTES = 512e6
 
 
+#: DOFs of one car of the sprung train (car body bounce and pitch, two bogies' bounce and pitch, four
+#: wheelsets: docs/explanation/model.md §2), whose matrices the train model holds dense.
+DOFS_PER_CAR = 10
+
+
 def memory_estimate(sc: Scenario, n_steps: int, train_length_m: float, batch: int = 1) -> dict[str, float]:
     """What a run of ``sc`` (a batch of ``batch`` columns) will allocate, in bytes, by part, before it does:
 
@@ -65,7 +70,8 @@ def memory_estimate(sc: Scenario, n_steps: int, train_length_m: float, batch: in
     - ``track_bridge``: the model and the coupled system, per station (:data:`BYTES_PER_STATION`) and the
       compliance cache's cap;
     - ``profile``: the irregularity on its grid over the wheels' path, and for a random profile one
-      period of its inverse FFT (complex, a power of two of points: ttbsim.excitation.irregularity).
+      period of its inverse FFT (complex, a power of two of points: ttbsim.excitation.irregularity);
+    - ``train``: the train's mass, damping and stiffness matrices, dense (:data:`DOFS_PER_CAR`).
     """
     from ttbsim.excitation.irregularity import PERIOD_M, grid_step_m
 
@@ -82,16 +88,19 @@ def memory_estimate(sc: Scenario, n_steps: int, train_length_m: float, batch: in
         dx = grid_step_m(irr.min_wavelength_m)
         period = 2.0 ** math.ceil(math.log2(max(PERIOD_M, extent) / dx))
         profile = 40.0 * period + 8.0 * extent / dx  # coefficients, the inverse FFT, its real part; the values
-    else:
-        profile = 16.0 * extent / 0.01  # x and the values every centimetre (a file's: as read)
-    return {"histories": histories, "track_bridge": track_bridge, "profile": profile}
+    else:  # x and the values every centimetre, or 64 points a harmonic's wavelength (a file's: as read)
+        dx = grid_step_m(irr.wavelength_m) if irr.spectrum == "harmonic" else 0.01
+        profile = 16.0 * extent / dx
+    train = 3 * 8.0 * (DOFS_PER_CAR * n_cars) ** 2
+    return {"histories": histories, "track_bridge": track_bridge, "profile": profile, "train": train}
 
 
 #: What to change when a part of :func:`memory_estimate` is too large.
 MEMORY_FIXES = {"histories": "shorten simulation.duration_s or raise simulation.output_every",
                 "track_bridge": "use fewer bridge.n_spans (ttbsim calibrate-spans finds the smallest valid ring) or "
                                 "bridge.elements_per_span",
-                "profile": "raise irregularity.min_wavelength_m or shorten simulation.duration_s"}
+                "profile": "raise irregularity.min_wavelength_m or shorten simulation.duration_s",
+                "train": "use fewer train.cars"}
 
 
 def check_memory(sc: Scenario, n_steps: int, train_length_m: float, batch: int = 1) -> None:
@@ -109,6 +118,7 @@ def check_memory(sc: Scenario, n_steps: int, train_length_m: float, batch: int =
         what = {"histories": f"its histories ({n_steps} steps of {sc.simulation.time_step_s:g} s)",
                 "track_bridge": f"its {sc.bridge.n_spans} spans of {sc.bridge.elements_per_span} elements",
                 "profile": f"its irregularity profile (wavelengths from {sc.irregularity.min_wavelength_m or 0:g} m "
-                           f"over {sc.speed_m_s * sc.simulation.duration_s:.3g} m of track)"}[part]
+                           f"over {sc.speed_m_s * sc.simulation.duration_s:.3g} m of track)",
+                "train": f"its train of {len(sc.train.cars)} cars"}[part]
         raise TtbsimError(f"the run needs about {need / 2**30:.3g} GiB, mostly for {what}, more than half of this "
                           f"machine's {total / 2**30:.0f} GiB; {MEMORY_FIXES[part]}")

@@ -197,6 +197,22 @@ def _counts(amplitudes: np.ndarray, exceeded: np.ndarray, levels: np.ndarray, ma
     return n, z
 
 
+#: Half the 95 % quantile of chi-square with one degree of freedom: a parameter value whose profile
+#: log-likelihood is within this of the maximum is not excluded by the data (Wilks' likelihood ratio).
+HALF_CHI2_95 = 0.5 * 3.841458820694124
+
+
+def _spread_free(levels: np.ndarray, n: np.ndarray, z: np.ndarray, floor: float, theta: float, beta: float,
+                 ln_theta_range: tuple[float, float]) -> bool:
+    """Whether β -> its lower bound (a step) is within the likelihood ratio's 95 % bound of the fit: the
+    likelihood is flat towards β = 0 and the optimiser stopped on the ridge, not at the bound."""
+    best = negative_log_likelihood(np.array([math.log(theta), math.log(beta)]), levels, n, z, floor)
+    ln_b = math.log(BETA_BOUNDS[0])
+    step = optimize.minimize_scalar(lambda t: negative_log_likelihood(np.array([t, ln_b]), levels, n, z, floor),
+                                    bounds=ln_theta_range, method="bounded", options={"xatol": 1e-9})
+    return bool(step.fun - best < HALF_CHI2_95)
+
+
 def fit_fragility(records: Sequence[str], *, amplitudes_g: Sequence[float], values: Sequence[float], limit: float,
               baseline: Sequence[float] = (), confidence: float = CONFIDENCE, n_bootstrap: int = N_BOOTSTRAP,
               seed: int = 0, failed_amplitudes_g: Sequence[float] = (),
@@ -284,6 +300,9 @@ def fit_fragility(records: Sequence[str], *, amplitudes_g: Sequence[float], valu
     elif np.count_nonzero(z) == 1:
         reason = (f"every exceedance is at one amplitude ({float(levels[z > 0][0]):g} g): one observed fraction "
                   "cannot resolve both θ and β")
+    if not reason and _spread_free(levels, n, z, p0, theta, beta, (lo_t, hi_t)):
+        reason = (f"β is not resolved: a spread near 0 (a step at one PGA) fits the counts about as well as β = "
+                  f"{beta:.2f} (within the likelihood ratio's 95 % bound), so neither β nor θ's interval means much")
     if reason:
         return Fragility("unresolved", **common, at_bound=reason)
     # the cluster bootstrap (ttbsim.ida): events with replacement, then records within them, each record
@@ -313,6 +332,16 @@ def fit_fragility(records: Sequence[str], *, amplitudes_g: Sequence[float], valu
                      n_bootstrap=n_bootstrap, bootstrap=draws, n_events=units)
 
 
+def interval_text(lo: float, hi: float, digits: int = 2) -> str:
+    """An interval for the report: ``0.31–0.52``; "no interval" where it is not defined (one event);
+    ``0.31 and above (unbounded)`` where the resamples put no upper end to it (some had no exceedance)."""
+    if math.isnan(lo) or math.isnan(hi):
+        return "no interval"
+    if math.isinf(hi):
+        return f"{lo:.{digits}f} and above (unbounded)"
+    return f"{lo:.{digits}f}–{hi:.{digits}f}"
+
+
 def describe(f: Fragility) -> str:
     """One phrase for a table: the fit, or why there is none."""
     if f.kind == "fit":
@@ -320,7 +349,7 @@ def describe(f: Fragility) -> str:
         blo, bhi = f.beta_interval
         if math.isnan(lo) or math.isnan(blo):  # one event: nothing to resample, no interval to print
             return f"θ = {f.theta_g:.2f} g, β = {f.beta:.2f} (no interval: one event)"
-        return (f"θ = {f.theta_g:.2f} g ({lo:.2f}–{hi:.2f}), β = {f.beta:.2f} ({blo:.2f}–{bhi:.2f})")
+        return (f"θ = {f.theta_g:.2f} g ({interval_text(lo, hi)}), β = {f.beta:.2f} ({interval_text(blo, bhi)})")
     if f.kind == "unresolved":
         return f"no fit: {f.at_bound}"
     total = int(f.trials.sum())

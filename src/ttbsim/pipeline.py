@@ -160,8 +160,8 @@ def prepare(sc: Scenario) -> Prepared:
     if n_steps < 1:
         raise TtbsimError("simulation.duration_s is shorter than one time step; lengthen it")
     vehicles = [sc.vehicles[name] for name in sc.train.cars]
+    check_memory(sc, n_steps, sum(v.length_m for v in vehicles))  # before anything of the run's size exists
     train = build_train(vehicles, -sc.train.approach_length_m)
-    check_memory(sc, n_steps, train.length_m)  # before anything of the run's size is allocated
     tb = build_track_bridge(sc)
     if sc.train.bump_stops == "vehicle" and sc.train.model == "sprung":
         train = replace(train, stops=bump_stops(vehicles, train))

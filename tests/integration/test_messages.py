@@ -100,3 +100,38 @@ def test_a_limit_far_above_every_peak_is_named_on_the_figure_not_drawn(tmp_path:
         path = peaks_figure(tmp_path / "f.png", {"A": (np.array([0.1, 0.2]), np.array([0.3, 0.5]))}, [huge],
                             "LRR", 1.0, record_colours(["A"]), "t")
     assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--speeds", "2000"], "the sweep's speed 2000 km/h: train.speed_kmh: Input should be less than or equal to 1500"),
+    (["--amplitudes", "11"], "the sweep's amplitude 11 g: earthquake.amplitude_g"),
+    (["--time-step", "0.02"], "is shorter than two time steps of the wheel's travel"),
+])
+def test_a_sweep_value_beyond_a_scenario_bound_is_one_sentence(tmp_path: Path, args: list[str], says: str) -> None:
+    from tests.integration.conftest import write_case
+
+    case = write_case(tmp_path)
+    assert says in sentence(["sweep", str(case), "-o", str(tmp_path / "s.h5"), *args])
+    assert not (tmp_path / "s.h5.jobs").exists()
+
+
+def test_converge_at_a_step_the_scenario_cannot_take_is_one_sentence(tmp_path: Path) -> None:
+    text = sentence(["converge", "--time-steps", "2e-4,0.02", "-o", str(tmp_path / "c.h5")])
+    assert "at the time step 0.02 s: irregularity.min_wavelength_m" in text
+
+
+def test_flags_and_files_of_the_other_commands_say_what_is_wrong(tmp_path: Path) -> None:
+    assert "--reference-spans 'abc' is not a whole number of spans or 'auto'" in sentence(
+        ["calibrate-spans", str(ROOT / "configs" / "quickstart.toml"), "--reference-spans", "abc"])
+    folder = tmp_path / "rec.AT2"
+    folder.mkdir()
+    assert "is a folder" in sentence(["record", str(folder)])
+    assert "is a folder" in sentence(["run", "--set", f'earthquake.record="{folder}"', "-o", str(tmp_path / "r.h5")])
+    from ttbsim.indicators.limits import load_limits
+
+    with pytest.raises(TtbsimError, match="--limits '.*' is a folder"):
+        load_limits(tmp_path)
+    twice = tmp_path / "twice.toml"
+    twice.write_text('[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = 0.6\n' * 2)
+    with pytest.raises(TtbsimError, match="limit 2 repeats limit 1"):
+        load_limits(twice)

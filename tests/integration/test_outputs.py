@@ -72,3 +72,39 @@ def test_calibrate_and_converge_never_write_over_their_scenario(base: Path) -> N
     refused(["converge", str(scenario), "-o", str(scenario)], "is an input of this command")
     refused(["calibrate-spans", str(base), "-o", str(base.parent)], "is a folder")
     assert scenario.read_bytes() == base.read_bytes()
+
+
+def test_a_sweeps_summary_and_jobs_folder_never_land_on_an_input(tmp_path: Path) -> None:
+    """The CSV summary beside the output replaced a record named like it, and a records folder named like
+    the jobs folder was removed once the sweep was assembled."""
+    from tests.integration.conftest import write_case
+
+    case = write_case(tmp_path)
+    record = tmp_path / "rec" / "A.AT2"
+    as_csv = tmp_path / "rec" / "A.csv"
+    as_csv.write_bytes(record.read_bytes())
+    before = as_csv.read_bytes()
+    refused(["sweep", str(case), "--records", str(as_csv), "--amplitudes", "0.2", "-o", str(tmp_path / "rec" / "A.h5")],
+            "would write its CSV summary", "over an input of this sweep")
+    assert as_csv.read_bytes() == before
+    jobs_named = tmp_path / "o.h5.jobs"
+    jobs_named.mkdir()
+    (jobs_named / "A.AT2").write_bytes(record.read_bytes())
+    refused(["sweep", str(case), "--records", str(jobs_named), "--amplitudes", "0.2", "-o", str(tmp_path / "o.h5")],
+            "would write its jobs folder")
+    assert (jobs_named / "A.AT2").is_file()
+
+
+def test_a_report_never_writes_over_its_limits_file(tmp_path: Path) -> None:
+    from ttbsim.errors import TtbsimError
+    from ttbsim.report.render import build_report
+
+    out = tmp_path / "rep"
+    out.mkdir()
+    limits = out / "thresholds.csv"
+    limits.write_text('[[limit]]\nkey = "load_reduction_ratio_max"\nvalue = 0.5\n')
+    sweep = tmp_path / "s.h5"
+    sweep.write_bytes(b"")
+    with pytest.raises(TtbsimError, match="holds .*thresholds.csv, an input of this report"):
+        build_report(sweep, out_dir=out, inputs=[limits])
+    assert limits.read_text().startswith("[[limit]]")

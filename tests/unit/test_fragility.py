@@ -145,8 +145,8 @@ def test_a_fit_on_one_event_prints_no_interval_rather_than_nan() -> None:
     from ttbsim.indicators.limits import LIMITS
     from ttbsim.report.fragility import FragilityResult, probability_text
 
-    f = fit_fragility(["A"] * 6, amplitudes_g=[0.2, 0.2, 0.4, 0.4, 0.8, 0.8], values=[0, 0, 0, 1, 1, 1], limit=0.5,
-                      n_bootstrap=20)
+    f = fit_fragility(["A"] * 12, amplitudes_g=[0.2] * 4 + [0.4] * 4 + [0.8] * 4,
+                      values=[0, 0, 0, 0, 1, 0, 0, 0, 1, 1, 1, 0], limit=0.5, n_bootstrap=20)
     assert f.kind == "fit" and math.isnan(f.theta_interval_g[0])
     text = describe(f)
     assert "no interval: one event" in text and "nan" not in text
@@ -198,3 +198,27 @@ def test_the_sentence_says_where_the_curve_is_halfway_from_its_floor() -> None:
     none = fit_fragility(records, amplitudes_g=a, values=values, limit=0.5, baseline=[0, 0], n_bootstrap=20)
     assert "reaches one half at a PGA of θ" in sentence(FragilityResult(_lrr(), 300.0, none, (0.4,), (0.5,),
                                                                         ((0.4, 0.6),)), explicit_at=False)
+
+
+def test_a_spread_the_likelihood_cannot_tell_from_a_step_is_unresolved() -> None:
+    """One record, two seeds: 1 of 2 exceed at 0.05 g, all above (or none, none, 1 of 2, all). The
+    likelihood is flat towards β = 0, so the optimiser stopped on the ridge (β = 0.09, θ = 0.05 g were
+    printed) short of the bound the old check looked for."""
+    for by_amplitude in ({0.05: [0.7, 0.1], 0.1: [0.7, 0.7], 0.2: [0.7, 0.7], 0.3: [0.7, 0.7]},
+                         {0.05: [0.1, 0.1], 0.1: [0.1, 0.1], 0.2: [0.7, 0.1], 0.3: [0.7, 0.7]}):
+        f = fit_fragility(**trials(by_amplitude), limit=0.6, n_bootstrap=20)
+        assert f.kind == "unresolved" and "β is not resolved" in f.at_bound, f
+        assert math.isnan(f.theta_g) and math.isnan(f.beta)
+    # twenty records on four amplitudes: the same rule leaves a real spread alone
+    rng = np.random.default_rng(3)
+    a = np.repeat([0.1, 0.2, 0.4, 0.8], 20)
+    values = (rng.random(len(a)) < probability(a, 0.3, 0.5)).astype(float)
+    f = fit_fragility([f"r{i % 20}" for i in range(len(a))], amplitudes_g=a, values=values, limit=0.5, n_bootstrap=20)
+    assert f.kind == "fit" and 0.3 < f.beta < 0.7
+
+
+def test_an_interval_without_an_upper_end_says_so() -> None:
+    from ttbsim.fragility import interval_text
+
+    assert interval_text(0.04, math.inf) == "0.04 and above (unbounded)"
+    assert interval_text(math.nan, 0.3) == "no interval" and interval_text(0.1, 0.25) == "0.10–0.25"

@@ -59,3 +59,31 @@ def test_the_estimate_covers_what_a_run_allocates() -> None:
     longer = memory_estimate(load_scenario(None, overrides=["simulation.duration_s=20"]), 2 * p.n_steps,
                              p.train.length_m)
     assert longer["histories"] > 1.9 * parts["histories"] and longer["track_bridge"] == parts["track_bridge"]
+
+
+def test_a_train_of_too_many_cars_and_a_harmonic_the_grid_would_alias_are_handled() -> None:
+    """3000 cars allocated three dense 6.7-GiB matrices before any check; a 2-mm harmonic on the 1-cm grid
+    came out constant."""
+    import numpy as np
+
+    from ttbsim.excitation.irregularity import build_profile
+
+    with pytest.raises(TtbsimError, match="at most 64 items"):
+        load_scenario(None, overrides=['train.cars=["ICE3-motor", ' + '"ICE3-motor", ' * 70 + '"ICE3-motor"]'])
+    sc = load_scenario(None, overrides=['train.cars=["ICE3-motor", "ICE3-trailer"]'])
+    parts = memory_estimate(sc, 1000, 50.0)
+    assert parts["train"] == 3 * 8.0 * 20 ** 2  # the train's three dense matrices of 10 DOFs a car
+    irr = load_scenario(None, overrides=['irregularity.spectrum="harmonic"', "irregularity.wavelength_m=0.002",
+                                         "irregularity.amplitude_m=0.001", "simulation.time_step_s=1e-5",
+                                         "simulation.output_every=50"]).irregularity
+    p = build_profile(irr, 0.0, 0.1)
+    assert p.dx_m <= 0.002 / 64 and np.ptp(p.values_m) > 1.9e-3  # the harmonic is resolved, not aliased
+
+
+def test_exact_keys_stay_short_and_ranges_are_read_as_written() -> None:
+    from ttbsim.sweep.spec import exact_text, parse_amplitudes
+
+    assert exact_text(1e-300) == "1e-300" and exact_text(0.3000004) == "0.3000004" and exact_text(300.0) == "300"
+    assert parse_amplitudes("0.30000000001:0.30000000001:1") == [0.30000000001]  # once rounded to 0.3
+    assert parse_amplitudes("1e-12:1e-12:1") == [1e-12]  # once 0, then refused as the baseline
+    assert parse_amplitudes("0.1:1.0:0.1") == [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]

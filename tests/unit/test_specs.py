@@ -56,6 +56,6 @@ def test_the_converge_and_calibrate_specs_read_the_text_forms_and_refuse_in_one_
     assert calibrate_spec().options()["reference_spans"] == "auto"
     for bad, says in (({"spans": "5,x"}, "--spans '5,x'"), ({"spans": "0,5"}, "positive span counts"),
                       ({"tolerance": 0.0}, "--tolerance 0 must lie between 0 and 1"),
-                      ({"reference_spans": "many"}, "reference_spans")):
+                      ({"reference_spans": "many"}, "--reference-spans 'many' is not a whole number")):
         with pytest.raises(TtbsimError, match=says):
             calibrate_spec(**bad)

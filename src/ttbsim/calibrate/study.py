@@ -216,7 +216,11 @@ class CalibrateSpec(StudySpec):
     @field_validator("reference_spans", mode="before")
     @classmethod
     def _reference(cls, v: object) -> object:
-        return int(v) if isinstance(v, str) and v.strip().isdigit() else v
+        if isinstance(v, str) and v.strip() != "auto":
+            if not v.strip().isdigit():
+                raise ValueError(f"--reference-spans '{v}' is not a whole number of spans or 'auto'")
+            return int(v)
+        return v
 
     def options(self) -> dict[str, object]:
         """The keywords of :func:`calibrate_spans`."""

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from ttbsim.convergence.rules import (
     COUNT_COLUMNS,
@@ -148,7 +148,12 @@ def at_time_step(sc: Scenario, dt: float, duration_s: float | None = None) -> tu
         update["duration_s"] = duration_s
     data = sc.model_dump()
     data["simulation"] = {**data["simulation"], **update}
-    return Scenario.model_validate(data), every
+    try:
+        return Scenario.model_validate(data), every
+    except ValidationError as exc:
+        from ttbsim.scenario.load import format_validation_error
+
+        raise TtbsimError(format_validation_error(exc, f"at the time step {dt:g} s")) from None
 
 
 def run_candidate(scenarios: Sequence[Scenario], labels: Sequence[str], dt: float,

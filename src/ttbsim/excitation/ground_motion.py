@@ -162,8 +162,8 @@ def check_vertical(record: GroundMotion, horizontal_allowed: bool = False) -> Gr
 def _read_text(path: str | os.PathLike) -> tuple[str, str]:
     name = os.fspath(path)
     if not Path(name).is_file():
-        raise _error(name, "does not exist or is not a file",
-                     "check the path, or download the record as records/README.md describes")
+        raise _error(name, "is a folder" if Path(name).is_dir() else "does not exist",
+                     "give the record's file, or download the record as records/README.md describes")
     try:
         text = Path(name).read_text(encoding="latin-1")  # ASCII in practice; latin-1 always decodes
     except OSError as exc:

@@ -132,7 +132,7 @@ def build_profile(spec: Irregularity, x_min_m: float, x_max_m: float) -> Profile
     if spec.spectrum == "file":
         return _profile_from_file(Path(spec.file), x_min_m, x_max_m)
     if spec.spectrum in ("none", "harmonic"):
-        dx = 0.01
+        dx = 0.01 if spec.spectrum == "none" else grid_step_m(spec.wavelength_m)  # 64 points a wavelength
         n = int(np.ceil((x_max_m - x_min_m) / dx)) + 2
         x = x_min_m + dx * np.arange(n)
         if spec.spectrum == "none":

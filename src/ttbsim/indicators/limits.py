@@ -204,8 +204,10 @@ def load_limits(path: Path | None, lrr_limit: float | None = None) -> list[Limit
     """
     limits = list(LIMITS)
     if path is not None:
+        if Path(path).is_dir():
+            raise TtbsimError(f"--limits '{path}' is a folder; give a TOML file of [[limit]] tables")
         try:
-            data = tomllib.loads(path.read_text("utf-8"))
+            data = tomllib.loads(Path(path).read_text("utf-8"))
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
             raise TtbsimError(f"--limits '{path}' cannot be read ({exc}); give a TOML file of [[limit]] tables")
         tables = data.get("limit", [])
@@ -234,6 +236,10 @@ def load_limits(path: Path | None, lrr_limit: float | None = None) -> list[Limit
             if situation not in SITUATIONS:
                 raise TtbsimError(f"--limits '{path}', limit {i + 1}: situation '{situation}' is none of "
                                   f"{', '.join(SITUATIONS)}")
+            twin = next((j for j, lim in enumerate(limits) if lim.peak == peak and lim.value == float(value)), None)
+            if twin is not None:
+                raise TtbsimError(f"--limits '{path}': limit {i + 1} repeats limit {twin + 1} ({peak} = {value:g}); "
+                                  "give each limit once")
             limits.append(Limit(peak, float(value), label, source, source, situation,
                                 base.damping_ratio_at_most if base else None))
         if not limits:

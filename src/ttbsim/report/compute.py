@@ -35,6 +35,7 @@ from ttbsim.report import ida as ida_report
 from ttbsim.report.fragility import FragilityResult, compute_fragilities, counts_text, probability_text, sentence
 from ttbsim.report.thresholds import Threshold, conclusion, threshold
 from ttbsim.sweep.file import BASELINE, SweepData, read_sweep_file
+from ttbsim.sweep.spec import exact_text
 
 
 def compute_thresholds(data: SweepData, limits: list[Limit]) -> list[Threshold]:
@@ -230,7 +231,7 @@ class Report:
     def fragility_table(self) -> tuple[list[str], list[list[str]]]:
         at = self.fragilities[0].at_g if self.fragilities else ()
         same = all(r.at_g == at for r in self.fragilities)
-        header = ["limit", "speed", "jobs", "fit"] + ([f"P at {a:g} g" for a in at] if same else [])
+        header = ["limit", "speed", "jobs", "fit"] + ([f"P at {exact_text(a)} g" for a in at] if same else [])
         rows = []
         for r in self.fragilities:
             row = [f"{r.limit.label} > {r.limit.shown()}", f"{r.speed_kmh:g} km/h", counts_text(r.fragility),

@@ -13,9 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ttbsim.fragility import N_BOOTSTRAP, Fragility, describe, fit_fragility
+from ttbsim.fragility import N_BOOTSTRAP, Fragility, describe, fit_fragility, interval_text
 from ttbsim.ida import upper_bound
 from ttbsim.indicators.limits import Limit
+from ttbsim.sweep.spec import exact_text
 
 
 @dataclass(frozen=True)
@@ -139,7 +140,7 @@ def sentence(r: FragilityResult, explicit_at: bool) -> str:
         beyond = (f", beyond the largest amplitude tested ({top:g} g): the fitted curve's extrapolation, "
                   f"not an observation" if f.theta_g > top else "")
         units = f"the {f.n_events} events of its {n_rec} records" if f.n_events != n_rec else f"the {n_rec} records"
-        interval = (f"90 % interval {lo:.2f}–{hi:.2f} g by cluster bootstrap over {units}" if not math.isnan(lo)
+        interval = (f"90 % interval {interval_text(lo, hi)} g by cluster bootstrap over {units}" if not math.isnan(lo)
                     else "no interval: one event, nothing to resample")
         p0 = f.floor_or_zero
         where = ("its probability reaches one half" if p0 == 0 else
@@ -147,7 +148,7 @@ def sentence(r: FragilityResult, explicit_at: bool) -> str:
         text = (f"{head}: {where} at a PGA of θ = {f.theta_g:.2f} g ({interval}){beyond}, "
                 f"β = {f.beta:.2f}, from {basis}")
         if explicit_at:
-            text += "; P = " + ", ".join(f"{probability_text(r, i, label_tail=False)} at {a:g} g"
+            text += "; P = " + ", ".join(f"{probability_text(r, i, label_tail=False)} at {exact_text(a)} g"
                                          + (f" (the fit's tail; {bound_text(r, i)})" if bound_text(r, i)
                                             else " (the fit's tail)" if in_tail(r, i) else "")
                                          for i, a in enumerate(r.at_g))

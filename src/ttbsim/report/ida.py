@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ttbsim.excitation.intensity import MEASURES
+from ttbsim.fragility import interval_text
 from ttbsim.ida import N_BOOTSTRAP, IdaFragility, RecordCrossings, crossings, fit_ida, upper_bound
 from ttbsim.indicators.limits import Limit
 
@@ -91,9 +92,7 @@ def _log_of(records_meta: dict, name: str, c: RecordCrossings) -> dict[str, floa
 
 
 def _interval(lo: float, hi: float, digits: int = 2) -> str:
-    if math.isnan(lo) or math.isnan(hi):
-        return "no interval"
-    return f"{lo:.{digits}f}–{hi:.{digits}f}"
+    return interval_text(lo, hi, digits)
 
 
 def theta_text(f: IdaFragility) -> str:

@@ -24,6 +24,7 @@ from ttbsim.indicators.limits import SITUATIONS, Limit, not_judged
 from ttbsim.report import ida as ida_report
 from ttbsim.report.compute import Report, threshold_rows, time_step_proof
 from ttbsim.sweep.file import BASELINE, SweepData
+from ttbsim.sweep.spec import exact_text
 
 
 def _scenario_lines(data: SweepData) -> list[tuple[str, str]]:
@@ -277,7 +278,7 @@ IDA_HEADER = ["limit", "speed", "measure", "θ (90 % interval)", "β", "β_recor
 def _ida_table(rp: Report) -> tuple[list[str], list[list[str]]]:
     """The IDA fits' table, with P of the PGA fit at --at (and --at-ag) when they were given."""
     at = rp.fragilities[0].at_g if rp.explicit_at and rp.fragilities else ()
-    header = IDA_HEADER + [f"P at {a:g} g" for a in at] + ["from"]
+    header = IDA_HEADER + [f"P at {exact_text(a)} g" for a in at] + ["from"]
     return header, ida_report.table_rows(rp.idas, rp.im, at)
 
 

@@ -13,6 +13,7 @@ import math
 import os
 import shutil
 import tempfile
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -34,6 +35,7 @@ from ttbsim.report.figures import (
 from ttbsim.report.fragility import FragilityResult
 from ttbsim.report.markdown import INFORMATION_PEAKS, report_markdown
 from ttbsim.report.thresholds import Threshold
+from ttbsim.sweep.spec import exact_text, speed_tag
 
 
 def _write_csv(path: Path, header: list[str], rows: list[list[object]]) -> None:
@@ -85,7 +87,7 @@ def write_report(report: Report, *, out_dir: str | Path, history_jobs: list[str]
 def build_report(sweep: str | Path, *, out_dir: str | Path | None = None, limits: list[Limit] | None = None,
                  history_jobs: list[str] | None = None, at_g: list[float] | None = None,
                  n_bootstrap: int = N_BOOTSTRAP, im: str | None = None, at_ag_g: list[float] | None = None,
-                 spectrum_type: int = 1) -> list[Path]:
+                 spectrum_type: int = 1, inputs: Sequence[str | Path] = ()) -> list[Path]:
     """The report of a sweep file: :func:`compute_report`, then :func:`write_report`.
 
     Parameters
@@ -98,6 +100,9 @@ def build_report(sweep: str | Path, *, out_dir: str | Path | None = None, limits
         As :func:`compute_report`.
     history_jobs
         As :func:`write_report`.
+    inputs
+        The files the report reads besides the sweep (a limits file): like the sweep, none may lie in
+        ``out_dir``, whose files the report replaces.
 
     Returns
     -------
@@ -108,6 +113,11 @@ def build_report(sweep: str | Path, *, out_dir: str | Path | None = None, limits
     out_dir = Path(out_dir) if out_dir is not None else sweep.with_name(sweep.stem + "-report")
     if out_dir.exists() and not out_dir.is_dir():
         raise TtbsimError(f"-o '{out_dir}' is a file; give a folder for the report")
+    real = out_dir.resolve()
+    for source in (sweep, *map(Path, inputs)):
+        if source.exists() and real in source.resolve().parents:
+            raise TtbsimError(f"-o '{out_dir}' holds {source}, an input of this report, which the report's files "
+                              "could replace; give another -o, or move the input out of it")
     report = compute_report(sweep, limits=limits, at_g=at_g, n_bootstrap=n_bootstrap, im=im, at_ag_g=at_ag_g,
                             spectrum_type=spectrum_type)
     return write_report(report, out_dir=out_dir, history_jobs=history_jobs)
@@ -124,7 +134,7 @@ def _write(report: Report, out_dir: Path, history_jobs: list[str] | None) -> lis
     peak_cols = [c for c in data.rows[0] if c not in fixed]
     _write_csv(out_dir / "peaks.csv", ["job", "record", "amplitude_g", "seed", "speed_kmh", "status", *peak_cols,
                                        "message"],
-               [[r["job"], r["record"], r["amplitude_g"], r["seed"], f"{float(r['speed_kmh']):g}", r["status"],
+               [[r["job"], r["record"], r["amplitude_g"], r["seed"], exact_text(float(r['speed_kmh'])), r["status"],
                  *("" if r["status"] != "done" else f"{float(r[c]):.6g}" for c in peak_cols), r["message"]]
                 for r in data.rows])
     _write_csv(out_dir / "thresholds.csv", THRESHOLD_COLUMNS,
@@ -132,13 +142,13 @@ def _write(report: Report, out_dir: Path, history_jobs: list[str] | None) -> lis
     _write_csv(out_dir / "fragility.csv",
                ["indicator", "limit", "unit", "speed_kmh", "pga_g", "probability", "probability_low",
                 "probability_high", "fit"],
-               [[r.limit.key, f"{r.limit.value:g}", r.limit.unit, f"{r.speed_kmh:g}", f"{a:g}", _num(p),
+               [[r.limit.key, f"{r.limit.value:g}", r.limit.unit, exact_text(r.speed_kmh), exact_text(a), _num(p),
                  _num(lo), _num(hi), r.fragility.kind]
                 for r in fragilities for a, p, (lo, hi) in zip(r.at_g, r.probability, r.interval)])
     _write_csv(out_dir / "ida.csv", IDA_COLUMNS, [_ida_csv_row(r, f) for r in idas for f in r.fits.values()])
     _write_csv(out_dir / "crossings.csv",
                ["indicator", "limit", "speed_kmh", "record", "event", "seed", "kind", "pga_low_g", "pga_high_g"],
-               [[r.limit.key, f"{r.limit.value:g}", f"{r.speed_kmh:g}", rec, ev, seed, kind, _num(math.exp(lo)),
+               [[r.limit.key, f"{r.limit.value:g}", exact_text(r.speed_kmh), rec, ev, seed, kind, _num(math.exp(lo)),
                  _num(math.exp(hi))]
                 for r in idas for rec, ev, seed, kind, lo, hi in zip(r.crossings.records, r.crossings.events,
                                                                       r.crossings.seeds, r.crossings.kinds,
@@ -157,7 +167,7 @@ def _write(report: Report, out_dir: Path, history_jobs: list[str] | None) -> lis
             lims = [lim for lim in judged if lim.key == key]  # the others are information under earthquake
             at = "" if len(speeds) == 1 else f" at {speed:g} km/h"
             median = " (median over the irregularity seeds)" if len(data.seeds()) > 1 else ""
-            name = peak.short if len(speeds) == 1 else f"{peak.short}-{speed:g}kmh"
+            name = peak.short if len(speeds) == 1 else f"{peak.short}-{speed_tag(speed)}"
             figures.append((label + at, peaks_figure(out_dir / f"{name}.png", curves, lims, label, peak.display_scale,
                                                      colours, f"{label} against amplitude{at}{median}")))
     for peak in (PEAK[name] for name in INFORMATION_PEAKS):  # suspension travel: information, no limit yet
@@ -166,7 +176,7 @@ def _write(report: Report, out_dir: Path, history_jobs: list[str] | None) -> lis
         label = f"{peak.label} over the train, raw, {peak.display_unit}"
         for speed in speeds:
             at = "" if len(speeds) == 1 else f" at {speed:g} km/h"
-            name = peak.short if len(speeds) == 1 else f"{peak.short}-{speed:g}kmh"
+            name = peak.short if len(speeds) == 1 else f"{peak.short}-{speed_tag(speed)}"
             figures.append((label + at, peaks_figure(out_dir / f"{name}.png", peak_curves(data, peak.summary, speed),
                                                      [], label, peak.display_scale, colours,
                                                      f"{label} against amplitude{at}")))
@@ -182,7 +192,7 @@ def _write(report: Report, out_dir: Path, history_jobs: list[str] | None) -> lis
         at = "" if len(speeds) == 1 else f" at {r.speed_kmh:g} km/h"
         title = f"IDA fragility: P({r.limit.label} > {r.limit.shown()}){at}"
         name = f"ida-{judged.index(r.limit) + 1}-{r.limit.indicator.short}" + ("" if len(speeds) == 1
-                                                                              else f"-{r.speed_kmh:g}kmh")
+                                                                              else f"-{speed_tag(r.speed_kmh)}")
         figures.append((title, ida_figure(out_dir / f"{name}.png", r, shown, title)))
     if len(speeds) > 1 and any(r.fragility.fitted for r in fragilities):
         title = "running safety: median PGA of exceeding each limit against speed"
@@ -212,9 +222,10 @@ def _num(x: float, digits: int = 4) -> str:
 
 
 def _threshold_csv_row(t: Threshold) -> list[object]:
-    return [t.record, t.seed, "" if t.speed_kmh is None else f"{t.speed_kmh:g}", t.limit.key, f"{t.limit.value:g}",
+    return [t.record, t.seed, "" if t.speed_kmh is None else exact_text(t.speed_kmh), t.limit.key,
+            f"{t.limit.value:g}",
             t.limit.unit, t.limit.source, t.kind, "" if math.isnan(t.amplitude_g) else f"{t.amplitude_g:.4f}",
-            " ".join(f"{a:g}" for a in t.tested), " ".join(f"{a:g}" for a in t.excluded),
+            " ".join(map(exact_text, t.tested)), " ".join(map(exact_text, t.excluded)),
             "", "", "", "", "", "", "", "", "", "", _num(t.exceeded_at_g)]
 
 
@@ -222,8 +233,8 @@ def _fragility_csv_row(r: FragilityResult) -> list[object]:
     """A fragility as a row of thresholds.csv: kind fragility-fit (or -none-exceed, -all-exceed, ...), over
     every record and seed of its speed."""
     f = r.fragility
-    return ["all", "all", f"{r.speed_kmh:g}", r.limit.key, f"{r.limit.value:g}", r.limit.unit, r.limit.source,
-            f"fragility-{f.kind}", "", " ".join(f"{a:g}" for a in f.amplitudes_g), "",
+    return ["all", "all", exact_text(r.speed_kmh), r.limit.key, f"{r.limit.value:g}", r.limit.unit, r.limit.source,
+            f"fragility-{f.kind}", "", " ".join(map(exact_text, f.amplitudes_g)), "",
             _num(f.theta_g), _num(f.theta_interval_g[0]), _num(f.theta_interval_g[1]), _num(f.beta),
             _num(f.beta_interval[0]), _num(f.beta_interval[1]), int(f.trials.sum()), int(f.exceed.sum()),
             int(f.excluded.sum()), _num(f.floor), ""]
@@ -237,7 +248,8 @@ IDA_COLUMNS = ["indicator", "limit", "unit", "speed_kmh", "measure", "measure_un
 
 def _ida_csv_row(r, f) -> list[object]:
     """One IDA fit (ttbsim.ida.IdaFragility) of one limit, speed and measure as a row of ida.csv."""
-    return [r.limit.key, f"{r.limit.value:g}", r.limit.unit, f"{r.speed_kmh:g}", f.measure, MEASURES[f.measure].unit,
+    return [r.limit.key, f"{r.limit.value:g}", r.limit.unit, exact_text(r.speed_kmh), f.measure,
+            MEASURES[f.measure].unit,
             f.kind, _num(f.theta), _num(f.theta_interval[0]), _num(f.theta_interval[1]), _num(f.beta),
             _num(f.beta_interval[0]), _num(f.beta_interval[1]), _num(f.beta_record), _num(f.beta_record_interval[0]),
             _num(f.beta_record_interval[1]), _num(f.beta_seed), _num(f.sufficiency_slope), _num(f.sufficiency_p),

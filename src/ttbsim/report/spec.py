@@ -81,7 +81,8 @@ class ReportSpec(StudySpec):
     def options(self) -> dict[str, object]:
         """The keywords of :func:`ttbsim.report.render.build_report` (and of its compute and write steps)."""
         return {"limits": self.limits(), "history_jobs": self.history_jobs, "at_g": self.at_g, "im": self.im,
-                "at_ag_g": self.at_ag_g, "spectrum_type": self.spectrum_type, "n_bootstrap": self.n_bootstrap}
+                "at_ag_g": self.at_ag_g, "spectrum_type": self.spectrum_type, "n_bootstrap": self.n_bootstrap,
+                "inputs": [self.limits_file] if self.limits_file else []}
 
 
 #: ``report_spec(**fields)``: :meth:`ReportSpec.of`, the spec of a command's flags.

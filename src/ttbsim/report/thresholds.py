@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 from ttbsim.indicators.limits import Limit
+from ttbsim.sweep.spec import exact_text
 
 
 @dataclass(frozen=True)
@@ -75,7 +76,7 @@ def _covered(t: Threshold) -> str:
     text = f"{t.record} (tested {min(t.tested):g}–{max(t.tested):g} g"
     above = [a for a in t.excluded if a > max(t.tested)]
     if above:
-        text += f"; the jobs at {', '.join(f'{a:g}' for a in above)} g did not finish"
+        text += f"; the jobs at {', '.join(map(exact_text, above))} g did not finish"
     return text + ")"
 
 

@@ -117,9 +117,9 @@ class Train(_Component):
         "Constant running speed, at most 1500 km/h (a moving force at Frýba's dimensionless speed 1 on a "
         "32-m girder of 5.9 Hz; the wheel-rail record is 574.8 km/h, and beyond 600 a run warns)."))
     cars: list[str] = Field(
-        default_factory=lambda: list(builtin.ICE3_TRAIN), min_length=1, description=(
+        default_factory=lambda: list(builtin.ICE3_TRAIN), min_length=1, max_length=64, description=(
             "The cars from front to back, each a built-in vehicle (ICE3-motor, ICE3-trailer) or a "
-            "[vehicles.NAME] table."))
+            "[vehicles.NAME] table; at most 64 (two 16-car sets coupled are 32)."))
     approach_length_m: NonNegativeFloat = Field(
         200.0, description="Length of rigid track before the first span with start = 'approach'.")
     bump_stops: Literal["vehicle", "none"] = Field(

@@ -20,12 +20,14 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from pydantic import ValidationError
+
 from ttbsim.convergence import at_time_step
 from ttbsim.convergence.rules import DEFAULT_TIME_STEPS_S, DEFAULT_TOLERANCE, check_candidates
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.ground_motion import check_vertical, read_record
 from ttbsim.pipeline import batch_signature
-from ttbsim.scenario.load import load_scenario, scenario_files
+from ttbsim.scenario.load import format_validation_error, load_scenario, scenario_files
 from ttbsim.scenario.schema import Scenario
 from ttbsim.sweep.file import BASELINE
 from ttbsim.sweep.spec import (
@@ -113,21 +115,32 @@ def job_key(label: str, amplitude_g: float, seed: int | None = None, speed_kmh: 
     return key
 
 
+def _changed(base: Scenario, what: str, **tables: dict) -> Scenario:
+    """The base scenario with fields of its tables changed, validated whole (the bounds across tables,
+    a wavelength against speed x time step, hold for every job); one sentence naming ``what`` if not."""
+    data = base.model_dump()
+    for table, fields in tables.items():
+        data[table] = {**data[table], **fields}
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise TtbsimError(format_validation_error(exc, what)) from None
+
+
 def _variant(base: Scenario, seed: int | None, speed_kmh: float | None) -> Scenario:
     """The base scenario at one seed and speed of the sweep's axes (None: the base's own)."""
-    update = {}
+    tables = {}
     if seed is not None:
-        irr = {**base.irregularity.model_dump(), "seed": seed}
-        update["irregularity"] = type(base.irregularity).model_validate(irr)
+        tables["irregularity"] = {"seed": seed}
     if speed_kmh is not None:
-        train = {**base.train.model_dump(), "speed_kmh": speed_kmh}
-        update["train"] = type(base.train).model_validate(train)
-    return base.model_copy(update=update) if update else base
+        tables["train"] = {"speed_kmh": speed_kmh}
+    return _changed(base, f"the sweep's speed {speed_kmh:g} km/h" if speed_kmh is not None else "the sweep",
+                    **tables) if tables else base
 
 
 def _with_earthquake(sc: Scenario, record: str, amplitude_g: float) -> Scenario:
-    eq = {**sc.earthquake.model_dump(), "record": record, "amplitude_g": amplitude_g}
-    return sc.model_copy(update={"earthquake": type(sc.earthquake).model_validate(eq)})
+    return _changed(sc, f"the sweep's amplitude {amplitude_g:g} g", earthquake={"record": record,
+                                                                                "amplitude_g": amplitude_g})
 
 
 #: irregularity.spectrum values whose profile does not depend on the seed

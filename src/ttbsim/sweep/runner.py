@@ -38,7 +38,7 @@ from ttbsim.sweep.spec import (
     SweepSpec,
     load_sweep_spec,
 )
-from ttbsim.sweep.store import SweepStore, trim
+from ttbsim.sweep.store import SweepStore, check_beside, trim
 from ttbsim.sweep.time_step import carried_proof, resolve_time_step, time_estimate_s
 from ttbsim.workers import IDLE_WORKER_TIMEOUT_S, die_with
 
@@ -259,7 +259,9 @@ def sweep(spec: SweepSpec, *, output: str | Path | None = None, source: str | Pa
     source = source or spec.scenario
     plan = plan_sweep(spec, source)
     out = Path(output) if output is not None else default_output(source)
-    check_output(out, inputs=plan_inputs(plan))
+    inputs = plan_inputs(plan)
+    check_output(out, inputs=inputs)
+    check_beside(out, inputs + [r.path.parent for r in plan.missing])
     if on_plan:
         on_plan(plan, out)
     with SweepStore(out) as store:

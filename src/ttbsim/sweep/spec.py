@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from decimal import Decimal
 from pathlib import Path
 from typing import Literal
 
@@ -93,8 +94,10 @@ def check_speeds(values: list[float], where: str) -> list[float]:
 def exact_text(value: float) -> str:
     """A number as job keys and the summary CSV show it: every digit it has and none more (0.3, 1,
     0.3000004, 297.5), so that two values that differ never share a key and a key names the value the
-    job ran with (the shortest text that reads back as the same float, without an exponent)."""
-    return np.format_float_positional(float(value), trim="-")
+    job ran with (the shortest text that reads back as the same float: without an exponent up to 24
+    characters, with one beyond, 1e-300 not 300 digits)."""
+    text = np.format_float_positional(float(value), trim="-")
+    return text if len(text) <= 24 else np.format_float_scientific(float(value), trim="-")
 
 
 def speed_tag(speed_kmh: float) -> str:
@@ -108,22 +111,23 @@ def parse_amplitudes(text: str) -> list[float]:
            "(e.g. 0.1,0.2,0.4) of finite values in g")
     try:
         if ":" in text:
-            start, stop, step = (float(x) for x in text.split(":"))
-            if not all(math.isfinite(x) for x in (start, stop, step)) or step <= 0 or stop < start:
+            # in decimal, as written: 0.1 + 2 x 0.1 is 0.3, not 0.30000000000000004, and no digit is rounded away
+            start, stop, step = (Decimal(x.strip()) for x in text.split(":"))
+            if not all(x.is_finite() for x in (start, stop, step)) or step <= 0 or stop < start:
                 raise ValueError
-            n = math.floor((stop - start) / step + 1e-9)
+            n = int((stop - start) // step)
             if n + 1 > MAX_JOBS:
                 raise TtbsimError(f"amplitudes '{text}' give {n + 1} values, more than a sweep may have "
                                   f"({MAX_JOBS} jobs); use a larger step")
-            values = [round(start + i * step, 10) for i in range(n + 1)]
-            if not math.isclose(values[-1], stop, rel_tol=1e-9, abs_tol=1e-12):
+            values = [float(start + i * step) for i in range(n + 1)]
+            if start + n * step != stop:
                 shown = ", ".join(exact_text(v) for v in values[:6]) + (", …" if len(values) > 6 else "")
-                raise TtbsimError(f"amplitudes '{text}' do not land on {stop:g}: they give {shown}; give a STOP "
-                                  f"the steps land on ({start:g}:{exact_text(values[-1])}:{step:g}) or another "
-                                  "step")
+                raise TtbsimError(f"amplitudes '{text}' do not land on {stop:f}".rstrip("0").rstrip(".")
+                                  + f": they give {shown}; give a STOP the steps land on "
+                                  f"({start}:{exact_text(values[-1])}:{step}) or another step")
         else:
             values = [float(x) for x in text.split(",") if x.strip()]
-    except (ValueError, OverflowError):
+    except (ValueError, OverflowError, ArithmeticError):
         raise TtbsimError(bad) from None
     if not values or any(not math.isfinite(v) or v < 0 for v in values):
         raise TtbsimError(f"amplitudes '{text}' must be one or more finite, non-negative values in g")

@@ -34,15 +34,36 @@ from ttbsim.sweep.file import JobRow, job_status, write_summary_csv, write_sweep
 from ttbsim.sweep.spec import DECIMATION
 
 
+def beside(output: Path) -> dict[str, Path]:
+    """The files and the folder a sweep writes beside its output: the CSV summary, the jobs folder, the lock."""
+    output = Path(output)
+    return {"its CSV summary": output.with_suffix(".csv"), "its jobs folder": output.with_name(output.name + ".jobs"),
+            "its lock": output.with_name(output.name + ".lock")}
+
+
+def check_beside(output: Path, inputs: list[Path]) -> None:
+    """Refuse an output whose CSV, jobs folder or lock is an input of the sweep, or holds one (the jobs
+    folder is removed once the sweep is assembled): one sentence, before anything runs."""
+    for what, path in beside(output).items():
+        real = path.resolve()
+        for source in inputs:
+            if source is None or not Path(source).exists():
+                continue
+            src = Path(source).resolve()
+            if src == real or real in src.parents:
+                raise TtbsimError(f"-o '{output}' would write {what} '{path}' over an input of this sweep "
+                                  f"({source}); give another -o")
+
+
 class SweepStore:
     def __init__(self, output: Path) -> None:
         check_output(output)
         # the file, not the name: a symlink to an output another sweep writes shares its lock and jobs
         output = Path(output).resolve()
         self.output = output
-        self.jobs_dir = output.with_name(output.name + ".jobs")
-        self.lock_path = output.with_name(output.name + ".lock")
-        self.csv_path = output.with_suffix(".csv")
+        paths = beside(output)
+        self.csv_path, self.jobs_dir, self.lock_path = (paths["its CSV summary"], paths["its jobs folder"],
+                                                        paths["its lock"])
         self._lock_fd: int | None = None
 
     # -- lock -----------------------------------------------------------------------------------
