@@ -86,3 +86,14 @@ def test_no_job_or_every_job_exceeding(sweeps, tmp_path: Path, where: str, says:
     md = report(sweeps["one"], tmp_path / "r", limit)
     assert says in md
     assert "θ =" not in md and "β =" not in md
+
+
+def test_the_sweeps_result_opens_in_xarray_and_as_a_table(sweeps) -> None:
+    pytest.importorskip("xarray")
+    from ttbsim.sweep.file import read_sweep
+    from ttbsim.sweep.runner import SweepResult
+
+    ds = SweepResult(sweeps["one"], sweeps["one"].with_suffix(".csv"), None, []).to_xarray()
+    assert ds.sizes["job"] == 2 and sorted(ds["amplitude_g"].values.tolist()) == [0.0, 0.4]
+    table = read_sweep(sweeps["one"])
+    assert list(table.index) == ["baseline_0g", "A_0.4g"] and ds["amplitude_g"].attrs["units"] == "g"

@@ -212,7 +212,7 @@ def _require_complete(f: h5py.File, path: str | Path) -> None:
 
 
 def read_sweep(path: str | Path) -> Any:
-    """A sweep's summary, one row per job.
+    """A sweep's summary as a table, one row per job.
 
     Parameters
     ----------
@@ -221,22 +221,23 @@ def read_sweep(path: str | Path) -> Any:
 
     Returns
     -------
-    pandas.DataFrame or dict
-        Indexed by job where pandas is installed; else a dict of numpy arrays (column -> values, ``job``
-        among them).
+    pandas.DataFrame
+        Indexed by job, a column per summary column (the layout above). Needs pandas (``pip install
+        'ttbsim[xarray]'``); :func:`read_summary` gives the columns as numpy arrays without it.
 
     Raises
     ------
     TtbsimError
-        One sentence when the file is not a sweep's.
+        One sentence when the file is not a sweep's, or pandas is not installed.
     """
-    with open_hdf5(path, "ttbsim sweep") as f:
-        _require_complete(f, path)
-        columns = read_summary(f)
     try:
         import pandas as pd
     except ImportError:
-        return columns
+        raise TtbsimError("ttbsim.read_sweep gives a pandas DataFrame and needs pandas: pip install "
+                          "'ttbsim[xarray]' (or read the columns with ttbsim.sweep.file.read_summary)") from None
+    with open_hdf5(path, "ttbsim sweep") as f:
+        _require_complete(f, path)
+        columns = read_summary(f)
     return pd.DataFrame(columns).set_index("job")
 
 

@@ -216,6 +216,16 @@ class SweepResult:
         """The jobs that did not finish (failed, or without a result)."""
         return [r for r in self.rows if r.status != "done"]
 
+    def to_xarray(self):
+        """The sweep's summary as an ``xarray.Dataset`` on the dimension ``job``: one variable per column
+        (ttbsim.sweep.file), with its units. Needs xarray (``pip install 'ttbsim[xarray]'``); each job's
+        histories open the same way with ``group="jobs/KEY/train"`` and so on."""
+        try:
+            import xarray as xr
+        except ImportError:
+            raise TtbsimError("SweepResult.to_xarray needs xarray: pip install 'ttbsim[xarray]'") from None
+        return xr.load_dataset(self.path, engine="h5netcdf", group="summary")
+
 
 def sweep(spec: SweepSpec, *, output: str | Path | None = None, source: str | Path = "", n_jobs: int = 2,
           backend: str = "loky", scheduler: str | None = None, batch_size: int = DEFAULT_BATCH_SIZE,
