@@ -203,14 +203,30 @@ HALF_CHI2_95 = 0.5 * 3.841458820694124
 
 
 def _spread_free(levels: np.ndarray, n: np.ndarray, z: np.ndarray, floor: float, theta: float, beta: float,
-                 ln_theta_range: tuple[float, float]) -> bool:
-    """Whether β -> its lower bound (a step) is within the likelihood ratio's 95 % bound of the fit: the
-    likelihood is flat towards β = 0 and the optimiser stopped on the ridge, not at the bound."""
+                 ln_theta_range: tuple[float, float]) -> str:
+    """Where a step (β at its lower bound) fits within the likelihood ratio's 95 % bound of the fit — the
+    likelihood flat towards β = 0, the optimiser stopped on the ridge — the step's place ("between 0.2 and
+    0.4 g", "at 0.4 g"); "" where the data exclude a step."""
     best = negative_log_likelihood(np.array([math.log(theta), math.log(beta)]), levels, n, z, floor)
     ln_b = math.log(BETA_BOUNDS[0])
-    step = optimize.minimize_scalar(lambda t: negative_log_likelihood(np.array([t, ln_b]), levels, n, z, floor),
-                                    bounds=ln_theta_range, method="bounded", options={"xatol": 1e-9})
-    return bool(step.fun - best < HALF_CHI2_95)
+    # at β's bound the likelihood is a staircase in θ with its treads between the tested amplitudes, which a
+    # local search can miss: every tread (geometric midpoints, beyond the ends) and every amplitude itself
+    ln_a = np.log(np.unique(levels[n > 0]))
+    candidates = np.concatenate([ln_a, 0.5 * (ln_a[1:] + ln_a[:-1]), [ln_a[0] - 1.0, ln_a[-1] + 1.0]])
+    candidates = np.clip(candidates, *ln_theta_range)
+    nll = [negative_log_likelihood(np.array([t, ln_b]), levels, n, z, floor) for t in candidates]
+    k = int(np.argmin(nll))
+    if nll[k] - best >= HALF_CHI2_95:
+        return ""
+    t = candidates[k]
+    if k < len(ln_a):
+        return f"at {math.exp(t):.3g} g"
+    below, above = ln_a[ln_a < t], ln_a[ln_a > t]
+    if not len(below):
+        return f"below {math.exp(above[0]):.3g} g"
+    if not len(above):
+        return f"above {math.exp(below[-1]):.3g} g"
+    return f"between {math.exp(below[-1]):.3g} and {math.exp(above[0]):.3g} g"
 
 
 def fit_fragility(records: Sequence[str], *, amplitudes_g: Sequence[float], values: Sequence[float], limit: float,
@@ -300,9 +316,10 @@ def fit_fragility(records: Sequence[str], *, amplitudes_g: Sequence[float], valu
     elif np.count_nonzero(z) == 1:
         reason = (f"every exceedance is at one amplitude ({float(levels[z > 0][0]):g} g): one observed fraction "
                   "cannot resolve both θ and β")
-    if not reason and _spread_free(levels, n, z, p0, theta, beta, (lo_t, hi_t)):
-        reason = (f"β is not resolved: a spread near 0 (a step at one PGA) fits the counts about as well as β = "
-                  f"{beta:.2f} (within the likelihood ratio's 95 % bound), so neither β nor θ's interval means much")
+    step_at = "" if reason else _spread_free(levels, n, z, p0, theta, beta, (lo_t, hi_t))
+    if step_at:
+        reason = (f"β is not resolved: a step {step_at} (a spread near 0) fits the counts about as well as any "
+                  "spread (within the likelihood ratio's 95 % bound); θ lies near the step")
     if reason:
         return Fragility("unresolved", **common, at_bound=reason)
     # the cluster bootstrap (ttbsim.ida): events with replacement, then records within them, each record

@@ -93,6 +93,11 @@ def test_a_sweeps_summary_and_jobs_folder_never_land_on_an_input(tmp_path: Path)
     refused(["sweep", str(case), "--records", str(jobs_named), "--amplitudes", "0.2", "-o", str(tmp_path / "o.h5")],
             "would write its jobs folder")
     assert (jobs_named / "A.AT2").is_file()
+    link = tmp_path / "y.h5"  # a symlinked -o writes beside its target: o.h5.jobs, the records folder
+    link.symlink_to(tmp_path / "o.h5")
+    refused(["sweep", str(case), "--records", str(jobs_named), "--amplitudes", "0.2", "-o", str(link)],
+            "would write its jobs folder")
+    assert (jobs_named / "A.AT2").is_file()
 
 
 def test_a_report_never_writes_over_its_limits_file(tmp_path: Path) -> None:

@@ -237,17 +237,21 @@ def test_the_fragility_is_fitted_and_its_probabilities_are_given_at_the_requeste
     f = fit_fragility(done["record"], amplitudes_g=done["amplitude_g"],
                       values=done["load_reduction_ratio_max_evaluated"], limit=limit,
                       baseline=table[table["record"] == "baseline"]["load_reduction_ratio_max_evaluated"])
-    assert f.kind == "fit"
+    theta = [r for r in _csv(out / "thresholds.csv") if r["kind"].startswith("fragility-")
+             and r["indicator"] == "load_reduction_ratio_max_evaluated"]
+    assert len(theta) == 1 and theta[0]["kind"] == f"fragility-{f.kind}"  # the report's verdict is the fit's
+    md = (out / "report.md").read_text()
+    assert "P at 0.25 g" in md
+    if f.kind != "fit":  # 6 jobs of 2 records may not tell a spread from a step: then no number, and why
+        assert f.at_bound in md and all(r["probability"] == "" for r in rows)
+        return
     for r, a in zip(rows, (0.25, 0.5)):
         assert float(r["probability"]) == pytest.approx(float(f.curve(a)), rel=1e-3)
         lo, hi = f.band(a)
         assert float(r["probability_low"]) == pytest.approx(float(lo[0]), rel=1e-3, abs=1e-6)
         assert float(r["probability_high"]) == pytest.approx(float(hi[0]), rel=1e-3, abs=1e-6)
-    theta = [r for r in _csv(out / "thresholds.csv") if r["kind"] == "fragility-fit"
-             and r["indicator"] == "load_reduction_ratio_max_evaluated"]
-    assert len(theta) == 1 and float(theta[0]["theta_g"]) == pytest.approx(f.theta_g, rel=1e-3)
-    md = (out / "report.md").read_text()
-    assert f"θ = {f.theta_g:.2f} g" in md and "P at 0.25 g" in md
+    assert float(theta[0]["theta_g"]) == pytest.approx(f.theta_g, rel=1e-3)
+    assert f"θ = {f.theta_g:.2f} g" in md
 
 
 def test_the_ida_view_events_measures_and_the_design_hazard(sweep_file: Path, tmp_path: Path) -> None:

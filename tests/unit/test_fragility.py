@@ -187,7 +187,7 @@ def test_the_sentence_says_where_the_curve_is_halfway_from_its_floor() -> None:
     from ttbsim.report.fragility import FragilityResult, sentence
 
     rng = np.random.default_rng(3)
-    a = np.repeat([0.1, 0.2, 0.4, 0.8], 20)
+    a = np.repeat([0.1, 0.2, 0.4, 0.8], 40)  # 40 a level: with 20 a step at 0.4 g is not excluded
     values = (rng.random(len(a)) < probability(a, 0.3, 0.5, 0.5)).astype(float)
     records = [f"r{i % 20}" for i in range(len(a))]
     f = fit_fragility(records, amplitudes_g=a, values=values, limit=0.5, baseline=[1, 0], n_bootstrap=20)
@@ -204,11 +204,14 @@ def test_a_spread_the_likelihood_cannot_tell_from_a_step_is_unresolved() -> None
     """One record, two seeds: 1 of 2 exceed at 0.05 g, all above (or none, none, 1 of 2, all). The
     likelihood is flat towards β = 0, so the optimiser stopped on the ridge (β = 0.09, θ = 0.05 g were
     printed) short of the bound the old check looked for."""
-    for by_amplitude in ({0.05: [0.7, 0.1], 0.1: [0.7, 0.7], 0.2: [0.7, 0.7], 0.3: [0.7, 0.7]},
-                         {0.05: [0.1, 0.1], 0.1: [0.1, 0.1], 0.2: [0.7, 0.1], 0.3: [0.7, 0.7]}):
-        f = fit_fragility(**trials(by_amplitude), limit=0.6, n_bootstrap=20)
+    for by_amplitude, baseline in (({0.05: [0.7, 0.1], 0.1: [0.7, 0.7], 0.2: [0.7, 0.7], 0.3: [0.7, 0.7]}, []),
+                                   ({0.05: [0.1, 0.1], 0.1: [0.1, 0.1], 0.2: [0.7, 0.1], 0.3: [0.7, 0.7]}, []),
+                                   # a step above a floor of 1/2: a local search at β's bound missed its tread
+                                   ({0.05: [0.1, 0.7], 0.1: [0.7, 0.7], 0.2: [0.7, 0.7], 0.3: [0.7, 0.7]},
+                                    [0.7, 0.1])):
+        f = fit_fragility(**trials(by_amplitude), limit=0.6, baseline=baseline, n_bootstrap=20)
         assert f.kind == "unresolved" and "β is not resolved" in f.at_bound, f
-        assert math.isnan(f.theta_g) and math.isnan(f.beta)
+        assert math.isnan(f.theta_g) and math.isnan(f.beta) and "β =" not in f.at_bound
     # twenty records on four amplitudes: the same rule leaves a real spread alone
     rng = np.random.default_rng(3)
     a = np.repeat([0.1, 0.2, 0.4, 0.8], 20)

@@ -31,6 +31,7 @@ from ttbsim.result import Result
 from ttbsim.sweep.plan import SweepPlan, estimated_bytes
 from ttbsim.sweep.runner import Progress as SweepProgress
 from ttbsim.sweep.runner import SweepResult
+from ttbsim.sweep.spec import exact_text
 
 # --- ttbsim schema, ttbsim check --------------------------------------------------------------
 
@@ -402,8 +403,9 @@ def job_table(plan, done, title: str) -> Table:
         table.add_column(col, justify="left" if col == "record" else "right")
     for r in done:
         pk = r.peaks
-        extra = ([str(r.seed)] if plan.seeds else []) + ([f"{r.speed_kmh:g}"] if plan.speeds_kmh else [])
-        table.add_row(r.record, f"{r.amplitude_g:g}", *extra, f"{pk['carbody_acceleration_max_evaluated_m_s2']:.2f}",
+        extra = ([str(r.seed)] if plan.seeds else []) + ([exact_text(r.speed_kmh)] if plan.speeds_kmh else [])
+        table.add_row(r.record, exact_text(r.amplitude_g), *extra,
+                      f"{pk['carbody_acceleration_max_evaluated_m_s2']:.2f}",
                       f"{pk['wheel_rail_force_max_evaluated_n'] / 1e3:.1f}",
                       f"{pk['load_reduction_ratio_max_evaluated']:.3f}",
                       "" if math.isnan(r.wall_time_s) else f"{r.wall_time_s:.1f}")
@@ -425,6 +427,7 @@ def aggregate_table(plan, done, title: str) -> Table:
         lrr = np.array([lrr_limit.value_in(r.peaks) for r in rows])
         car = np.array([r.peaks["carbody_acceleration_max_evaluated_m_s2"] for r in rows])
         lost = sum(float(r.peaks.get(CONTACT_LOSS_KEY, math.nan)) > 0 for r in rows)
-        table.add_row(f"{speed:g}", f"{amp:g}", str(len(rows)), f"{np.nanmedian(car):.2f}", f"{np.nanmedian(lrr):.3f}",
-                      f"{np.nanmax(lrr):.3f}", str(int(np.sum(lrr > lrr_limit.value))), str(lost))
+        table.add_row(exact_text(speed), exact_text(amp), str(len(rows)), f"{np.nanmedian(car):.2f}",
+                      f"{np.nanmedian(lrr):.3f}", f"{np.nanmax(lrr):.3f}", str(int(np.sum(lrr > lrr_limit.value))),
+                      str(lost))
     return table

@@ -88,7 +88,7 @@ def threshold_rows(data: SweepData, limits: list[Limit], thresholds: list[Thresh
         for record in data.records():
             cells = [threshold_cell([t for t in thresholds if t.record == record and t.limit is lim
                                      and t.speed_kmh == speed]) for lim in limits]
-            label = record if len(speeds) == 1 else f"{record}, {speed:g} km/h"
+            label = record if len(speeds) == 1 else f"{record}, {exact_text(speed)} km/h"
             rows.append([label, *cells])
     return rows
 
@@ -234,7 +234,7 @@ class Report:
         header = ["limit", "speed", "jobs", "fit"] + ([f"P at {exact_text(a)} g" for a in at] if same else [])
         rows = []
         for r in self.fragilities:
-            row = [f"{r.limit.label} > {r.limit.shown()}", f"{r.speed_kmh:g} km/h", counts_text(r.fragility),
+            row = [f"{r.limit.label} > {r.limit.shown()}", f"{exact_text(r.speed_kmh)} km/h", counts_text(r.fragility),
                    describe(r.fragility)]
             if same:
                 row += [probability_text(r, i) for i in range(len(at))]

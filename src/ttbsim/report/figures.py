@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 
 from ttbsim.indicators.limits import Limit
 from ttbsim.io.atomic import atomic_path
+from ttbsim.sweep.spec import exact_text
 
 
 def _save(fig, path: Path) -> Path:
@@ -128,7 +129,7 @@ def fragility_figure(path: Path, results: list, title: str) -> Path:
     grid = np.linspace(0.0, 1.05 * top, 200)[1:]
     for i, r in enumerate(results):
         f, colour = r.fragility, cycle[i % len(cycle)]
-        name = f"{r.speed_kmh:g} km/h"
+        name = f"{exact_text(r.speed_kmh)} km/h"
         seen = f.trials > 0
         ax.plot(f.amplitudes_g[seen], f.exceed[seen] / f.trials[seen], "o", color=colour, ms=4,
                 label=f"{name}: observed ({int(f.trials.sum())} jobs)")

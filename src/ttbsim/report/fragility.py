@@ -98,7 +98,7 @@ def bound_text(r: FragilityResult, i: int) -> str:
     if not above or f.exceed[above[0]] > 0 or not f.n_events and not f.records:
         return ""
     units = f.n_events or len(f.records)
-    return (f"none of {int(f.trials[above[0]])} jobs at {f.amplitudes_g[above[0]]:g} g: P ≤ "
+    return (f"none of {int(f.trials[above[0]])} jobs at {exact_text(f.amplitudes_g[above[0]])} g: P ≤ "
             f"{percent(upper_bound(units))} (95 %, {units} independent {'events' if units > 1 else 'event'})")
 
 
@@ -126,7 +126,7 @@ def counts_text(f: Fragility) -> str:
 def sentence(r: FragilityResult, explicit_at: bool) -> str:
     """The conclusion of one limit at one speed: the fitted median PGA with its interval, or why none."""
     f, lim = r.fragility, r.limit
-    head = f"At {r.speed_kmh:g} km/h, the {lim.label} > {lim.shown()}"
+    head = f"At {exact_text(r.speed_kmh)} km/h, the {lim.label} > {lim.shown()}"
     n_rec, seeds = len(f.records), r.n_seeds
     axes = f"{n_rec} record{'s' if n_rec != 1 else ''} × {seeds} irregularity seed{'s' if seeds != 1 else ''}"
     basis = f"{int(f.trials.sum())} finished jobs ({axes})"
@@ -137,7 +137,7 @@ def sentence(r: FragilityResult, explicit_at: bool) -> str:
     if f.kind == "fit":
         lo, hi = f.theta_interval_g
         top = float(np.max(f.amplitudes_g))
-        beyond = (f", beyond the largest amplitude tested ({top:g} g): the fitted curve's extrapolation, "
+        beyond = (f", beyond the largest amplitude tested ({exact_text(top)} g): the fitted curve's extrapolation, "
                   f"not an observation" if f.theta_g > top else "")
         units = f"the {f.n_events} events of its {n_rec} records" if f.n_events != n_rec else f"the {n_rec} records"
         interval = (f"90 % interval {interval_text(lo, hi)} g by cluster bootstrap over {units}" if not math.isnan(lo)

@@ -21,6 +21,7 @@ from ttbsim.excitation.intensity import MEASURES
 from ttbsim.fragility import interval_text
 from ttbsim.ida import N_BOOTSTRAP, IdaFragility, RecordCrossings, crossings, fit_ida, upper_bound
 from ttbsim.indicators.limits import Limit
+from ttbsim.sweep.spec import exact_text
 
 
 @dataclass(frozen=True)
@@ -172,8 +173,8 @@ def table_rows(results: list[IdaResult], measure: str | None, at_g: tuple[float,
         for name in shown:
             f = r.fits[name]
             at = [probability_cell(r, a) if name == "pga" else "" for a in at_g]
-            rows.append([f"{r.limit.label} > {r.limit.shown()}", f"{r.speed_kmh:g} km/h", MEASURES[name].label,
-                         *fit_cells(f), *at, basis_text(f)])
+            rows.append([f"{r.limit.label} > {r.limit.shown()}", f"{exact_text(r.speed_kmh)} km/h",
+                         MEASURES[name].label, *fit_cells(f), *at, basis_text(f)])
     return rows
 
 
@@ -181,7 +182,7 @@ def ranking_rows(results: list[IdaResult]) -> tuple[list[str], list[list[str]]]:
     """The measures (rows) against the limits (columns): β of ln IM* (÷ 2 for the Arias intensity) and the
     sufficiency slope with its p-value; the most efficient measure of each limit marked."""
     fitted = [r for r in results if r.best is not None]
-    header = ["measure", *[f"{r.limit.label} > {r.limit.shown()}" + (f", {r.speed_kmh:g} km/h"
+    header = ["measure", *[f"{r.limit.label} > {r.limit.shown()}" + (f", {exact_text(r.speed_kmh)} km/h"
                                                                        if len({x.speed_kmh for x in results}) > 1
                                                                        else "") for r in fitted]]
     rows = []
@@ -207,7 +208,7 @@ def ranking_rows(results: list[IdaResult]) -> tuple[list[str], list[list[str]]]:
 def sentence(r: IdaResult, measure: str | None) -> str:
     """The IDA conclusion of one limit at one speed."""
     f = r.fits["pga"]
-    head = f"At {r.speed_kmh:g} km/h, the {r.limit.label} > {r.limit.shown()}"
+    head = f"At {exact_text(r.speed_kmh)} km/h, the {r.limit.label} > {r.limit.shown()}"
     if not f.fitted:
         return f"{head}: {describe_ida(f)}."
     split = (f"β_record {f.beta_record:.2f}, β_seed {f.beta_seed:.3f}" if not math.isnan(f.beta_seed)

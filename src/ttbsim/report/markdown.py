@@ -37,7 +37,7 @@ def _scenario_lines(data: SweepData) -> list[tuple[str, str]]:
         profile = f"{spectrum.label}, {irr['min_wavelength_m']:g}–{irr['max_wavelength_m']:g} m, the seeds below"
     cars = sc["train"]["cars"]
     speeds = data.speeds()
-    speed = f"{speeds[0]:g} km/h" if len(speeds) == 1 else "the speeds below"
+    speed = f"{exact_text(speeds[0])} km/h" if len(speeds) == 1 else "the speeds below"
     return [
         ("bridge", f"{sc['bridge']['model']}, {sc['bridge']['n_spans']} spans of "
                    f"{sc['bridge']['elements_per_span'] * sc['track']['element_length_m']:g} m"),
@@ -238,7 +238,7 @@ def _scenario_axes(data: SweepData) -> list[tuple[str, str]]:
     if len(seeds) > 1:
         out.append(("irregularity samples", f"{len(seeds)} seeds ({_ranges(seeds)}), one profile each"))
     if len(speeds) > 1:
-        out.append(("speeds", ", ".join(f"{v:g}" for v in speeds) + " km/h"))
+        out.append(("speeds", ", ".join(map(exact_text, speeds)) + " km/h"))
     return out
 
 

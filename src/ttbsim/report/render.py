@@ -165,7 +165,7 @@ def _write(report: Report, out_dir: Path, history_jobs: list[str] | None) -> lis
         for speed in speeds:
             curves = peak_curves(data, key, speed)
             lims = [lim for lim in judged if lim.key == key]  # the others are information under earthquake
-            at = "" if len(speeds) == 1 else f" at {speed:g} km/h"
+            at = "" if len(speeds) == 1 else f" at {exact_text(speed)} km/h"
             median = " (median over the irregularity seeds)" if len(data.seeds()) > 1 else ""
             name = peak.short if len(speeds) == 1 else f"{peak.short}-{speed_tag(speed)}"
             figures.append((label + at, peaks_figure(out_dir / f"{name}.png", curves, lims, label, peak.display_scale,
@@ -175,7 +175,7 @@ def _write(report: Report, out_dir: Path, history_jobs: list[str] | None) -> lis
             continue
         label = f"{peak.label} over the train, raw, {peak.display_unit}"
         for speed in speeds:
-            at = "" if len(speeds) == 1 else f" at {speed:g} km/h"
+            at = "" if len(speeds) == 1 else f" at {exact_text(speed)} km/h"
             name = peak.short if len(speeds) == 1 else f"{peak.short}-{speed_tag(speed)}"
             figures.append((label + at, peaks_figure(out_dir / f"{name}.png", peak_curves(data, peak.summary, speed),
                                                      [], label, peak.display_scale, colours,
@@ -189,7 +189,7 @@ def _write(report: Report, out_dir: Path, history_jobs: list[str] | None) -> lis
         other = im if im is not None else r.best
         if other is not None and other != "pga" and other in r.fits:
             shown.append(other)
-        at = "" if len(speeds) == 1 else f" at {r.speed_kmh:g} km/h"
+        at = "" if len(speeds) == 1 else f" at {exact_text(r.speed_kmh)} km/h"
         title = f"IDA fragility: P({r.limit.label} > {r.limit.shown()}){at}"
         name = f"ida-{judged.index(r.limit) + 1}-{r.limit.indicator.short}" + ("" if len(speeds) == 1
                                                                               else f"-{speed_tag(r.speed_kmh)}")

@@ -73,7 +73,7 @@ def threshold(record: str, amplitudes: list[float], values: list[float], limit: 
 
 def _covered(t: Threshold) -> str:
     """The amplitudes a record's result rests on, and the failed ones above them (which it cannot cover)."""
-    text = f"{t.record} (tested {min(t.tested):g}–{max(t.tested):g} g"
+    text = f"{t.record} (tested {exact_text(min(t.tested))}–{exact_text(max(t.tested))} g"
     above = [a for a in t.excluded if a > max(t.tested)]
     if above:
         text += f"; the jobs at {', '.join(map(exact_text, above))} g did not finish"

@@ -272,6 +272,9 @@ def sweep(spec: SweepSpec, *, output: str | Path | None = None, source: str | Pa
     inputs = plan_inputs(plan)
     check_output(out, inputs=inputs)
     check_beside(out, inputs + [r.path.parent for r in plan.missing])
+    with warnings.catch_warnings():  # the scenario's checks, memory among them, before the store is made
+        warnings.simplefilter("ignore", TtbsimWarning)  # the run of the plan warns them
+        prepare(plan.jobs[0].scenario)
     if on_plan:
         on_plan(plan, out)
     with SweepStore(out) as store:

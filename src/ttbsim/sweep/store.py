@@ -43,8 +43,9 @@ def beside(output: Path) -> dict[str, Path]:
 
 def check_beside(output: Path, inputs: list[Path]) -> None:
     """Refuse an output whose CSV, jobs folder or lock is an input of the sweep, or holds one (the jobs
-    folder is removed once the sweep is assembled): one sentence, before anything runs."""
-    for what, path in beside(output).items():
+    folder is removed once the sweep is assembled): one sentence, before anything runs. Beside the file
+    the output resolves to, as the store writes them (a symlinked -o writes beside its target)."""
+    for what, path in beside(Path(output).resolve()).items():
         real = path.resolve()
         for source in inputs:
             if source is None or not Path(source).exists():
