@@ -23,7 +23,6 @@ from collections import Counter
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from ttbsim.errors import TtbsimError
@@ -97,24 +96,6 @@ def time_step_proof(data: SweepData) -> dict | None:
     """The proof of a sweep's time step (``--time-step auto``), or None when the step was given."""
     text = str(data.attrs.get("time_step_proof", "") or "")
     return json.loads(text) if text else None
-
-
-def history_series(data: SweepData, keys: list[str]) -> tuple[list, float]:
-    series, window = [], math.nan
-    with h5py.File(data.path, "r") as f:
-        for key in keys:
-            if key not in f["jobs"]:
-                raise TtbsimError(f"--history-job '{key}' is not a job of the sweep; jobs are named like "
-                                  f"'{next(iter(f['jobs']), 'RECORD_0.1g')}'")
-            g = f["jobs"][key]
-            t = g["time"][()]
-            if len(t) < 3:
-                continue  # the sweep kept no histories for this job
-            channels = {n: g[n][()] for n in ("train/carbody_acceleration", "train/wheel_rail_force",
-                                              "train/load_reduction_ratio") if n in g}
-            series.append((key, t, channels))
-            window = float(g["peaks"].attrs["window_start_s"])
-    return series, window
 
 
 def default_history_jobs(data: SweepData) -> list[str]:

@@ -23,7 +23,7 @@ from ttbsim.excitation.intensity import MEASURES
 from ttbsim.fragility import N_BOOTSTRAP
 from ttbsim.indicators.limits import Limit
 from ttbsim.io.atomic import atomic_path, write_text
-from ttbsim.report.compute import Report, compute_report, default_history_jobs, history_series, peak_curves
+from ttbsim.report.compute import Report, compute_report, default_history_jobs, peak_curves
 from ttbsim.report.figures import (
     fragility_figure,
     histories_figure,
@@ -35,6 +35,7 @@ from ttbsim.report.figures import (
 from ttbsim.report.fragility import FragilityResult
 from ttbsim.report.markdown import INFORMATION_PEAKS, report_markdown
 from ttbsim.report.thresholds import Threshold
+from ttbsim.sweep.file import read_job_histories
 from ttbsim.sweep.spec import exact_text, speed_tag
 
 
@@ -198,7 +199,7 @@ def _write(report: Report, out_dir: Path, history_jobs: list[str] | None) -> lis
         title = "running safety: median PGA of exceeding each limit against speed"
         figures.append((title, speed_figure(out_dir / "fragility-speeds.png", fragilities, title)))
     jobs = history_jobs if history_jobs is not None else default_history_jobs(data)
-    series, window = history_series(data, jobs)
+    series, window = read_job_histories(data, jobs)
     if series:
         figures.append(("time histories of chosen jobs",
                         histories_figure(out_dir / "histories.png", series, window)))

@@ -39,6 +39,7 @@ from __future__ import annotations
 import csv
 import functools
 import json
+import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -296,6 +297,69 @@ class SweepData:
             solver = json.loads(str(f["jobs"][keys[0]].attrs.get("solver", "{}")))
         start = solver.get("earthquake_start_s")
         return None if start is None else float(start)
+
+
+def read_job_histories(data: SweepData, keys: list[str]) -> tuple[list, float]:
+    """The time histories the report draws of the jobs ``keys`` (car-body acceleration, wheel–rail force,
+    LRR), as (key, time, {channel: values}) of the jobs that kept them, and the analysis window's start."""
+    series, window = [], math.nan
+    with h5py.File(data.path, "r") as f:
+        for key in keys:
+            if key not in f["jobs"]:
+                raise TtbsimError(f"--history-job '{key}' is not a job of the sweep; jobs are named like "
+                                  f"'{next(iter(f['jobs']), 'RECORD_0.1g')}'")
+            g = f["jobs"][key]
+            t = g["time"][()]
+            if len(t) < 3:
+                continue  # the sweep kept no histories for this job
+            channels = {n: g[n][()] for n in ("train/carbody_acceleration", "train/wheel_rail_force",
+                                              "train/load_reduction_ratio") if n in g}
+            series.append((key, t, channels))
+            window = float(g["peaks"].attrs["window_start_s"])
+    return series, window
+
+
+# --- what a resume reads back of an assembled sweep file ------------------------------------------
+
+
+def _read_attrs(path: Path) -> dict | None:
+    try:
+        with h5py.File(path, "r") as f:
+            return dict(f.attrs)
+    except OSError:
+        return None  # not an HDF5 file: the store's claim refuses it
+
+
+def read_plan_stamp(path: Path) -> dict | None:
+    """An assembled sweep's plan stamp for a resume: its fingerprint, record hashes and ttbsim version
+    (None: no file, not HDF5, or written before sweeps kept one)."""
+    attrs = _read_attrs(path) if Path(path).is_file() else None
+    if not attrs or "plan_fingerprint" not in attrs:
+        return None
+    return {"fingerprint": str(attrs["plan_fingerprint"]), "records": json.loads(str(attrs.get("record_hashes", "{}"))),
+            "ttbsim": str(attrs.get("ttbsim_version", ""))}
+
+
+def read_proof(path: Path) -> tuple[str | None, dict | None]:
+    """An assembled sweep's time-step proof: its key and the proof ((None, None) without one)."""
+    attrs = _read_attrs(path) if Path(path).is_file() else None
+    if not attrs:
+        return None, None
+    text = str(attrs.get("time_step_proof", "") or "")
+    return (str(attrs.get("time_step_proof_key", "")) or None), (json.loads(text) if text else None)
+
+
+def assembled_jobs(path: Path) -> set[str]:
+    """Keys of the jobs of a complete assembled sweep file that ran to an outcome (done, or failed)."""
+    if not Path(path).is_file():
+        return set()
+    try:
+        with h5py.File(path, "r") as f:
+            if not f.attrs.get("complete", False) or "jobs" not in f:
+                return set()
+            return {k for k, g in f["jobs"].items() if job_status(g) is not None}
+    except OSError:
+        return set()
 
 
 def read_sweep_file(path: Path) -> SweepData:

@@ -30,7 +30,14 @@ from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import atomic_path, check_output, write_text
 from ttbsim.io.hdf5 import read_group, write_result
 from ttbsim.result import Result
-from ttbsim.sweep.file import JobRow, job_status, write_summary_csv, write_sweep_file
+from ttbsim.sweep.file import (
+    JobRow,
+    assembled_jobs,
+    read_plan_stamp,
+    read_proof,
+    write_summary_csv,
+    write_sweep_file,
+)
 from ttbsim.sweep.spec import DECIMATION
 
 
@@ -119,15 +126,8 @@ class SweepStore:
         """
         plan = self.jobs_dir / "plan.json"
         previous: dict | None = json.loads(plan.read_text()) if plan.is_file() else None
-        if previous is None and self.output.is_file():
-            try:
-                with h5py.File(self.output, "r") as f:
-                    if "plan_fingerprint" in f.attrs:
-                        previous = {"fingerprint": str(f.attrs["plan_fingerprint"]),
-                                    "records": json.loads(str(f.attrs.get("record_hashes", "{}"))),
-                                    "ttbsim": str(f.attrs.get("ttbsim_version", ""))}
-            except OSError:
-                previous = None
+        if previous is None:
+            previous = read_plan_stamp(self.output)
         records = records or {}
         if previous is not None:
             if previous.get("ttbsim", __version__) != __version__:
@@ -155,15 +155,7 @@ class SweepStore:
         return self.jobs_dir / f"{key}.failed.json"
 
     def _assembled_keys(self) -> set[str]:
-        if not self.output.is_file():
-            return set()
-        try:
-            with h5py.File(self.output, "r") as f:
-                if not f.attrs.get("complete", False) or "jobs" not in f:
-                    return set()
-                return {k for k, g in f["jobs"].items() if job_status(g) is not None}
-        except OSError:
-            return set()
+        return assembled_jobs(self.output)
 
     def completed(self) -> set[str]:
         """Keys of the jobs that ran to an outcome (done, or failed on the way) in an earlier (or this) run."""
@@ -178,15 +170,7 @@ class SweepStore:
         if saved.is_file():
             stored = json.loads(saved.read_text())
             return stored.get("key"), stored.get("proof")
-        if self.output.is_file():
-            try:
-                with h5py.File(self.output, "r") as f:
-                    key = str(f.attrs.get("time_step_proof_key", "")) or None
-                    text = str(f.attrs.get("time_step_proof", "") or "")
-                    return key, (json.loads(text) if text else None)
-            except OSError:
-                return None, None  # not an HDF5 file: claim() refuses it
-        return None, None
+        return read_proof(self.output)
 
     def save(self, key: str, result: Result) -> None:
         """Write a job's result, done or failed on the way (already trimmed to the sweep's histories,
