@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from scipy import optimize, stats
 
 from ttbsim.fragility import fit_fragility, fit_lognormal, probability
@@ -48,6 +49,7 @@ def direct_fit(amplitudes, trials, exceed, floor=0.0) -> tuple[float, float]:
     return math.exp(res.x[0]), math.exp(res.x[1])
 
 
+@pytest.mark.slow  # a statistical coverage check: the tier run apart (docs/explanation/checks.md)
 def test_the_bootstrap_interval_covers_the_true_fragility() -> None:
     rng = np.random.default_rng(20261217)
     theta_in = beta_in = 0

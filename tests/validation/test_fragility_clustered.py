@@ -6,12 +6,14 @@ over 200 data sets its 90 % intervals hold θ and β at the rates written beside
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from ttbsim.fragility import fit_fragility
 
 from .clustered import BETA, REPS, THETA_G, draw
 
 
+@pytest.mark.slow  # a statistical coverage check: the tier run apart (docs/explanation/checks.md)
 def test_the_stripes_fit_with_events_holds_theta_and_beta() -> None:
     rng = np.random.default_rng(20261223)
     theta_in = beta_in = 0

@@ -35,6 +35,7 @@ def coverage() -> dict[str, int]:
     return held
 
 
+@pytest.mark.slow  # a statistical coverage check: the tier run apart (docs/explanation/checks.md)
 def test_the_ida_intervals_hold_theta_and_beta_over_clustered_data(coverage: dict[str, int]) -> None:
     # measured with these seeds: theta 171, beta 183, beta_record 183 of 200 (without the sqrt(G/(G-1))
     # factor: 164, 180, 181)
