@@ -70,3 +70,11 @@ def test_what_is_no_hertz_contact_is_one_sentence(args) -> None:
         hertz_contact(*args, STEEL)
     with pytest.raises(TtbsimError, match="not an elastic material"):
         contact_modulus_pa(2e11, 0.5, 2e11, 0.3)
+
+
+@pytest.mark.parametrize("ratio", [1.5, 2.0, 5.0])
+def test_the_ellipticity_follows_greenwoods_estimate_for_moderate_ratios(ratio: float) -> None:
+    """Greenwood (1985, J. Tribology 107: 501-504) estimates a/b ≈ (B/A)^(2/3); an estimate, so the
+    tolerance is its own accuracy at moderate ratios (1.5 %; at B/A = 10 it is 3 % off, at 100 16 %)."""
+    c = hertz_contact(P, 1.0, ratio, STEEL)
+    assert c.a_m / c.b_m == pytest.approx(ratio ** (2 / 3), rel=0.015)

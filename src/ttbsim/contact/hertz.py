@@ -14,11 +14,13 @@ complete elliptic integrals of the first and second kind of modulus e, for a >= 
 
     A = p0 b (K - E) / (E* a^2 e^2),    B = p0 b ((a/b)^2 E - K) / (E* a^2 e^2),    delta = p0 b K / E*
 
-(Johnson, Contact Mechanics, 1985, §4.2, eqs 4.37-4.39 in the form quoted from memory: background
-knowledge, to be checked against the book). Their ratio B/A = ((a/b)^2 E - K)/(K - E) fixes e; A then
+(Johnson, Contact Mechanics, 1985, §4.2, in the form quoted from memory: background knowledge, to be
+checked against the book; the ratio B/A = ((a/b)^2 E - K)/(K - E) is the one a contact-stress handbook's
+table of these parameters gives, read in a public excerpt). The ratio fixes e; A then
 fixes a^3 = 3 P (K - E) / (2 pi E* e^2 A). For A > B the axes swap. As e -> 0 they are the circle of
 radius (3 P R / (4 E*))^(1/3), R = 1/(2A), with the approach a^2 / R (tests/unit/test_hertz.py holds
-both limits and the inversion). K and E come from scipy.special (``ellipk``, ``ellipe``, which take the
+the circle, the inversion, and Greenwood's 1985 estimate a/b ≈ (B/A)^(2/3) at moderate ratios).
+K and E come from scipy.special (``ellipk``, ``ellipe``, which take the
 parameter m = e^2).
 
 SI units: curvatures in 1/m, forces in N, moduli in Pa; the results in m and Pa.
