@@ -47,10 +47,6 @@ class HertzContact:
     approach_m: float
     contact_modulus_pa: float
 
-    @property
-    def area_m2(self) -> float:
-        return math.pi * self.a_m * self.b_m
-
 
 def contact_modulus_pa(e1_pa: float, nu1: float, e2_pa: float, nu2: float) -> float:
     """E* with 1/E* = (1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2."""

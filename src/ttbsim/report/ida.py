@@ -92,22 +92,18 @@ def _log_of(records_meta: dict, name: str, c: RecordCrossings) -> dict[str, floa
     return {r: math.log(v) for r, v in values.items()}
 
 
-def _interval(lo: float, hi: float, digits: int = 2) -> str:
-    return interval_text(lo, hi, digits)
-
-
 def theta_text(f: IdaFragility) -> str:
     unit = MEASURES[f.measure].unit
     digits = 3 if f.theta < 0.1 else 2
-    return f"{f.theta:.{digits}f} {unit} ({_interval(*f.theta_interval, digits)})"
+    return f"{f.theta:.{digits}f} {unit} ({interval_text(*f.theta_interval, digits)})"
 
 
 def fit_cells(f: IdaFragility) -> list[str]:
     """θ, β, β_record, β_seed cells of one fit (or why there is none)."""
     if not f.fitted:
         return [describe_ida(f), "", "", ""]
-    return [theta_text(f), f"{f.beta:.2f} ({_interval(*f.beta_interval)})",
-            f"{f.beta_record:.2f} ({_interval(*f.beta_record_interval)})" if not math.isnan(f.beta_record) else "—",
+    return [theta_text(f), f"{f.beta:.2f} ({interval_text(*f.beta_interval)})",
+            f"{f.beta_record:.2f} ({interval_text(*f.beta_record_interval)})" if not math.isnan(f.beta_record) else "—",
             f"{f.beta_seed:.3f}" if not math.isnan(f.beta_seed) else "—"]
 
 
