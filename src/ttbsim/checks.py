@@ -66,9 +66,10 @@ def memory_estimate(sc: Scenario, n_steps: int, train_length_m: float, batch: in
     """What a run of ``sc`` (a batch of ``batch`` columns) will allocate, in bytes, by part, before it does:
 
     - ``histories``: the recorded channels (every ``output_every``-th of ``n_steps``), the block sums of the
-      evaluated channels and the ground motion at every step;
+      evaluated channels and the ground motion at every step (and at every fine step, with
+      ``simulation.fine_time_step_s``);
     - ``track_bridge``: the model and the coupled system, per station (:data:`BYTES_PER_STATION`) and the
-      compliance cache's cap;
+      compliance cache's cap (twice with a fine step: its system is its own);
     - ``profile``: the irregularity on its grid over the wheels' path, and for a random profile one
       period of its inverse FFT (complex, a power of two of points: ttbsim.excitation.irregularity);
     - ``train``: the train's mass, damping and stiffness matrices, dense (:data:`DOFS_PER_CAR`).
@@ -79,9 +80,10 @@ def memory_estimate(sc: Scenario, n_steps: int, train_length_m: float, batch: in
     n_rows = n_steps // sc.simulation.output_every + 1
     columns = 2 + n_cars * (1 + 2 * 4) + 2 * n_spans  # ground, time, car bodies, 2 per wheelset, 2 per span
     evaluated = n_cars + 4 * n_cars + n_spans  # block sums: car bodies, wheel forces, deck accelerations
-    histories = 8.0 * batch * (n_rows * (columns + evaluated) + 3 * (n_steps + 1))
+    r = sc.simulation.refinement  # with a fine step: its ground motion, and a second coupled system
+    histories = 8.0 * batch * (n_rows * (columns + evaluated) + 3 * (n_steps + 1) + (r > 1) * (r * n_steps + 1))
     stations = float(n_spans) * (sc.bridge.elements_per_span + 1)
-    track_bridge = BYTES_PER_STATION * stations + COMPLIANCE_CAP_BYTES
+    track_bridge = (1 + (r > 1)) * (BYTES_PER_STATION * stations + COMPLIANCE_CAP_BYTES)
     extent = train_length_m + sc.speed_m_s * sc.simulation.duration_s + 2.0
     irr = sc.irregularity
     if irr.spectrum in SPECTRA:

@@ -36,6 +36,7 @@ from ttbsim.excitation.ground_motion import (
 from ttbsim.excitation.irregularity import Profile, build_profile
 from ttbsim.excitation.spectra import SPECTRA
 from ttbsim.indicators.evaluation import evaluations
+from ttbsim.integrate.adaptive import AdaptiveEngine, refinement
 from ttbsim.integrate.driver import simulate
 from ttbsim.integrate.engine import Engine
 from ttbsim.integrate.newmark import NewmarkCoefficients
@@ -106,6 +107,19 @@ def ground_motion(sc: Scenario, entry_s: float, n_steps: int) -> tuple[GroundMot
     start = entry_s if sc.earthquake.start_s == "train-on-bridge" else float(sc.earthquake.start_s)
     times = np.arange(n_steps + 1) * sc.simulation.time_step_s
     return record, start, scaled_acceleration(record, sc.earthquake.amplitude_g, start, times)
+
+
+def fine_ground_motion(sc: Scenario, record: GroundMotion | None, start_s: float | None,
+                       n_steps: int) -> np.ndarray | None:
+    """a_g at every fine step of ``sc`` (``simulation.fine_time_step_s``; n_steps r + 1 values), the
+    record and start as :func:`ground_motion` gave them; None without a fine step."""
+    r = sc.simulation.refinement
+    if r == 1:
+        return None
+    if record is None or start_s is None:
+        return np.zeros(n_steps * r + 1)
+    times = np.arange(n_steps * r + 1) * (sc.simulation.time_step_s / r)
+    return scaled_acceleration(record, sc.earthquake.amplitude_g, start_s, times)
 
 
 #: What the columns of one batch may differ in (everything else they share: the train at one speed on
@@ -237,12 +251,14 @@ ENGINES = ("compiled", "reference")
 
 
 def build_system(p: Prepared, compliance_memory_bytes: float = 512e6,
-                 profiles: list[Profile] | None = None) -> CoupledSystem:
+                 profiles: list[Profile] | None = None, time_step_s: float | None = None) -> CoupledSystem:
     """The coupled system of a prepared scenario (matrices factored, static state solved), with the
-    prepared profile for every column or ``profiles``, one per batch column."""
+    prepared profile for every column or ``profiles``, one per batch column; at the scenario's time
+    step or at ``time_step_s`` (its fine step)."""
     sc = p.scenario
     sim = sc.simulation
-    c = NewmarkCoefficients(sim.time_step_s, sim.newmark_gamma, sim.newmark_beta)
+    c = NewmarkCoefficients(sim.time_step_s if time_step_s is None else time_step_s, sim.newmark_gamma,
+                            sim.newmark_beta)
     return CoupledSystem(p.track_bridge, p.train, p.contact, profiles or p.profile, sc.speed_m_s, c,
                          sc.contact.newton_tolerance_n, sc.contact.max_iterations, compliance_memory_bytes)
 
@@ -282,9 +298,13 @@ def integrate(p: Prepared, ground_m_s2: np.ndarray, engine: str = "compiled",
               progress: Callable[[int, int], None] | None = None,
               on_status: Callable[[str], None] | None = None,
               compliance_memory_bytes: float = 512e6, profiles: list[Profile] | None = None,
-              start: Sequence[Prefix] | None = None, stop_step: int | None = None) -> Integration:
+              start: Sequence[Prefix] | None = None, stop_step: int | None = None,
+              fine_ground_m_s2: np.ndarray | None = None) -> Integration:
     """Integrate a prepared scenario under the ground accelerations (n_steps + 1, B), one column a job,
     on the prepared irregularity profile or on ``profiles`` (one per column).
+
+    With ``simulation.fine_time_step_s`` the windows that need it are integrated again at the fine
+    step (ttbsim.integrate.adaptive), under ``fine_ground_m_s2`` (n_steps r + 1, B; zeros if None).
 
     ``start`` (one Prefix a column, all of the same steps) goes on from those steps instead of the
     static state (ttbsim.integrate.prefix); ``stop_step`` stops after that step instead of n_steps.
@@ -294,7 +314,16 @@ def integrate(p: Prepared, ground_m_s2: np.ndarray, engine: str = "compiled",
     sim = p.scenario.simulation
     t0 = time.perf_counter()
     system = build_system(p, compliance_memory_bytes, profiles)
-    eng = make_engine(system, ground_m_s2, engine, None if start is None else stacked([s.state for s in start]))
+    state = None if start is None else stacked([s.state for s in start])
+    eng = make_engine(system, ground_m_s2, engine, state)
+    r = sim.refinement
+    if r > 1 and system.sprung:  # a moving-force train has no contact event to refine
+        fine_system = build_system(p, compliance_memory_bytes, profiles, sim.fine_time_step_s)
+        grounds = np.asarray(ground_m_s2).reshape(len(ground_m_s2), -1)
+        fine = (np.zeros((r * (len(grounds) - 1) + 1, grounds.shape[1])) if fine_ground_m_s2 is None
+                else np.asarray(fine_ground_m_s2).reshape(r * (len(grounds) - 1) + 1, -1))
+        fine_eng = make_engine(fine_system, fine, engine, eng.current_state() if state is None else state)
+        eng = AdaptiveEngine(eng, fine_eng, r, refinement(system, eng.table, sim.refine_margin))
     if start is not None:
         eng.iterations[:] = [s.iterations for s in start]
         eng.most[:] = [s.most for s in start]
@@ -435,6 +464,7 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status, shar
         check_memory(first, p.n_steps, p.train.length_m, len(scenarios))
     grounds = [(p.record, p.earthquake_start_s, p.ground_m_s2)]
     grounds += [ground_motion(sc, p.entry_time_s, p.n_steps) for sc in scenarios[1:]]
+    fines = [fine_ground_motion(sc, g[0], g[1], p.n_steps) for sc, g in zip(scenarios, grounds)]
     built = {_irregularity_key(first): p.profile}  # one profile per distinct irregularity (seed)
     for sc in scenarios[1:]:
         if _irregularity_key(sc) not in built:
@@ -444,9 +474,11 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status, shar
     todo = list(range(len(scenarios)))
     while todo:
         ground = np.column_stack([grounds[j][2] for j in todo])
+        fine = None if fines[0] is None else np.column_stack([fines[j] for j in todo])
         shared, before = (_shared_start(p, ground, engine, [scenarios[j] for j in todo], [profiles[j] for j in todo],
-                                        signature, progress, on_status) if share_steps else (None, None))
-        it = integrate(p, ground, engine, progress, on_status, profiles=[profiles[j] for j in todo], start=shared)
+                                        signature, progress, on_status, fine) if share_steps else (None, None))
+        it = integrate(p, ground, engine, progress, on_status, profiles=[profiles[j] for j in todo], start=shared,
+                       fine_ground_m_s2=fine)
         if before is not None:  # the shared steps integrated here: their set-up and compile count too
             it.setup_s += before.setup_s
             it.compile_s += before.compile_s
@@ -468,7 +500,8 @@ def _irregularity_key(sc: Scenario) -> str:
 
 
 def _shared_start(p: Prepared, ground: np.ndarray, engine: str, scenarios: list[Scenario], profiles: list[Profile],
-                  signature: str, progress, on_status) -> tuple[list[Prefix] | None, Integration | None]:
+                  signature: str, progress, on_status,
+                  fine: np.ndarray | None = None) -> tuple[list[Prefix] | None, Integration | None]:
     """One Prefix a column of the batch (ttbsim.integrate.prefix): from the process's cache, or
     integrated here for the seeds it does not hold (one column a seed) and kept; None when the batch
     shares no step or the shared steps failed (the batch then runs from the start, and fails as each
@@ -487,7 +520,7 @@ def _shared_start(p: Prepared, ground: np.ndarray, engine: str, scenarios: list[
     if missing:
         cols = [keys.index(key) for key in missing]
         it = integrate(p, ground[:, cols], engine, progress, on_status, profiles=[profiles[c] for c in cols],
-                       stop_step=steps)
+                       stop_step=steps, fine_ground_m_s2=None if fine is None else fine[:, cols])
         if it.failure is not None:
             return None, None
         state = it.engine.current_state()
@@ -531,6 +564,8 @@ def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histo
         irregularity=profile.description,
         evaluation={key: ev.attrs() for key, ev in evaluations(sc).items()},
         record=None if record is None else record.source,
+        fine_time_step_s=sim.fine_time_step_s,
+        refined_steps=getattr(eng, "refined_steps", None),
     )
     status, message = ("done", "") if failure is None else ("failed", str(failure))
     # the batch's shared warnings, with the first job's earthquake checks replaced by this job's own

@@ -48,13 +48,15 @@ class RunInfo:
     evaluation: dict[str, Any] = field(default_factory=dict)  # the filters of the evaluated peaks, by kind
     record: str | None = None             # the ground-motion record's source
     histories: str | None = None          # what a sweep kept of the job's histories (None: a run's own file)
+    fine_time_step_s: float | None = None  # the finer step where the contact needed it (None: none)
+    refined_steps: int | None = None       # ... the steps (at time_step_s) integrated at it, the batch's
 
     def to_dict(self, window_start_s: float, window_end_s: float) -> dict[str, Any]:
         """The ``solver`` attribute's dict: every field, the window after ``entry_time_s``, ``histories``
         only where a sweep set it."""
         out: dict[str, Any] = {}
         for key, value in asdict(self).items():
-            if key == "histories" and value is None:
+            if key in ("histories", "fine_time_step_s", "refined_steps") and value is None:
                 continue
             out[key] = value
             if key == "entry_time_s":

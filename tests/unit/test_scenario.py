@@ -172,7 +172,7 @@ UNIT_SUFFIX = re.compile(
     r"_(s|m|m4|kmh|hz|pa|n|g|kg|kg_m2|kg_per_m|n_per_m|n_per_m2|ns_per_m|ns_per_m2)$"
 )
 DIMENSIONLESS = {"ratio", "newmark_gamma", "newmark_beta", "output_every", "seed", "synthetic_seed",
-                 "n_spans", "elements_per_span", "max_iterations", "filter_order"}
+                 "n_spans", "elements_per_span", "max_iterations", "filter_order", "refine_margin"}
 
 
 def _is_numeric(schema: dict, defs: dict) -> bool:

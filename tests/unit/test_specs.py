@@ -46,7 +46,8 @@ def test_the_converge_and_calibrate_specs_read_the_text_forms_and_refuse_in_one_
 
     spec = converge_spec(time_steps_s="1e-4, 2e-4,5e-4", tolerance=0.01, jobs=1)
     assert spec.time_steps_s == (1e-4, 2e-4, 5e-4)
-    assert spec.options() == {"time_steps": (1e-4, 2e-4, 5e-4), "tolerance": 0.01, "jobs": 1, "duration_s": None}
+    assert spec.options() == {"time_steps": (1e-4, 2e-4, 5e-4), "tolerance": 0.01, "jobs": 1, "duration_s": None,
+                              "refine": False}
     for bad, says in (({"time_steps_s": "4e-4,2e-4"}, "must increase"), ({"time_steps_s": "1e-4"}, "at least two"),
                       ({"tolerance": 1.5}, "must lie between 0 and 1"), ({"jobs": 0}, "jobs")):
         with pytest.raises(TtbsimError, match=says):

@@ -28,12 +28,16 @@ def converge_command(
                                              help="Shorten every run to this many seconds (the proof then "
                                                   "covers only that window)."),
     jobs: int = typer.Option(2, "-j", "--jobs", min=1, help="Worker processes."),
+    refine: bool = typer.Option(False, "--refine",
+                                help="Run the candidates coarser than the finest refined at the finest where the "
+                                     "contact needs it (simulation.fine_time_step_s)."),
     output: Optional[Path] = typer.Option(None, "-o", "--output",
                                           help="HDF5 file to write (default: SCENARIO-converge.h5)."),
     set_: list[str] = typer.Option([], "--set", help="Override a field: PATH=VALUE (TOML value), repeatable."),
 ) -> None:
     """Run the scenario at each candidate time step and recommend the largest that changes no indicator."""
-    spec = converge_spec(time_steps_s=time_steps, tolerance=tolerance, duration_s=duration, jobs=jobs)
+    spec = converge_spec(time_steps_s=time_steps, tolerance=tolerance, duration_s=duration, jobs=jobs,
+                         refine=refine)
     sc = load_scenario(scenario, overrides=set_)
     out = output or Path(f"{scenario.stem if scenario else 'quickstart'}-converge.h5")
     check_output(out, inputs=scenario_files(sc, scenario))

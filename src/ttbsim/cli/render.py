@@ -205,8 +205,9 @@ def convergence_table(conv: Convergence) -> Table:
                         f"(tolerance {100 * conv.tolerance:g} %{scale})", box=box.SIMPLE_HEAD)
     table.add_column("indicator")
     table.add_column("unit")
-    for dt in steps:
-        table.add_column(f"{dt:g} s", justify="right")
+    for r in conv.runs:
+        fine = f"\n(refined: {r.fine_time_step_s:g})" if r.fine_time_step_s else ""
+        table.add_column(f"{r.time_step_s:g} s{fine}", justify="right")
     for column, changes in conv.changes.items():
         peak, _ = summary_peak_columns()[column]
         cells = [f"{_value(column, r.values[column])}" + ("" if i == 0 else f"\n{_change(changes[i], ok)}")
@@ -214,6 +215,9 @@ def convergence_table(conv: Convergence) -> Table:
         table.add_row(row_label(column), peak.display_unit, *cells)
     table.add_section()
     table.add_row("steps", "", *[str(r.steps) for r in conv.runs])
+    if conv.refine:
+        table.add_row("refined", "%", *[f"{100 * r.refined_steps / max(r.steps, 1):.0f}" if r.fine_time_step_s else ""
+                                        for r in conv.runs])
     table.add_row("wall time (no compile)", "s", *[f"{r.wall_time_s:.1f}" for r in conv.runs])
     table.add_row("status", "", *[r.status if r.status == "done" else f"[red]{r.status}[/]" for r in conv.runs])
     table.add_row("agrees", "", *["reference" if i == 0 else ("yes" if ok else "[red]no[/]")
@@ -221,13 +225,14 @@ def convergence_table(conv: Convergence) -> Table:
     return table
 
 
-def converge_plan(sc, steps, duration: float | None, jobs: int) -> None:
+def converge_plan(sc, steps, duration: float | None, jobs: int, refine: bool = False) -> None:
     """What ``ttbsim converge`` is about to run (and a warning when --duration shortens the runs)."""
+    refined = f"; the coarser refined at {steps[0]:g} s where the contact needs it" if refine else ""
     if duration is not None and duration < sc.simulation.duration_s:
         console.print(f"[yellow]warning:[/] --duration {duration:g} s shortens the runs from "
                       f"{sc.simulation.duration_s:g} s: the proof covers only the first {duration:g} s",
                       highlight=False)
-    console.print(f"running {len(steps)} time steps ({', '.join(f'{d:g}' for d in steps)} s) of "
+    console.print(f"running {len(steps)} time steps ({', '.join(f'{d:g}' for d in steps)} s{refined}) of "
                   f"{duration or sc.simulation.duration_s:g} s on {min(jobs, len(steps))} worker"
                   f"{'s' if jobs > 1 else ''}", highlight=False)
 
@@ -253,7 +258,9 @@ def converge_verdict(conv: Convergence, out) -> None:
     else:
         i = steps.index(best)
         key, change = worst[i]
-        console.print(f"recommended: [bold]simulation.time_step_s = {best:g}[/] — every indicator within "
+        fine = conv.recommended_fine_s
+        pair = f", fine_time_step_s = {fine:g}" if fine else ""
+        console.print(f"recommended: [bold]simulation.time_step_s = {best:g}{pair}[/] — every indicator within "
                       f"{100 * tolerance:g} % of {steps[0]:g} s (the most moved: {row_label(key)}, "
                       f"{100 * change:.2f} %), and the wheel lift-off events the same", highlight=False)
     events = {k: v for k, v in conv.runs[0].values.items() if k.rpartition("/")[2] == "wheel_lift_off_count"}

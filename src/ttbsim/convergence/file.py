@@ -7,6 +7,8 @@ Layout (one HDF5 file, written atomically):
                            proof's scenarios when there are several; absent from older files), complete
     time_step_s            (n,) the candidates, finest first; attrs units
     output_every, steps, wall_time_s, status, message, agrees   (n,) one entry per candidate
+    fine_time_step_s, refined_steps   (n,) with --refine (attrs refine, recommended_fine_time_step_s): each
+                           candidate's fine step (0: none) and the steps integrated at it
     warnings               (n,) JSON lists of the warnings of each candidate's runs
     indicators/<column>    (n,) the summary column at each candidate (ttbsim.channels); attrs units,
                            and the dataset changes/<column> beside it: |x - x_finest| / |x_finest|
@@ -43,6 +45,9 @@ def write_convergence(path: Path, conv: "Convergence") -> Path:
         f.create_dataset("message", data=[r.message for r in conv.runs], dtype=text)
         f.create_dataset("warnings", data=[json.dumps(r.warnings) for r in conv.runs], dtype=text)
         f["agrees"] = np.array(conv.passes())
+        f.create_dataset("fine_time_step_s", data=np.array([r.fine_time_step_s or 0.0 for r in conv.runs]))
+        f["fine_time_step_s"].attrs.update({"units": "s", "description": "0: every step at time_step_s"})
+        f["refined_steps"] = np.array([r.refined_steps for r in conv.runs], dtype=np.int64)
         for key, changes in conv.changes.items():
             ds = f.create_dataset(f"indicators/{key}", data=np.array([r.values[key] for r in conv.runs]))
             ds.attrs["units"] = units.get(key, "")
@@ -55,7 +60,8 @@ def write_convergence(path: Path, conv: "Convergence") -> Path:
         f.attrs.update({"ttbsim_version": __version__, "scenario": conv.scenario_json, "tolerance": conv.tolerance,
                         "duration_s": conv.duration_s, "shortened": conv.shortened,
                         "recommended_time_step_s": conv.recommended_s or 0.0, "force_scale_n": conv.force_scale_n,
-                        "labels": json.dumps(list(conv.labels)), "complete": True})
+                        "labels": json.dumps(list(conv.labels)), "refine": conv.refine,
+                        "recommended_fine_time_step_s": conv.recommended_fine_s or 0.0, "complete": True})
     return path
 
 
@@ -96,12 +102,14 @@ def read_convergence(path: str | Path) -> "Convergence":
         text = lambda name: [x.decode() if isinstance(x, bytes) else str(x) for x in f[name][()]]  # noqa: E731
         status, message = text("status"), text("message")
         caught = [json.loads(w) for w in text("warnings")] if "warnings" in f else [[] for _ in steps]
+        fines = f["fine_time_step_s"][()] if "fine_time_step_s" in f else np.zeros(len(steps))  # older files: none
+        refined = f["refined_steps"][()] if "refined_steps" in f else np.zeros(len(steps), dtype=np.int64)
         runs = tuple(CandidateRun(float(dt), int(f["output_every"][i]), status[i], message[i],
                                   {k: float(v[i]) for k, v in values.items()}, float(f["wall_time_s"][i]),
-                                  int(f["steps"][i]), caught[i])
+                                  int(f["steps"][i]), caught[i], float(fines[i]) or None, int(refined[i]))
                      for i, dt in enumerate(steps))
         a = f.attrs
         recommended = float(a["recommended_time_step_s"]) or None
         return Convergence(runs, float(a["tolerance"]), changes, agrees, recommended, float(a["duration_s"]),
                            bool(a["shortened"]), str(a["scenario"]), tuple(json.loads(a.get("labels", "[]"))),
-                           float(a.get("force_scale_n", 0.0)))
+                           float(a.get("force_scale_n", 0.0)), bool(a.get("refine", False)))

@@ -31,7 +31,7 @@ from ttbsim.convergence.rules import (
     recommend,
 )
 from ttbsim.errors import TtbsimError
-from ttbsim.scenario.schema import Scenario
+from ttbsim.scenario.schema import MAX_REFINEMENT, Scenario
 from ttbsim.spec import StudySpec
 from ttbsim.workers import IDLE_WORKER_TIMEOUT_S
 
@@ -49,6 +49,8 @@ class CandidateRun:
     wall_time_s: float          # the run (the batch's, for several scenarios), without numba's compile
     steps: int
     warnings: list[str] = field(default_factory=list)
+    fine_time_step_s: float | None = None  # --refine: where the contact needed it, this step (the finest)
+    refined_steps: int = 0      # ... the steps integrated at it (the batch's)
 
 
 @dataclass(frozen=True)
@@ -65,10 +67,19 @@ class Convergence:
     scenario_json: str
     labels: tuple[str, ...] = ()  # the proof's scenarios when there are several (a sweep's jobs)
     force_scale_n: float = 0.0    # the static axle load P0 the forces' changes are relative to (at least)
+    refine: bool = False          # the candidates coarser than the finest refined at it (ttbsim.integrate.adaptive)
 
     @property
     def time_steps_s(self) -> tuple[float, ...]:
         return tuple(r.time_step_s for r in self.runs)
+
+    @property
+    def recommended_fine_s(self) -> float | None:
+        """The fine step that goes with ``recommended_s`` (``simulation.fine_time_step_s``): the finest
+        candidate with ``refine`` when a coarser one is recommended, else None."""
+        if not self.refine or self.recommended_s is None or self.recommended_s == self.time_steps_s[0]:
+            return None
+        return self.time_steps_s[0]
 
     def passes(self) -> list[bool]:
         """Whether each candidate agrees on every indicator."""
@@ -115,6 +126,9 @@ class Convergence:
             "agrees": (dims, np.array(self.passes())),
             "status": (dims, np.array([r.status for r in self.runs], dtype=object)),
             "wall_time_s": (dims, np.array([r.wall_time_s for r in self.runs]), {"units": "s"}),
+            "fine_time_step_s": (dims, np.array([r.fine_time_step_s or 0.0 for r in self.runs]),
+                                 {"units": "s", "description": "0: every step at time_step"}),
+            "refined_steps": (dims, np.array([r.refined_steps for r in self.runs])),
         }
         for key, changes in self.changes.items():
             name = key.replace("/", "__")
@@ -124,7 +138,8 @@ class Convergence:
             variables[f"agrees__{name}"] = (dims, np.array(self.agrees[key]))
         coords = {"time_step": ("time_step", np.array(self.time_steps_s), {"units": "s"})}
         attrs = {"tolerance": self.tolerance, "recommended_time_step_s": self.recommended_s or 0.0,
-                 "duration_s": self.duration_s, "shortened": int(self.shortened), "scenario": self.scenario_json}
+                 "duration_s": self.duration_s, "shortened": int(self.shortened), "scenario": self.scenario_json,
+                 "refine": int(self.refine), "recommended_fine_time_step_s": self.recommended_fine_s or 0.0}
         return xr.Dataset(variables, coords=coords, attrs=attrs)
 
     def to_json(self) -> dict:
@@ -132,18 +147,29 @@ class Convergence:
         return {"time_steps_s": list(self.time_steps_s), "tolerance": self.tolerance,
                 "recommended_s": self.recommended_s, "duration_s": self.duration_s, "shortened": self.shortened,
                 "labels": list(self.labels), "agrees": self.passes(), "force_scale_n": self.force_scale_n,
-                "rules_version": RULES_VERSION,
+                "rules_version": RULES_VERSION, "refine": self.refine, "fine_time_step_s": self.recommended_fine_s,
+                "fine_time_steps_s": [r.fine_time_step_s for r in self.runs],
+                "refined_steps": [r.refined_steps for r in self.runs], "steps": [r.steps for r in self.runs],
                 "wall_time_s": [r.wall_time_s for r in self.runs], "status": [r.status for r in self.runs],
                 "values": {k: [r.values.get(k, math.nan) for r in self.runs] for k in self.changes},
                 "changes": self.changes,
                 "worst": [list(self.worst(i)) for i in range(len(self.runs))]}
 
 
-def at_time_step(sc: Scenario, dt: float, duration_s: float | None = None) -> tuple[Scenario, int]:
-    """The scenario at another time step, with the same output interval in time (module docstring)."""
+#: :func:`at_time_step`'s ``fine_s`` by default: the scenario's own fine step, if it has one.
+KEEP = "keep"
+
+
+def at_time_step(sc: Scenario, dt: float, duration_s: float | None = None,
+                 fine_s: float | None | str = KEEP) -> tuple[Scenario, int]:
+    """The scenario at another time step, with the same output interval in time (module docstring),
+    refined at ``fine_s`` where the contact needs it (``simulation.fine_time_step_s``; None: every step
+    at ``dt``; :data:`KEEP`: the scenario's own)."""
     sim = sc.simulation
     every = max(1, math.floor(sim.output_every * sim.time_step_s / dt * (1 + 1e-9)))
     update = {"time_step_s": dt, "output_every": every}
+    if fine_s != KEEP:
+        update["fine_time_step_s"] = fine_s
     if duration_s is not None:
         update["duration_s"] = duration_s
     data = sc.model_dump()
@@ -157,10 +183,11 @@ def at_time_step(sc: Scenario, dt: float, duration_s: float | None = None) -> tu
 
 
 def run_candidate(scenarios: Sequence[Scenario], labels: Sequence[str], dt: float,
-                  duration_s: float | None = None, parent_pid: int | None = None) -> CandidateRun:
-    """One candidate: the scenarios at ``dt`` as one batch (ttbsim.pipeline.run_batch), reduced to
-    their summary columns (what crosses processes); in a worker of ``parent_pid``, one that exits
-    when that process dies (ttbsim.workers)."""
+                  duration_s: float | None = None, parent_pid: int | None = None,
+                  fine_s: float | None = None) -> CandidateRun:
+    """One candidate: the scenarios at ``dt`` (refined at ``fine_s`` where the contact needs it) as one
+    batch (ttbsim.pipeline.run_batch), reduced to their summary columns (what crosses processes); in a
+    worker of ``parent_pid``, one that exits when that process dies (ttbsim.workers)."""
     from ttbsim.channels import summary_values
     from ttbsim.pipeline import TtbsimWarning, run_batch
     from ttbsim.workers import die_with
@@ -168,7 +195,7 @@ def run_candidate(scenarios: Sequence[Scenario], labels: Sequence[str], dt: floa
     if parent_pid is not None:
         die_with(parent_pid)
 
-    pairs = [at_time_step(sc, dt, duration_s) for sc in scenarios]
+    pairs = [at_time_step(sc, dt, duration_s, fine_s) for sc in scenarios]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", TtbsimWarning)
         results = run_batch([scd for scd, _ in pairs])
@@ -183,13 +210,15 @@ def run_candidate(scenarios: Sequence[Scenario], labels: Sequence[str], dt: floa
     message = "; ".join(f"{label + ': ' if label else ''}{r.message}" for label, r in failed)
     return CandidateRun(dt, pairs[0][1], "failed" if failed else "done", message, values,
                         batch_wall - compile_s, int(first.info.steps_done),
-                        sorted({str(w.message) for w in caught if issubclass(w.category, TtbsimWarning)}))
+                        sorted({str(w.message) for w in caught if issubclass(w.category, TtbsimWarning)}),
+                        fine_s, int(first.info.refined_steps or 0))
 
 
 def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] = DEFAULT_TIME_STEPS_S,
              tolerance: float = DEFAULT_TOLERANCE, jobs: int = 2, duration_s: float | None = None,
-             labels: Sequence[str] = (),
-             on_plan: Callable[[Scenario, tuple[float, ...], float | None, int], None] | None = None) -> Convergence:
+             labels: Sequence[str] = (), refine: bool = False,
+             on_plan: Callable[[Scenario, tuple[float, ...], float | None, int, bool], None] | None = None
+             ) -> Convergence:
     """Run a scenario at every candidate time step and recommend the largest whose indicators agree.
 
     ``sc`` may be several scenarios that differ only in their earthquake (a sweep's proof jobs, named
@@ -209,9 +238,13 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
         Shorten every run to this (the proof then covers only that window).
     labels
         Names of the scenarios, for the table.
+    refine
+        Run each candidate coarser than the finest with the finest as its fine step
+        (``simulation.fine_time_step_s``: the windows near a wheel lift-off integrated again at it); the
+        finest runs every step at itself, as the reference. The recommendation is then the pair.
     on_plan
-        Called with the (first) scenario, the candidates, ``duration_s`` and ``jobs`` once the input is
-        checked, before any run.
+        Called with the (first) scenario, the candidates, ``duration_s``, ``jobs`` and ``refine`` once the
+        input is checked, before any run.
 
     Returns
     -------
@@ -236,21 +269,25 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
     labels = tuple(labels)
     time_steps = tuple(float(t) for t in time_steps)
     check_candidates(time_steps, tolerance)
+    if refine:
+        check_refinable(time_steps)
+    fines = [None] + [time_steps[0] if refine else None] * (len(time_steps) - 1)
     if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
         raise TtbsimError(f"--duration {duration_s:g} must be a positive number of seconds")
     if duration_s is not None and duration_s > scenarios[0].simulation.duration_s:
         raise TtbsimError(f"--duration {duration_s:g} s is longer than the scenario's "
                           f"{scenarios[0].simulation.duration_s:g} s; it shortens the runs, so give at most "
                           f"{scenarios[0].simulation.duration_s:g} (or change simulation.duration_s with --set)")
-    for dt in time_steps:  # bad input fails here, for every candidate, before any run
+    for dt, fine in zip(time_steps, fines):  # bad input fails here, for every candidate, before any run
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            prepared = prepare(at_time_step(scenarios[0], dt, duration_s)[0])
+            prepared = prepare(at_time_step(scenarios[0], dt, duration_s, fine)[0])
     force_scale = float(np.min(prepared.train.static_axle_load_n))  # P0, the forces' scale
     if on_plan is not None:
-        on_plan(scenarios[0], time_steps, duration_s, jobs)
+        on_plan(scenarios[0], time_steps, duration_s, jobs, refine)
     runs = Parallel(n_jobs=min(jobs, len(time_steps)), backend="loky", idle_worker_timeout=IDLE_WORKER_TIMEOUT_S)(
-        delayed(run_candidate)(scenarios, labels, dt, duration_s, os.getpid()) for dt in time_steps)
+        delayed(run_candidate)(scenarios, labels, dt, duration_s, os.getpid(), fine)
+        for dt, fine in zip(time_steps, fines))
     if runs[0].status != "done" and all(math.isnan(x) for x in runs[0].values.values()):
         raise TtbsimError(f"the run at the finest time step, {time_steps[0]:g} s, stopped ({runs[0].message}); "
                           "there is nothing to compare the others with")
@@ -263,7 +300,19 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
     duration = scenarios[0].simulation.duration_s if duration_s is None else duration_s
     return Convergence(tuple(runs), tolerance, changes, agrees, best, duration,
                        duration_s is not None and duration_s < scenarios[0].simulation.duration_s,
-                       scenarios[0].model_dump_json(), labels, force_scale)
+                       scenarios[0].model_dump_json(), labels, force_scale, refine)
+
+
+def check_refinable(time_steps: Sequence[float], what: str = "--time-steps") -> None:
+    """One sentence where ``refine`` cannot refine a candidate at the finest: a candidate that is not a
+    whole multiple of it (ttbsim.scenario.schema.Simulation.fine_time_step_s)."""
+    finest = time_steps[0]
+    for dt in time_steps[1:]:
+        ratio = dt / finest
+        if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) > MAX_REFINEMENT:
+            raise TtbsimError(f"{what} with --refine: {dt:g} s is not a whole multiple of the finest, "
+                              f"{finest:g} s (at most {MAX_REFINEMENT} times), which refines it; give candidates "
+                              f"that are, e.g. {finest:g},{2 * finest:g},{5 * finest:g},{10 * finest:g}")
 
 
 class ConvergeSpec(StudySpec):
@@ -272,7 +321,7 @@ class ConvergeSpec(StudySpec):
 
     COMMAND: ClassVar[str] = "ttbsim converge"
     FLAGS: ClassVar[dict[str, str]] = {"time_steps_s": "--time-steps", "tolerance": "--tolerance",
-                                       "duration_s": "--duration", "jobs": "--jobs"}
+                                       "duration_s": "--duration", "jobs": "--jobs", "refine": "--refine"}
 
     time_steps_s: tuple[float, ...] = Field(DEFAULT_TIME_STEPS_S, description=(
         "The candidate time steps, s, finest (the reference) first."))
@@ -281,6 +330,8 @@ class ConvergeSpec(StudySpec):
     duration_s: float | None = Field(None, description=(
         "Shorten every run to this, s (the proof covers only it); at most the scenario's duration."))
     jobs: int = Field(2, ge=1, description="Worker processes.")
+    refine: bool = Field(False, description=(
+        "Run the candidates coarser than the finest refined at the finest where the contact needs it."))
 
     @field_validator("time_steps_s", mode="before")
     @classmethod
@@ -306,12 +357,14 @@ class ConvergeSpec(StudySpec):
     @model_validator(mode="after")
     def _candidates(self) -> "ConvergeSpec":
         check_candidates(self.time_steps_s, self.tolerance, "--time-steps")
+        if self.refine:
+            check_refinable(self.time_steps_s)
         return self
 
     def options(self) -> dict[str, object]:
         """The keywords of :func:`converge`."""
         return {"time_steps": self.time_steps_s, "tolerance": self.tolerance, "jobs": self.jobs,
-                "duration_s": self.duration_s}
+                "duration_s": self.duration_s, "refine": self.refine}
 
 
 #: ``converge_spec(**fields)``: :meth:`ConvergeSpec.of`, the spec of a command's flags.

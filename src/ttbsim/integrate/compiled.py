@@ -295,6 +295,13 @@ class CompiledEngine(Engine):
                 failure = not_converged(failing, t, self.system.max_iterations, (int(stats.status[2]),))
         return Chunk(picks.out[:done], failure)
 
+    def load_state(self, state: State) -> None:
+        perm, nb = self.system.two_ended[1], self.batch_size
+        for mine, given in zip(self.state[:3], state[:3]):  # the track–bridge in the solver's ordering
+            mine[:, :nb] = given[perm]
+        for mine, given in zip(self.state[3:], state[3:]):
+            mine[...] = given
+
     def current_state(self) -> State:
         u_b, v_b, a_b, u_v, v_v, a_v, force = self.state
         inv, nb = self.inv, force.shape[1]

@@ -33,8 +33,8 @@ def simulate(engine: Engine, recorder: Recorder, n_steps: int,
     for n0 in range(first_step, last, CHUNK_STEPS):
         k = min(CHUNK_STEPS, last - n0)
         chunk = engine.advance(n0, k)
-        done = len(chunk.values)
-        recorder.add(n0 + 1, chunk.values, engine.ground[n0 + 1:n0 + 1 + done])
+        for piece in chunk.pieces(n0, engine.ground):
+            recorder.add(piece.first_step, piece.values, piece.ground, piece.refine)
         if chunk.failure is not None:
             return chunk.failure
         if progress is not None and (n0 + k) // progress_every > n0 // progress_every:

@@ -29,12 +29,36 @@ from ttbsim.integrate.system import CoupledSystem, PickTable
 
 
 @dataclass(frozen=True)
+class Segment:
+    """Recorded columns of consecutive steps from ``first_step``: (k * refine, B, n_picks), ``refine``
+    rows a step (the fine steps of ttbsim.integrate.adaptive, the last of each at the step's time),
+    with the ground accelerations of those rows (k * refine, B)."""
+
+    first_step: int
+    values: np.ndarray
+    ground: np.ndarray
+    refine: int = 1
+
+    @property
+    def steps(self) -> int:
+        return len(self.values) // self.refine
+
+
+@dataclass(frozen=True)
 class Chunk:
     """Recorded columns of the steps n0 + 1 .. n0 + len(values): (k, B, n_picks); ``failure`` if the
-    engine stopped at step n0 + len(values) + 1."""
+    engine stopped at step n0 + len(values) + 1. An engine that integrates parts of a chunk at a finer
+    step gives them as ``segments`` instead, consecutive from step n0 + 1 (``values`` then empty)."""
 
     values: np.ndarray
     failure: SimulationError | None = None
+    segments: tuple[Segment, ...] | None = None
+
+    def pieces(self, n0: int, ground: np.ndarray) -> tuple[Segment, ...]:
+        """The chunk's segments (one at the engine's step if it has none; ``ground`` the engine's)."""
+        if self.segments is not None:
+            return self.segments
+        return (Segment(n0 + 1, self.values, ground[n0 + 1:n0 + 1 + len(self.values)]),)
 
 
 class Engine:
@@ -85,4 +109,8 @@ class Engine:
 
     def current_state(self) -> State:  # pragma: no cover - implemented by the engines
         """The state after the last completed step, in the natural DOF order."""
+        raise NotImplementedError
+
+    def load_state(self, state: State) -> None:  # pragma: no cover - implemented by the engines
+        """Go on from ``state`` (natural DOF order, as :meth:`current_state` gives it)."""
         raise NotImplementedError

@@ -81,10 +81,17 @@ class Recorder:
         # lift-off: per channel, events begun, steps off the rail and the last step's state, in the window
         self.lift_off: dict[str, list] = {}
 
-    def add(self, first_step: int, values: np.ndarray, ground: np.ndarray) -> None:
-        """The steps first_step .. first_step + k - 1: values (k, B, n_picks), ground (k, B)."""
-        k = len(values)
-        if k == 0:
+    def add(self, first_step: int, values: np.ndarray, ground: np.ndarray, refine: int = 1) -> None:
+        """The steps first_step .. first_step + k - 1: values (k, B, n_picks), ground (k, B).
+
+        With ``refine`` r > 1 the steps were integrated r fine steps each (ttbsim.integrate.adaptive):
+        values (k r, B, n_picks) and ground (k r, B), the last of each step's r rows at the step's time.
+        The peaks and lift-offs are then taken over every fine row, a lift-off's time off the rail
+        counting dt / r a row; the histories keep the rows at the steps' times, and the evaluated
+        blocks take each step's r rows by their mean (a block's mean is then the mean of its fine
+        rows, as a run at the fine step has it).
+        """
+        if len(values) == 0:
             return
         chunk: dict[str, np.ndarray] = {"ground/acceleration": ground}
         for name, sl in self.table.slices.items():
@@ -92,6 +99,10 @@ class Recorder:
         for ch in self.channels:
             if ch.derive is not None:
                 chunk[ch.name] = ch.derive(chunk, self.context)
+        if refine > 1:
+            self._add_refined(first_step, chunk, refine)
+            return
+        k = len(values)
         every = self.output_every
         blocks = (first_step + np.arange(k)) // every
         first_of_block = np.flatnonzero(np.r_[True, blocks[1:] != blocks[:-1]])
@@ -111,15 +122,45 @@ class Recorder:
         lo = min(max(self.window_start - first_step, 0), k)
         hi = max(min(self.window_end - first_step + 1, k), lo)
         if hi > lo:
-            window = slice(lo, hi)
-            for channel in {p.channel for p in self.peak_defs if p.reduction in LIFT_OFF}:
-                self._lift_off(channel, chunk[channel][window])
-            for p in self.peak_defs:
-                if p.reduction in HISTORY_REDUCTIONS or p.evaluated or p.reduction in LIFT_OFF:
-                    continue  # from the recorded history, the filtered block means or the lift-off counts
-                new = reduce_chunk(chunk[p.channel][window], p.reduction)
-                self.peaks[p.name] = combine(self.peaks.get(p.name), new, p.reduction)
+            self._peaks(chunk, slice(lo, hi), 1)
         self.steps = first_step + k - 1
+
+    def _add_refined(self, first_step: int, fine: dict[str, np.ndarray], r: int) -> None:
+        """:meth:`add` of steps integrated r fine steps each (``fine``: the channels' rows, k r each)."""
+        k = len(fine["ground/acceleration"]) // r
+        at_steps = {name: x[r - 1::r] for name, x in fine.items()}  # the rows at the steps' times
+        means = {name: x.reshape((k, r) + x.shape[1:]).mean(axis=1) for name, x in fine.items()
+                 if name in self.block_sums}
+        every = self.output_every
+        blocks = (first_step + np.arange(k)) // every
+        first_of_block = np.flatnonzero(np.r_[True, blocks[1:] != blocks[:-1]])
+        self.block_counts[blocks[first_of_block]] += np.diff(np.r_[first_of_block, k])
+        for name, sums in self.block_sums.items():
+            np.add.at(sums, blocks, means[name])
+        start = -first_step % every
+        row0 = (first_step + start) // every
+        kept = len(range(start, k, every))
+        for name, history in self.histories.items():
+            history[row0:row0 + kept] = at_steps[name][start::every]
+        # the window's fine rows: those after the step before the window's first (all of the chunk's
+        # first step's rows when the window opened before it) up to the window's last step's time
+        lo = min(max(self.window_start - first_step, 0), k)
+        hi = max(min(self.window_end - first_step + 1, k), lo)
+        if hi > lo:
+            first_row = 0 if self.window_start < first_step else lo * r + r - 1
+            self._peaks(fine, slice(first_row, hi * r), r)
+        self.steps = first_step + k - 1
+
+    def _peaks(self, chunk: dict[str, np.ndarray], window: slice, refine: int) -> None:
+        """The running peaks and lift-offs updated by the rows ``window`` of a chunk's channels, each
+        row dt / ``refine`` long."""
+        for channel in {p.channel for p in self.peak_defs if p.reduction in LIFT_OFF}:
+            self._lift_off(channel, chunk[channel][window], refine)
+        for p in self.peak_defs:
+            if p.reduction in HISTORY_REDUCTIONS or p.evaluated or p.reduction in LIFT_OFF:
+                continue  # from the recorded history, the filtered block means or the lift-off counts
+            new = reduce_chunk(chunk[p.channel][window], p.reduction)
+            self.peaks[p.name] = combine(self.peaks.get(p.name), new, p.reduction)
 
     def column(self, j: int) -> Recorded:
         """Column ``j`` of what is recorded so far (copies)."""
@@ -147,10 +188,13 @@ class Recorder:
                          for name in first.lift_off}
         self.steps = first.steps
 
-    def _lift_off(self, channel: str, values: np.ndarray) -> None:
-        """Lift-off events and steps off the rail of a chunk's window part, added to the run's."""
+    def _lift_off(self, channel: str, values: np.ndarray, refine: int = 1) -> None:
+        """Lift-off events and steps off the rail of a chunk's window part (rows dt / ``refine``
+        long), added to the run's."""
         state = self.lift_off.get(channel)
         starts, off, last = lift_off_chunk(values, None if state is None else state[2])
+        if refine > 1:
+            off = off / refine  # steps of dt
         self.lift_off[channel] = [starts, off, last] if state is None else [state[0] + starts, state[1] + off, last]
 
     @property

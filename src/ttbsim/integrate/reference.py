@@ -46,6 +46,9 @@ class ReferenceEngine(Engine):
     def current_state(self) -> State:
         return self.state
 
+    def load_state(self, state: State) -> None:
+        self.state = State(*(np.array(a, copy=True) for a in state))
+
     def _advance(self, n0: int, k: int) -> Chunk:
         values = np.empty((k, self.batch_size, self.table.width))
         for s in range(k):

@@ -75,6 +75,10 @@ class _FromPreset(_Component):
         return _deep_merge(preset, data) if preset is not None else data
 
 
+#: The most fine steps a step may be cut into (a 45-s run at 1e-3 s refined 100 times is 4.5 million steps).
+MAX_REFINEMENT = 100
+
+
 class Simulation(_Component):
     duration_s: PositiveFloat = Field(
         15.0, description="Length of the run from its start (the train's start on the approach or on the bridge).")
@@ -92,6 +96,36 @@ class Simulation(_Component):
             "unconditionally stable."))
     newmark_beta: float = Field(
         0.25, gt=0.0, le=0.5, description="Newmark's beta (0.25 with gamma 0.5: the average-acceleration rule).")
+    fine_time_step_s: PositiveFloat | None = Field(
+        None, description=(
+            "Where the contact demands it, integrate at this finer step instead: a window of steps whose "
+            "run at time_step_s comes near a wheel lift-off is integrated again at it "
+            "(docs/explanation/adaptive-step.md). It divides time_step_s a whole number of times; none: "
+            "every step at time_step_s. Prove the pair with `ttbsim converge`."))
+    refine_margin: float = Field(
+        0.25, gt=0.0, lt=1.0, description=(
+            "With fine_time_step_s: a window is integrated again at the fine step where an axle's force falls "
+            "below this fraction of its static load (its wheels near lift-off)."))
+
+    @model_validator(mode="after")
+    def _fine_divides(self) -> "Simulation":
+        fine = self.fine_time_step_s
+        if fine is None:
+            return self
+        ratio = self.time_step_s / fine
+        if not (ratio > 1.5 and abs(ratio - round(ratio)) <= 1e-6 * ratio):
+            raise ValueError(
+                f"fine_time_step_s = {fine:g} s must divide time_step_s = {self.time_step_s:g} s a whole "
+                f"number of times, at least 2 (it does {ratio:.4g} times); e.g. {self.time_step_s / 5:g} s")
+        if round(ratio) > MAX_REFINEMENT:
+            raise ValueError(f"fine_time_step_s = {fine:g} s divides time_step_s = {self.time_step_s:g} s "
+                             f"{round(ratio)} times; at most {MAX_REFINEMENT}")
+        return self
+
+    @property
+    def refinement(self) -> int:
+        """How many fine steps make one step (1: no fine step)."""
+        return 1 if self.fine_time_step_s is None else round(self.time_step_s / self.fine_time_step_s)
 
     @model_validator(mode="after")
     def _unconditionally_stable(self) -> "Simulation":

@@ -24,6 +24,7 @@ from pydantic import ValidationError
 
 from ttbsim.convergence import at_time_step
 from ttbsim.convergence.rules import DEFAULT_TIME_STEPS_S, DEFAULT_TOLERANCE, check_candidates
+from ttbsim.convergence.study import check_refinable
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.ground_motion import check_vertical, read_record
 from ttbsim.pipeline import batch_signature
@@ -56,8 +57,9 @@ class Job:
     def speed_kmh(self) -> float:
         return self.scenario.train.speed_kmh
 
-    def retimed(self, dt: float) -> "Job":
-        return Job(self.key, self.record, self.amplitude_g, at_time_step(self.scenario, dt)[0])
+    def retimed(self, dt: float, fine_s: float | None = None) -> "Job":
+        """The job at the time step ``dt``, refined at ``fine_s`` where the contact needs it (None: not)."""
+        return Job(self.key, self.record, self.amplitude_g, at_time_step(self.scenario, dt, fine_s=fine_s)[0])
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,7 @@ class TimeStepRule:
 
     candidates_s: tuple[float, ...]
     tolerance: float
+    refine: bool = False  # the coarser candidates refined at the finest (ttbsim converge --refine)
 
 
 @dataclass(frozen=True)
@@ -160,8 +163,11 @@ def plan_sweep(spec: SweepSpec, source: str | Path = "") -> SweepPlan:
     rule = None
     if spec.time_step_s == "auto":
         rule = TimeStepRule(tuple(spec.convergence_time_steps_s or DEFAULT_TIME_STEPS_S),
-                            DEFAULT_TOLERANCE if spec.convergence_tolerance is None else spec.convergence_tolerance)
+                            DEFAULT_TOLERANCE if spec.convergence_tolerance is None else spec.convergence_tolerance,
+                            bool(spec.convergence_refine))
         check_candidates(rule.candidates_s, rule.tolerance, "the time-step candidates")
+        if rule.refine:
+            check_refinable(rule.candidates_s, "the time-step candidates")
     elif spec.time_step_s is not None:
         base = at_time_step(base, float(spec.time_step_s))[0]
     refs = resolve_records(spec.records, Path.cwd(), spec.records_dir)

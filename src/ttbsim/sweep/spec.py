@@ -13,6 +13,7 @@ A sweep file (TOML):
     time_step_s = "auto"                  # or seconds; auto: proven first (ttbsim.convergence), with
     convergence_time_steps_s = [1e-4, 2e-4, 4e-4, 5e-4, 1e-3]   # these candidates (the default)
     convergence_tolerance = 0.005                                 # and this tolerance (the default)
+    convergence_refine = true             # the coarser candidates refined at the finest near lift-offs
 
 A record entry is a key of the records manifest (``records/manifest.toml``: resolved to its expected
 file name in ``records_dir``), a file path, or a folder (every ``.AT2`` and ``.V2`` in it).
@@ -160,6 +161,9 @@ class SweepSpec(BaseModel):
     convergence_time_steps_s: list[float] | None = Field(
         None, description="The candidates of time_step_s = 'auto', finest first.")
     convergence_tolerance: float | None = Field(None, description="The tolerance of time_step_s = 'auto'.")
+    convergence_refine: bool | None = Field(None, description=(
+        "time_step_s = 'auto' proves the candidates coarser than the finest refined at the finest where the "
+        "contact needs it (ttbsim converge --refine); the jobs then run at the proven pair."))
     seeds: list[int] | None = Field(None, description=(
         "The irregularity's seeds, an axis of the sweep (none: the base scenario's one seed)."))
     speeds_kmh: list[float] | None = Field(None, description=(
@@ -236,9 +240,9 @@ class SweepSpec(BaseModel):
 
     @model_validator(mode="after")
     def _a_proof_needs_auto(self) -> "SweepSpec":
-        if (self.convergence_time_steps_s is not None or self.convergence_tolerance is not None) \
-                and self.time_step_s != "auto":
-            raise ValueError("the time-step candidates and tolerance choose the proof of --time-step auto "
+        if (self.convergence_time_steps_s is not None or self.convergence_tolerance is not None
+                or self.convergence_refine is not None) and self.time_step_s != "auto":
+            raise ValueError("the time-step candidates, tolerance and refinement choose the proof of --time-step auto "
                              "(time_step_s = \"auto\" in a sweep file); give it, or leave them out")
         return self
 
@@ -255,7 +259,7 @@ _PATH_FIELDS = ("scenario", "records_dir")
 #: or the options of the file's own time step).
 _REPLACES = {"amplitudes_g": ("amplitudes",), "seeds": ("irregularity_samples",),
              "irregularity_samples": ("seeds",),
-             "time_step_s": ("convergence_time_steps_s", "convergence_tolerance")}
+             "time_step_s": ("convergence_time_steps_s", "convergence_tolerance", "convergence_refine")}
 
 
 def is_sweep_file(path: Path) -> bool:

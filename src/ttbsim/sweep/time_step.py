@@ -66,7 +66,7 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
     hashes = record_hashes(plan)
     key = hashlib.sha256(json.dumps([plan_fingerprint(plan), [j.key for j in jobs], list(rule.candidates_s),
                                      rule.tolerance, [hashes.get(j.record.label, "") for j in jobs],
-                                     RULES_VERSION]).encode()).hexdigest()[:16]
+                                     RULES_VERSION] + (["refine"] if rule.refine else [])).encode()).hexdigest()[:16]
     saved = store.jobs_dir / "time-step-proof.json"
     previous_key, stored = store.stored_proof()
     proof = stored if previous_key == key else None
@@ -77,15 +77,16 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
         if on_status:
             on_status(f"proving the time step on {len(jobs)} job(s) at {len(rule.candidates_s)} candidates")
         conv = converge([j.scenario for j in jobs], time_steps=rule.candidates_s, tolerance=rule.tolerance, jobs=n_jobs,
-                        labels=[j.key for j in jobs])
+                        labels=[j.key for j in jobs], refine=rule.refine)
         proof = conv.to_json()
         write_text(saved, json.dumps({"key": key, "proof": proof}))
     if proof.get("recommended_s") is None:
         raise TtbsimError("--time-step auto: the proof computed no indicator at the finest candidate; give "
                           "--time-step in seconds")
     dt = float(proof["recommended_s"])
-    return dataclasses.replace(plan, jobs=[j.retimed(dt) for j in plan.jobs], base=at_time_step(plan.base, dt)[0],
-                               time_step_proof={**proof, "key": key})
+    fine = proof.get("fine_time_step_s")  # a proof with --refine: the pair
+    return dataclasses.replace(plan, jobs=[j.retimed(dt, fine) for j in plan.jobs],
+                               base=at_time_step(plan.base, dt, fine_s=fine)[0], time_step_proof={**proof, "key": key})
 
 
 def carried_proof(plan: SweepPlan, store: SweepStore) -> tuple[dict | None, bool]:
@@ -98,7 +99,8 @@ def carried_proof(plan: SweepPlan, store: SweepStore) -> tuple[dict | None, bool
     key, proof = store.stored_proof()
     if proof is None:
         return None, False
-    same_step = proof.get("recommended_s") == plan.base.simulation.time_step_s
+    sim = plan.base.simulation
+    same_step = proof.get("recommended_s") == sim.time_step_s and proof.get("fine_time_step_s") == sim.fine_time_step_s
     same_jobs = sorted(proof.get("labels") or []) == sorted(j.key for j in proof_jobs(plan))
     if same_step and same_jobs:
         return {**proof, "key": key or proof.get("key", "")}, False
