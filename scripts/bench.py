@@ -201,29 +201,33 @@ def converged_sweep_case(jobs: int, records: Path, dt: float) -> list[dict[str, 
     return rows
 
 
-def fragility_case(jobs: int, out_dir: Path | None) -> list[dict[str, object]]:
-    """Issue 17: configs/fragility.toml end to end on ``jobs`` workers, the sweep (its time-step proof
-    included) and the report, each timed; the files kept in ``out_dir`` if given."""
+def fragility_case(jobs: int, out_dir: Path | None, config: str = "fragility") -> list[dict[str, object]]:
+    """Issue 17 (``config`` "fragility") and issue 31 ("fragility-far-field"): configs/CONFIG.toml end to
+    end on ``jobs`` workers, the sweep (its time-step proof included) and the report, each timed; the
+    files kept in ``out_dir`` if given."""
     with tempfile.TemporaryDirectory() as tmp:
         folder = out_dir or Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
-        out = folder / "fragility.h5"
-        cmd = [sys.executable, "-m", "ttbsim", "sweep", str(ROOT / "configs" / "fragility.toml"), "-j", str(jobs),
+        out = folder / f"{config}.h5"
+        cmd = [sys.executable, "-m", "ttbsim", "sweep", str(ROOT / "configs" / f"{config}.toml"), "-j", str(jobs),
                "-o", str(out)]
         t0 = time.perf_counter()
         subprocess.run(cmd, check=False, stdout=subprocess.DEVNULL)  # exit 1 if a job failed: counted below
         sweep_s = time.perf_counter() - t0
         t1 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "ttbsim", "report", str(out), "-o", str(folder / "fragility-report"),
+        subprocess.run([sys.executable, "-m", "ttbsim", "report", str(out), "-o", str(folder / f"{config}-report"),
                         "--at", "0.2,0.3,0.4"], check=True, stdout=subprocess.DEVNULL)
         report_s = time.perf_counter() - t1
         with h5py.File(out, "r") as f:
             status = list(read_summary(f)["status"])
             proof = json.loads(f.attrs["time_step_proof"]) if f.attrs.get("time_step_proof") else {}
             batches = batch_medians(f)
-        return [{"case": f"issue 17: configs/fragility.toml end to end (sweep + report), {jobs} workers",
+            refined = refined_share(f)
+        issue = "issue 17" if config == "fragility" else "issue 31"
+        return [{"case": f"{issue}: configs/{config}.toml end to end (sweep + report), {jobs} workers",
                  "jobs": len(status), "jobs_done": sum(s == "done" for s in status),
-                 "time_step_s": proof.get("recommended_s"),
+                 "time_step_s": proof.get("recommended_s"), "fine_time_step_s": proof.get("fine_time_step_s"),
+                 "refined_share_of_steps": refined,
                  "proof_wall_s_per_candidate": [round(w, 1) for w in proof.get("wall_time_s", [])],
                  "sweep_s": round(sweep_s, 1), "report_s": round(report_s, 1),
                  "total_min": round((sweep_s + report_s) / 60, 1), "target_min": 20,
@@ -252,6 +256,20 @@ def batch_medians(f: h5py.File) -> dict[str, float]:
     return {"batches": len(rows), "loop_steps": float(np.median(steps)),
             "loop_us_per_step": round(float(np.median(1e6 * loop[done] / steps[done])), 1),
             "outside_loop_s": round(float(np.median(wall - loop)), 2), "batch_s": round(float(np.median(wall)), 2)}
+
+
+def refined_share(f: h5py.File) -> float | None:
+    """From a sweep file's jobs, the share of their batches' steps integrated at the fine step
+    (``simulation.fine_time_step_s``; None when no job had one)."""
+    batches = {}
+    for job in f["jobs"].values():
+        solver = json.loads(job.attrs["solver"])
+        if solver.get("refined_steps") is not None:
+            batches[(solver["batch_wall_time_s"], solver["loop_s"])] = solver
+    if not batches:
+        return None
+    steps = sum(s["steps_done"] for s in batches.values())
+    return round(sum(s["refined_steps"] for s in batches.values()) / max(steps, 1), 4)
 
 
 # runs ttbsim's CLI in the child and prints the child's own peak RSS (VmHWM, reset at exec) at exit;
@@ -336,6 +354,8 @@ def main() -> None:
                              "--time-step auto")
     parser.add_argument("--fragility", action="store_true",
                         help="issue 17: configs/fragility.toml end to end (sweep + report) on 2 workers")
+    parser.add_argument("--far-field", action="store_true",
+                        help="issue 31: configs/fragility-far-field.toml end to end (sweep + report) on 2 workers")
     parser.add_argument("--keep", type=Path, default=None, metavar="DIR",
                         help="keep the --fragility sweep and report in DIR (default: a temporary folder)")
     parser.add_argument("--records", type=Path, default=ROOT.parent / "shared" / "records",
@@ -388,6 +408,9 @@ def main() -> None:
             emit(row)
     if args.fragility:
         for row in fragility_case(2, args.keep):
+            emit(row)
+    if args.far_field:
+        for row in fragility_case(2, args.keep, "fragility-far-field"):
             emit(row)
     peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     emit({"case": "peak memory of this process", "value_mib": round(peak_mib, 1)})
