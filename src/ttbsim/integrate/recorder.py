@@ -87,9 +87,11 @@ class Recorder:
         With ``refine`` r > 1 the steps were integrated r fine steps each (ttbsim.integrate.adaptive):
         values (k r, B, n_picks) and ground (k r, B), the last of each step's r rows at the step's time.
         The peaks and lift-offs are then taken over every fine row, a lift-off's time off the rail
-        counting dt / r a row; the histories keep the rows at the steps' times, and the evaluated
-        blocks take each step's r rows by their mean (a block's mean is then the mean of its fine
-        rows, as a run at the fine step has it).
+        counting dt / r a row; the histories keep the rows at the steps' times. The evaluated blocks
+        take for each step the mean of the fine rows within half a step of its time
+        (:func:`_centred_means`), so that a block of refined steps holds the mean of its fine rows
+        centred where the block is (as a run at the fine step has it), and a block of refined and
+        coarse steps is still the mean of its steps.
         """
         if len(values) == 0:
             return
@@ -129,8 +131,7 @@ class Recorder:
         """:meth:`add` of steps integrated r fine steps each (``fine``: the channels' rows, k r each)."""
         k = len(fine["ground/acceleration"]) // r
         at_steps = {name: x[r - 1::r] for name, x in fine.items()}  # the rows at the steps' times
-        means = {name: x.reshape((k, r) + x.shape[1:]).mean(axis=1) for name, x in fine.items()
-                 if name in self.block_sums}
+        means = {name: _centred_means(fine[name], at_steps[name], r) for name in self.block_sums}
         every = self.output_every
         blocks = (first_step + np.arange(k)) // every
         first_of_block = np.flatnonzero(np.r_[True, blocks[1:] != blocks[:-1]])
@@ -271,6 +272,25 @@ class Recorder:
             if np.any(valid):
                 peaks[p.name] = reduce_sampled(filtered[p.channel][valid], p.reduction)
         return peaks
+
+
+def _centred_means(x: np.ndarray, at_steps: np.ndarray, r: int) -> np.ndarray:
+    """For fine rows ``x`` (k r, ...) of k steps, r rows each (the last at the step's time), each step's
+    mean of the rows within half a step of its time: the boxcar of one step centred on it (weights
+    1 / r; for an even r the two rows half a step away count half each). The last step, whose later
+    rows belong to the next window, takes its row at its time (``at_steps``' last)."""
+    k = len(at_steps)
+    out = np.array(at_steps, dtype=float, copy=True)
+    if k < 2:
+        return out
+    h = r // 2
+    centres = np.arange(k - 1) * r + r - 1  # the rows at the times of the steps but the last
+    total = np.zeros_like(out[:-1])
+    for m in range(-h, h + 1):
+        weight = 0.5 if (r % 2 == 0 and abs(m) == h) else 1.0
+        total += weight * x[centres + m]
+    out[:-1] = total / r
+    return out
 
 
 def _add_short_blocks(sums: np.ndarray, x: np.ndarray, first_step: int, every: int) -> None:
