@@ -140,6 +140,48 @@ def stops_case(records: Path, repeats: int = 3) -> list[dict[str, object]]:
     return rows
 
 
+def refined_case(records: Path, amplitude_g: float = 1.0) -> list[dict[str, object]]:
+    """Issue 31: a step refined where the contact needs it (simulation.fine_time_step_s). Kobe KJMA at
+    ``amplitude_g``, 15 s, the 8-car train, one core: 1e-4 s throughout (the reference), 5e-4 and 1e-3 s
+    refined at 1e-4 s, and 5e-4 s throughout, one after the other; each run's wall time, steps refined
+    and largest change from the reference by the proof's rules (ttbsim.convergence.rules)."""
+    from ttbsim.channels import summary_values
+    from ttbsim.convergence.rules import DEFAULT_TOLERANCE, agreement
+    from ttbsim.pipeline import prepare
+
+    kobe = records / "KOBE1995_KJM-UP.AT2"
+    cases = [(1e-4, None), (5e-4, 1e-4), (1e-3, 1e-4), (5e-4, None)]
+
+    def scenario(dt: float, fine: float | None, duration_s: float = 15.0) -> Scenario:
+        extra = [f"simulation.duration_s={duration_s}", f"simulation.time_step_s={dt}",
+                 f"simulation.output_every={round(1e-3 / dt)}", f"earthquake.amplitude_g={amplitude_g}"]
+        return elcentro(kobe, extra + ([f"simulation.fine_time_step_s={fine}"] if fine else []))
+
+    run(scenario(5e-4, 1e-4, 1.0))  # warm-up: loads (or compiles) the kernel
+    results = []
+    for dt, fine in cases:
+        t0 = time.perf_counter()
+        result = run(scenario(dt, fine))
+        assert result.success, result.message
+        results.append((time.perf_counter() - t0, result))
+    values = [summary_values(r.peaks) for _, r in results]
+    table = {k: [v[k] for v in values] for k in values[0]}
+    p0 = float(np.min(prepare(scenario(*cases[0], 1.0)).train.static_axle_load_n))
+    changes, agrees = agreement([dt for dt, _ in cases], table, DEFAULT_TOLERANCE, p0)
+    rows = []
+    for i, ((dt, fine), (wall, result)) in enumerate(zip(cases, results)):
+        judged = {k: c[i] for k, c in changes.items() if "count" not in k and "time_s" not in k and c[i] == c[i]}
+        worst = max(judged, key=judged.get) if i else ""
+        rows.append({"case": f"issue 31: Kobe KJMA {amplitude_g:g} g, 15 s, 8 cars, one core, "
+                             f"{dt:g} s" + (f" refined at {fine:g} s" if fine else " throughout"),
+                     "wall_s": round(wall, 1), "steps": result.info.steps,
+                     "refined_steps": result.info.refined_steps,
+                     "largest_change": round(judged[worst], 6) if i else None, "indicator": worst or None,
+                     "lift_off_events": table["wheel_lift_off_count"][i],
+                     "agrees": all(ok[i] for ok in agrees.values())})
+    return rows
+
+
 def _sweep(sweep: Path, jobs: int, out: Path, extra: list[str] = ()) -> tuple[float, int, int]:
     cmd = [sys.executable, "-m", "ttbsim", "sweep", str(sweep), "-j", str(jobs), "--skip-missing",
            "--histories", "none", "-o", str(out), *extra]
@@ -354,6 +396,8 @@ def main() -> None:
                              "--time-step auto")
     parser.add_argument("--fragility", action="store_true",
                         help="issue 17: configs/fragility.toml end to end (sweep + report) on 2 workers")
+    parser.add_argument("--refined", action="store_true",
+                        help="issue 31: Kobe KJMA 1.0 g, 15 s, at 1e-4 s and at 5e-4 / 1e-3 s refined at 1e-4 s")
     parser.add_argument("--far-field", action="store_true",
                         help="issue 31: configs/fragility-far-field.toml end to end (sweep + report) on 2 workers")
     parser.add_argument("--keep", type=Path, default=None, metavar="DIR",
@@ -408,6 +452,9 @@ def main() -> None:
             emit(row)
     if args.fragility:
         for row in fragility_case(2, args.keep):
+            emit(row)
+    if args.refined:
+        for row in refined_case(args.records):
             emit(row)
     if args.far_field:
         for row in fragility_case(2, args.keep, "fragility-far-field"):

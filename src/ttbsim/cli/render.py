@@ -335,7 +335,10 @@ class SweepView:
     def proof(self, plan: SweepPlan, estimate_s: float | None) -> None:
         self._stop_status()
         console.print(proof_table(plan.time_step_proof))
-        console.print(f"time step: [bold]{plan.base.simulation.time_step_s:g} s[/] for every job (the largest "
+        sim = plan.base.simulation
+        fine = (f", refined at {sim.fine_time_step_s:g} s where an axle force falls below {sim.refine_margin:g} of its "
+                "static load" if sim.fine_time_step_s else "")
+        console.print(f"time step: [bold]{sim.time_step_s:g} s{fine}[/] for every job (the largest "
                       f"candidate whose indicators all stay within {100 * plan.time_step.tolerance:g} % of "
                       f"{plan.time_step.candidates_s[0]:g} s on the proof's jobs, lift-off events the same)",
                       highlight=False)

@@ -35,6 +35,9 @@ def sweep_command(
                                              "first (default 1e-4,2e-4,4e-4,5e-4,1e-3)."),
     tolerance: Optional[float] = typer.Option(None, "--tolerance", help="The tolerance of --time-step auto "
                                               "(default 0.005)."),
+    refine: Optional[bool] = typer.Option(None, "--refine/--no-refine", help="--time-step auto proves the candidates "
+                                          "coarser than the finest refined at the finest where the contact needs it "
+                                          "(simulation.fine_time_step_s); the jobs run at the proven pair."),
     seeds: Optional[str] = typer.Option(None, "--seeds", help="Irregularity seeds, a comma list or FIRST:LAST (an "
                                         "axis of the sweep, e.g. 1:10)."),
     samples: Optional[int] = typer.Option(None, "--samples", min=1, help="Irregularity samples: the seeds 1..N "
@@ -47,7 +50,8 @@ def sweep_command(
     """Run every record × amplitude (× seed × speed) on the base scenario; re-running resumes where it stopped."""
     spec = load_sweep_spec(sweep_file, records=records, amplitudes_g=amplitudes, histories=histories, set=set_ or None,
                       skip_missing=skip_missing or None, time_step_s=time_step, convergence_time_steps_s=time_steps,
-                      convergence_tolerance=tolerance, seeds=seeds, irregularity_samples=samples, speeds_kmh=speeds)
+                      convergence_tolerance=tolerance, convergence_refine=refine, seeds=seeds,
+                      irregularity_samples=samples, speeds_kmh=speeds)
     view = render.SweepView(jobs, batch_size)
     try:
         result = sweep(spec, output=output, source=sweep_file, n_jobs=jobs, backend=backend, scheduler=scheduler,

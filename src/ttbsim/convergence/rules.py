@@ -164,13 +164,19 @@ def elongation_step_s(omega_rad_s: float, tolerance: float) -> float:
 
 
 def proof_rows(proof: dict) -> list[tuple[str, str, str, str, str]]:
-    """A proof's table (:meth:`Convergence.to_json`), one row per candidate: time step, its largest
-    change among the indicators held to the tolerance, that indicator, agrees, wall time (s)."""
+    """A proof's table (:meth:`Convergence.to_json`), one row per candidate: time step (with the fine step
+    and the share of the steps refined at it, for a proof with ``refine``), its largest change among the
+    indicators held to the tolerance, that indicator, agrees, wall time (s)."""
     rows = []
+    fines = proof.get("fine_time_steps_s") or [None] * len(proof["time_steps_s"])
+    refined = proof.get("refined_steps") or [0] * len(fines)
+    steps = proof.get("steps") or [0] * len(fines)
     for i, dt in enumerate(proof["time_steps_s"]):
         key, change = proof["worst"][i] if i else ("", 0.0)
         worst = "reference" if i == 0 else (f"{100 * change:.2f} %" if key and change == change else "—")
-        rows.append((f"{dt:g}", worst, key, "yes" if proof["agrees"][i] else "no", f"{proof['wall_time_s'][i]:.0f}"))
+        step = f"{dt:g}" + (f", refined at {fines[i]:g} ({100 * refined[i] / max(steps[i], 1):.0f} % of its steps)"
+                            if fines[i] else "")
+        rows.append((step, worst, key, "yes" if proof["agrees"][i] else "no", f"{proof['wall_time_s'][i]:.0f}"))
     return rows
 
 

@@ -79,9 +79,17 @@ def _time_step_text(data: SweepData) -> str:
     proof = time_step_proof(data)
     if proof is None:
         return "as given (not proven by `ttbsim converge`)"
-    return (f"proven by `ttbsim converge` on {', '.join(proof['labels'])} (the highest amplitude of each record): "
+    text = (f"proven by `ttbsim converge` on {', '.join(proof['labels'])} (the highest amplitude of each record): "
             f"the largest of {', '.join(f'{t:g}' for t in proof['time_steps_s'])} s whose indicators all stay "
             f"within {100 * proof['tolerance']:g} % of the finest, the lift-off events the same (table below)")
+    fine = proof.get("fine_time_step_s")
+    if proof.get("refine"):
+        margin = data.scenario.get("simulation", {}).get("refine_margin", 0.25)
+        text += (f"; each candidate coarser than the finest was run refined at the finest where an axle force "
+                 f"fell below {margin:g} of its static load (`simulation.fine_time_step_s`), and the jobs ran "
+                 + (f"at {proof['recommended_s']:g} s refined at {fine:g} s so" if fine else
+                    f"at {proof['recommended_s']:g} s throughout"))
+    return text
 
 
 def _sentence(text: str) -> str:
@@ -93,8 +101,9 @@ def _time_step_rows(data: SweepData) -> list[list[str]]:
     proof = time_step_proof(data)
     if proof is None:
         return []
-    return [[f"{dt} s" + (" (used)" if float(dt) == proof["recommended_s"] else ""), worst, key, agrees, f"{wall} s"]
-            for dt, worst, key, agrees, wall in proof_rows(proof)]
+    steps = proof["time_steps_s"]
+    return [[f"{dt} s" + (" (used)" if steps[i] == proof["recommended_s"] else ""), worst, key, agrees, f"{wall} s"]
+            for i, (dt, worst, key, agrees, wall) in enumerate(proof_rows(proof))]
 
 
 def _header(data: SweepData) -> list[str]:
