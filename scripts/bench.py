@@ -157,7 +157,7 @@ def refined_case(records: Path, amplitude_g: float = 1.0) -> list[dict[str, obje
                  f"simulation.output_every={round(1e-3 / dt)}", f"earthquake.amplitude_g={amplitude_g}"]
         return elcentro(kobe, extra + ([f"simulation.fine_time_step_s={fine}"] if fine else []))
 
-    run(scenario(5e-4, 1e-4, 1.0))  # warm-up: loads (or compiles) the kernel
+    run(scenario(5e-4, 1e-4, 6.0))  # warm-up: loads (or compiles) the kernel
     results = []
     for dt, fine in cases:
         t0 = time.perf_counter()
@@ -166,7 +166,7 @@ def refined_case(records: Path, amplitude_g: float = 1.0) -> list[dict[str, obje
         results.append((time.perf_counter() - t0, result))
     values = [summary_values(r.peaks) for _, r in results]
     table = {k: [v[k] for v in values] for k in values[0]}
-    p0 = float(np.min(prepare(scenario(*cases[0], 1.0)).train.static_axle_load_n))
+    p0 = float(np.min(prepare(scenario(*cases[0], 6.0)).train.static_axle_load_n))
     changes, agrees = agreement([dt for dt, _ in cases], table, DEFAULT_TOLERANCE, p0)
     rows = []
     for i, ((dt, fine), (wall, result)) in enumerate(zip(cases, results)):

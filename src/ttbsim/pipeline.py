@@ -541,7 +541,9 @@ def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histo
     sprung = p.contact is not None
     info = RunInfo(
         method=f"Newmark gamma={sim.newmark_gamma} beta={sim.newmark_beta}, condensed contact Newton, "
-               f"{eng.name} engine",
+               f"{eng.name} engine" + (f"; windows of 128 steps refined at {sim.fine_time_step_s:g} s where an axle "
+                                       f"force fell below {sim.refine_margin:g} P0" if sim.fine_time_step_s and sprung
+                                       else ""),
         engine=eng.name,
         steps=p.n_steps,
         steps_done=steps_done,
@@ -564,7 +566,7 @@ def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histo
         irregularity=profile.description,
         evaluation={key: ev.attrs() for key, ev in evaluations(sc).items()},
         record=None if record is None else record.source,
-        fine_time_step_s=sim.fine_time_step_s,
+        fine_time_step_s=sim.fine_time_step_s if sprung else None,  # moving forces: no contact to refine
         refined_steps=getattr(eng, "refined_steps", None),
     )
     status, message = ("done", "") if failure is None else ("failed", str(failure))

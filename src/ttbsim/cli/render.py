@@ -160,8 +160,10 @@ def run_report(result: Result, out, raw: bool) -> None:
         console.print(f"compiled the time loop in {s.compile_s:.0f} s (first run only: numba caches it)",
                       highlight=False)
     console.print(f"{sc.bridge.model} bridge, {sc.bridge.n_spans} spans, {len(sc.train.cars)} cars at "
-                  f"{sc.train.speed_kmh:g} km/h: {result.dofs} DOFs, {s.steps_done} steps of {s.time_step_s:g} s "
-                  f"in {result.wall_time_s - s.compile_s:.1f} s wall ({s.steps_per_s:.0f} steps/s)",
+                  f"{sc.train.speed_kmh:g} km/h: {result.dofs} DOFs, {s.steps_done} steps of {s.time_step_s:g} s"
+                  + (f" ({s.refined_steps} of them refined at {s.fine_time_step_s:g} s near a lift-off)"
+                     if s.fine_time_step_s is not None and s.refined_steps is not None else "")
+                  + f" in {result.wall_time_s - s.compile_s:.1f} s wall ({s.steps_per_s:.0f} steps/s)",
                   highlight=False)
     console.print(peaks_table(result, raw))
     console.print(evaluation_note(result), highlight=False)
