@@ -127,3 +127,20 @@ def test_a_lift_height_is_judged_against_the_flange_height_when_it_is_smaller() 
     assert changes["wheel_lift_max_m"][1] == pytest.approx(0.0003 / 0.040) and not agrees["wheel_lift_max_m"][1]
     # the time off the rail keeps its own rule: a lift scale does not reach it
     assert not agreement(steps, {"wheel_lift_off_count": [1, 2]}, 0.005)[1]["wheel_lift_off_count"][1]
+
+
+def test_a_refined_proofs_rows_name_the_fine_step_and_the_share_refined() -> None:
+    """A proof with refine (Convergence.to_json): each coarser candidate's row says the step it was
+    refined at and the share of its steps that were; the finest's row is the reference at one step."""
+    from ttbsim.convergence.rules import proof_rows
+
+    proof = {"time_steps_s": [1e-4, 5e-4, 1e-3], "worst": [["", 0.0], ["A/x", 0.0038], ["A/x", 0.0222]],
+             "agrees": [True, True, False], "wall_time_s": [558.3, 245.1, 206.7],
+             "fine_time_steps_s": [None, 1e-4, 1e-4], "refined_steps": [0, 11648, 7936],
+             "steps": [450000, 90000, 45000]}
+    rows = proof_rows(proof)
+    assert rows[0] == ("0.0001 s", "reference", "", "yes", "558")
+    assert rows[1] == ("0.0005 s, refined at 0.0001 s (13 % of its steps)", "0.38 %", "A/x", "yes", "245")
+    assert rows[2][0] == "0.001 s, refined at 0.0001 s (18 % of its steps)" and rows[2][3] == "no"
+    uniform = {k: v for k, v in proof.items() if k not in ("fine_time_steps_s", "refined_steps", "steps")}
+    assert [r[0] for r in proof_rows(uniform)] == ["0.0001 s", "0.0005 s", "0.001 s"]  # older proofs

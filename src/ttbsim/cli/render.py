@@ -375,7 +375,7 @@ class SweepView:
 def proof_table(proof: dict) -> Table:
     """The time-step proof of a sweep, one row per candidate: its worst change and where."""
     table = Table(title=f"time-step proof on {', '.join(proof['labels']) or 'the base scenario'}", box=box.SIMPLE_HEAD)
-    for col in ("time step s", "worst change", "indicator", "agrees", "wall s"):
+    for col in ("time step", "worst change", "indicator", "agrees", "wall s"):
         table.add_column(col, justify="left" if col == "indicator" else "right")
     for dt, worst, key, agrees, wall in proof_rows(proof):
         table.add_row(dt, worst, key, agrees if agrees == "yes" else f"[red]{agrees}[/]", wall)

@@ -164,8 +164,8 @@ def elongation_step_s(omega_rad_s: float, tolerance: float) -> float:
 
 
 def proof_rows(proof: dict) -> list[tuple[str, str, str, str, str]]:
-    """A proof's table (:meth:`Convergence.to_json`), one row per candidate: time step (with the fine step
-    and the share of the steps refined at it, for a proof with ``refine``), its largest change among the
+    """A proof's table (:meth:`Convergence.to_json`), one row per candidate: time step with its unit (and the
+    fine step and the share of the steps refined at it, for a proof with ``refine``), its largest change among the
     indicators held to the tolerance, that indicator, agrees, wall time (s)."""
     rows = []
     fines = proof.get("fine_time_steps_s") or [None] * len(proof["time_steps_s"])
@@ -174,8 +174,8 @@ def proof_rows(proof: dict) -> list[tuple[str, str, str, str, str]]:
     for i, dt in enumerate(proof["time_steps_s"]):
         key, change = proof["worst"][i] if i else ("", 0.0)
         worst = "reference" if i == 0 else (f"{100 * change:.2f} %" if key and change == change else "—")
-        step = f"{dt:g}" + (f", refined at {fines[i]:g} ({100 * refined[i] / max(steps[i], 1):.0f} % of its steps)"
-                            if fines[i] else "")
+        step = f"{dt:g} s" + (f", refined at {fines[i]:g} s ({100 * refined[i] / max(steps[i], 1):.0f} % of its "
+                              "steps)" if fines[i] else "")
         rows.append((step, worst, key, "yes" if proof["agrees"][i] else "no", f"{proof['wall_time_s'][i]:.0f}"))
     return rows
 

@@ -102,7 +102,7 @@ def _time_step_rows(data: SweepData) -> list[list[str]]:
     if proof is None:
         return []
     steps = proof["time_steps_s"]
-    return [[f"{dt} s" + (" (used)" if steps[i] == proof["recommended_s"] else ""), worst, key, agrees, f"{wall} s"]
+    return [[dt + (" (used)" if steps[i] == proof["recommended_s"] else ""), worst, key, agrees, f"{wall} s"]
             for i, (dt, worst, key, agrees, wall) in enumerate(proof_rows(proof))]
 
 
