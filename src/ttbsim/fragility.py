@@ -155,7 +155,7 @@ class Fragility:
     n_bootstrap: int = 0
     bootstrap: np.ndarray | None = None   # (n_bootstrap, 2): theta, beta of each resample (theta inf and beta
     #                                       NaN: no job of the resample exceeds; theta 0: every job does)
-    n_events: int = 0               # the independent units the bootstrap resampled
+    n_events: int = 0               # the independent units: the events the bootstrap resamples (every kind)
 
     @property
     def fitted(self) -> bool:
@@ -278,8 +278,10 @@ def fit_fragility(records: Sequence[str], *, amplitudes_g: Sequence[float], valu
     n, z = _counts(amp, exceeded, levels, computed)
     floor = float(np.mean(base > limit)) if len(base) else math.nan
     labels = tuple(dict.fromkeys(str(r) for r in rec[computed]))
+    event_of = dict(zip(rec.tolist(), np.asarray(events, dtype=object).tolist())) if events is not None else {}
+    units = len({event_of.get(r, r) for r in labels})  # the independent units: events, or records without them
     common = dict(amplitudes_g=levels, trials=n, exceed=z, excluded=excluded, floor=floor,
-                  floor_trials=len(base), records=labels, confidence=confidence)
+                  floor_trials=len(base), records=labels, confidence=confidence, n_events=units)
     if n.sum() == 0:
         return Fragility("no-data", **common)
     if floor == 1.0:
@@ -326,7 +328,6 @@ def fit_fragility(records: Sequence[str], *, amplitudes_g: Sequence[float], valu
     # with all its jobs; basic intervals of ln theta and ln beta
     by_record = [(computed & (rec == r)) for r in labels]
     per_record = np.array([_counts(amp, exceeded, levels, m) for m in by_record])  # (R, 2, levels)
-    event_of = dict(zip(rec.tolist(), np.asarray(events, dtype=object).tolist())) if events is not None else {}
 
     def refit(picked: np.ndarray) -> np.ndarray:
         nb, zb = per_record[np.asarray(picked, dtype=np.int64)].sum(axis=0)
@@ -339,14 +340,13 @@ def fit_fragility(records: Sequence[str], *, amplitudes_g: Sequence[float], valu
     with warnings.catch_warnings():  # degenerate resamples are handled below, not warned about
         warnings.simplefilter("ignore")
         draws = cluster_bootstrap([event_of.get(r, r) for r in labels], refit, n_bootstrap, np.random.default_rng(seed))
-        units = len({event_of.get(r, r) for r in labels})
         with np.errstate(divide="ignore"):
             ln_t = basic_interval(math.log(theta), np.log(draws[:, 0]), confidence, units)
             ln_b = basic_interval(math.log(beta), np.log(draws[:, 1]), confidence, units)
     return Fragility("fit", **common, theta_g=theta, beta=beta,
                      theta_interval_g=(math.exp(ln_t[0]), math.exp(ln_t[1])),
                      beta_interval=(math.exp(ln_b[0]), math.exp(ln_b[1])),
-                     n_bootstrap=n_bootstrap, bootstrap=draws, n_events=units)
+                     n_bootstrap=n_bootstrap, bootstrap=draws)
 
 
 def interval_text(lo: float, hi: float, digits: int = 2) -> str:

@@ -225,3 +225,25 @@ def test_an_interval_without_an_upper_end_says_so() -> None:
 
     assert interval_text(0.04, math.inf) == "0.04 and above (unbounded)"
     assert interval_text(math.nan, 0.3) == "no interval" and interval_text(0.1, 0.25) == "0.10–0.25"
+
+
+@pytest.mark.parametrize("values, kind", [
+    ([0.1] * 20 + [0.7] * 2 + [0.1] * 8, "unresolved"),   # every exceedance at one amplitude
+    ([0.1] * 30, "none-exceed"),
+])
+def test_a_fit_the_data_cannot_resolve_still_bounds_by_the_events(values, kind) -> None:
+    """Ten records of four earthquakes: where nothing exceeds, the bound counts the 4 events (53 %), not
+    the 10 records (26 %), whatever the fit's kind (the far-field report gave the lift height's
+    unresolved fit 21 records' 13 % where the resolved ones said 13 events' 21 %)."""
+    from ttbsim.indicators.limits import LIMITS
+    from ttbsim.report.fragility import FragilityResult, bound_text
+
+    lim = next(lim for lim in LIMITS if lim.key == "load_reduction_ratio_max_evaluated")
+    records = [f"r{i}" for i in range(10)] * 3
+    events = [f"e{i % 4}" for i in range(10)] * 3
+    amplitudes = [0.4] * 10 + [0.6] * 10 + [0.8] * 10
+    f = fit_fragility(records, amplitudes_g=amplitudes, values=values, limit=0.6, n_bootstrap=20, events=events)
+    assert f.kind == kind and f.n_events == 4
+    r = FragilityResult(lim, 300.0, f, (0.4,), (math.nan,), ((math.nan, math.nan),))
+    bound = f"P ≤ {100 * (1 - 0.05 ** 0.25):.0f} % (95 %, 4 independent events)"
+    assert bound_text(r, 0) == f"none of 10 jobs at 0.4 g: {bound}"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import typer
 
-from ttbsim.cli import calibrate, check, converge, modes, profile, record, report, run, schema, sweep
+from ttbsim.cli import calibrate, check, converge, modes, profile, record, report, run, schema, stability, sweep
 
 app = typer.Typer(
     name="ttbsim",
@@ -23,6 +23,7 @@ app.command("check")(check.check_command)
 app.command("schema")(schema.schema_command)
 app.command("record")(record.record_command)
 app.command("profile")(profile.profile_command)
+app.command("stability")(stability.stability_command)
 
 
 def _version(value: bool) -> None:

@@ -1,0 +1,212 @@
+"""A bogie's linear lateral stability: two wheelsets on conical wheels with linear creep, on a frame
+tied to a car body held fixed (a Wickens-type model; docs/explanation/lateral.md).
+
+The lateral model's first piece (issue 34, step 1). Its assumptions, each a reduction of the full
+model to come: conical treads (the rolling radii r0 ± λ y), Kalker's linear creep with one longitudinal
+and one lateral coefficient per wheel (f11, f22), no spin creep, no gravitational stiffness, a
+straight and rigid track. DOFs, in this order: the front wheelset's lateral displacement y1 and yaw
+ψ1, the rear wheelset's y2 and ψ2 (at x = +a and −a), the frame's y_b and ψ_b. Per wheelset i, at the
+speed V,
+
+    m_w y_i'' + 2 f22 (y_i'/V − ψ_i)             + 2 k_y (y_i − y_b − x_i ψ_b) = 0
+    I_w ψ_i'' + 2 f11 b (b ψ_i'/V + λ y_i / r0)  + 2 k_x d² (ψ_i − ψ_b)         = 0
+
+and the frame carries the primary springs' reactions and its own springs to the body, k_sy and k_sψ.
+The creep forces are damping (2 f22 / V, 2 f11 b² / V) and a non-symmetric stiffness (−2 f22 from the
+yaw into the lateral force, 2 f11 b λ / r0 from the lateral displacement into the yaw moment): the
+coupling that makes a wheelset hunt above a critical speed.
+
+The linear critical speed is the lowest speed at which an eigenvalue of the first-order system
+crosses into the right half-plane: :func:`critical_speed` scans a speed range and locates the
+crossing by brentq on the largest real part. SI units: m, s, kg, N; speeds in m/s inside.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat
+from scipy import linalg, optimize
+
+from ttbsim.errors import TtbsimError
+
+#: The speed range ``ttbsim stability`` scans by default, km/h.
+SPEED_RANGE_KMH = (10.0, 720.0)
+
+DOFS = ("y1", "psi1", "y2", "psi2", "y_b", "psi_b")
+
+
+class LinearBogie(BaseModel):
+    """The bogie's parameters. Defaults: the test bogie of docs/explanation/lateral.md (a test case,
+    not a real bogie)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    wheelset_mass_kg: PositiveFloat = Field(1800.0, description="m_w, a wheelset's mass.")
+    wheelset_yaw_inertia_kg_m2: PositiveFloat = Field(1100.0, description="I_w, a wheelset's yaw inertia.")
+    rolling_radius_m: PositiveFloat = Field(0.46, description="r0, the rolling radius in the centred position.")
+    half_contact_spacing_m: PositiveFloat = Field(0.7465, description="b, half the lateral spacing of the contacts.")
+    conicity: PositiveFloat = Field(0.15, le=1.0, description="λ, the treads' conicity (equivalent conicity).")
+    creep_longitudinal_n: PositiveFloat = Field(1.0e7, description="f11, Kalker's longitudinal creep coefficient, a "
+                                                "wheel.")
+    creep_lateral_n: PositiveFloat = Field(1.0e7, description="f22, Kalker's lateral creep coefficient, a wheel.")
+    axlebox_longitudinal_n_per_m: PositiveFloat = Field(1.2e7, description="k_x, an axle box's longitudinal stiffness.")
+    axlebox_lateral_n_per_m: PositiveFloat = Field(4.0e6, description="k_y, an axle box's lateral stiffness.")
+    axlebox_half_spacing_m: PositiveFloat = Field(1.0, description="d, half the lateral spacing of the axle boxes.")
+    half_wheelbase_m: PositiveFloat = Field(1.25, description="a, half the wheelbase.")
+    frame_mass_kg: PositiveFloat = Field(2500.0, description="m_b, the bogie frame's mass.")
+    frame_yaw_inertia_kg_m2: PositiveFloat = Field(2000.0, description="I_b, the frame's yaw inertia.")
+    frame_lateral_n_per_m: PositiveFloat = Field(3.0e5, description="k_sy, the frame's lateral stiffness to the body.")
+    frame_yaw_n_m_per_rad: PositiveFloat = Field(1.0e6, description="k_sψ, the frame's yaw stiffness to the body.")
+
+    @property
+    def klingel_wavelength_m(self) -> float:
+        """The kinematic wavelength of a free wheelset on these treads, 2 π √(r0 b / λ) (Klingel)."""
+        return 2 * math.pi * math.sqrt(self.rolling_radius_m * self.half_contact_spacing_m / self.conicity)
+
+
+def creep_matrices(bogie: LinearBogie, speed_m_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """A wheelset's creep forces on its (y, ψ) as damping and stiffness, 2 × 2 each: the lateral force
+    −2 f22 (y'/V − ψ) and the yaw moment −2 f11 b (b ψ'/V + λ y / r0) of its two wheels."""
+    p, v = bogie, float(speed_m_s)
+    b = p.half_contact_spacing_m
+    c = np.diag([2 * p.creep_lateral_n / v, 2 * p.creep_longitudinal_n * b**2 / v])
+    yaw_from_lateral = 2 * p.creep_longitudinal_n * b * p.conicity / p.rolling_radius_m
+    k = np.array([[0.0, -2 * p.creep_lateral_n], [yaw_from_lateral, 0.0]])
+    return c, k
+
+
+def free_wheelset_run(bogie: LinearBogie, speed_m_s: float, lateral_m: float,
+                      distance_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """A free wheelset (no suspension) of the bogie's treads and creep, started at rest in yaw with the
+    lateral offset ``lateral_m``, run over ``distance_m`` at ``speed_m_s``: the distance x = V t and its
+    lateral displacement y, every centimetre (scipy's DOP853 at rtol 1e-10)."""
+    from scipy.integrate import solve_ivp
+
+    c, k = creep_matrices(bogie, speed_m_s)
+    m_inv = np.diag([1.0 / bogie.wheelset_mass_kg, 1.0 / bogie.wheelset_yaw_inertia_kg_m2])
+    a = np.block([[np.zeros((2, 2)), np.eye(2)], [-m_inv @ k, -m_inv @ c]])
+    t_end = distance_m / speed_m_s
+    x = np.arange(0.0, distance_m, 0.01)
+    sol = solve_ivp(lambda t, z: a @ z, (0.0, t_end), [lateral_m, 0.0, 0.0, 0.0], method="DOP853",
+                    t_eval=x / speed_m_s, rtol=1e-10, atol=1e-14)
+    return x, sol.y[0]
+
+
+def matrices(bogie: LinearBogie, speed_m_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """M, C(V), K(V) of M q'' + C q' + K q = 0 in the DOFs of :data:`DOFS`, assembled from the parts:
+    the bodies' inertia, the primary springs between each wheelset and its point of the frame, the
+    frame's springs to the body, and each wheelset's creep forces."""
+    p, v = bogie, float(speed_m_s)
+    mass = np.diag([p.wheelset_mass_kg, p.wheelset_yaw_inertia_kg_m2] * 2
+                   + [p.frame_mass_kg, p.frame_yaw_inertia_kg_m2])
+    damping = np.zeros((6, 6))
+    stiffness = np.zeros((6, 6))
+    d = p.axlebox_half_spacing_m
+    creep_c, creep_k = creep_matrices(p, v)
+    for i, x in ((0, p.half_wheelbase_m), (1, -p.half_wheelbase_m)):
+        y, psi = 2 * i, 2 * i + 1
+        # the primary springs of a wheelset's two axle boxes: lateral, y_i against y_b + x psi_b ...
+        lateral = np.zeros(6)
+        lateral[[y, 4, 5]] = 1.0, -1.0, -x
+        stiffness += 2 * p.axlebox_lateral_n_per_m * np.outer(lateral, lateral)
+        # ... and in yaw, psi_i against psi_b, the longitudinal springs at ± d
+        yaw = np.zeros(6)
+        yaw[[psi, 5]] = 1.0, -1.0
+        stiffness += 2 * p.axlebox_longitudinal_n_per_m * d**2 * np.outer(yaw, yaw)
+        # the creep forces of the wheelset's two wheels
+        damping[y:psi + 1, y:psi + 1] += creep_c
+        stiffness[y:psi + 1, y:psi + 1] += creep_k
+    stiffness[4, 4] += p.frame_lateral_n_per_m
+    stiffness[5, 5] += p.frame_yaw_n_m_per_rad
+    return mass, damping, stiffness
+
+
+def eigenvalues(bogie: LinearBogie, speed_m_s: float) -> np.ndarray:
+    """The 12 eigenvalues (1/s) of the first-order system at ``speed_m_s``, largest real part first."""
+    m, c, k = matrices(bogie, speed_m_s)
+    m_inv = np.diag(1.0 / np.diag(m))
+    a = np.block([[np.zeros((6, 6)), np.eye(6)], [-m_inv @ k, -m_inv @ c]])
+    values = linalg.eigvals(a)
+    return values[np.argsort(-values.real)]
+
+
+def largest_real_part(bogie: LinearBogie, speed_m_s: float) -> float:
+    return float(eigenvalues(bogie, speed_m_s)[0].real)
+
+
+@dataclass(frozen=True)
+class Stability:
+    """The linear critical speed and the mode that goes unstable there (None where none does in the
+    range), with the largest real part at each scanned speed."""
+
+    speeds_m_s: np.ndarray
+    largest_real_part_1_s: np.ndarray
+    critical_speed_m_s: float | None
+    frequency_hz: float | None           # the unstable mode's frequency at the critical speed
+    wavelength_m: float | None           # ... and its wavelength, V / f
+
+    @property
+    def critical_speed_kmh(self) -> float | None:
+        return None if self.critical_speed_m_s is None else 3.6 * self.critical_speed_m_s
+
+
+def critical_speed(bogie: LinearBogie, lowest_m_s: float = 1.0, highest_m_s: float = 200.0,
+                   n: int = 200) -> Stability:
+    """The lowest speed in [lowest, highest] at which the largest real part of an eigenvalue becomes
+    positive: found on a grid of ``n`` speeds, then located by brentq between the two grid speeds
+    around the first crossing (to 1e-9 relative)."""
+    if not (0.0 < lowest_m_s < highest_m_s) or not math.isfinite(highest_m_s):
+        raise TtbsimError(f"the speed range {lowest_m_s:g}-{highest_m_s:g} m/s must be positive and increasing")
+    speeds = np.linspace(lowest_m_s, highest_m_s, n)
+    real = np.array([largest_real_part(bogie, v) for v in speeds])
+    unstable = np.flatnonzero(real > 0.0)
+    if len(unstable) == 0:
+        return Stability(speeds, real, None, None, None)
+    j = int(unstable[0])
+    if j == 0:
+        raise TtbsimError(f"the bogie is already unstable at {lowest_m_s:g} m/s, the lowest speed of the range; "
+                          "start the range lower")
+    v_c = optimize.brentq(lambda v: largest_real_part(bogie, v), speeds[j - 1], speeds[j], xtol=1e-12, rtol=1e-10)
+    f_hz = abs(float(eigenvalues(bogie, v_c)[0].imag)) / (2 * math.pi)
+    return Stability(speeds, real, float(v_c), f_hz, float(v_c) / f_hz if f_hz > 0 else None)
+
+
+class StabilityFile(BaseModel):
+    """A ``ttbsim stability`` file: the bogie (``[bogie]``) and the speed range (``[stability]``)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    title: str = ""
+    bogie: LinearBogie = Field(default_factory=LinearBogie)
+    lowest_speed_kmh: PositiveFloat = Field(SPEED_RANGE_KMH[0], description="The scan's lowest speed.")
+    highest_speed_kmh: PositiveFloat = Field(SPEED_RANGE_KMH[1], le=1500.0, description="The scan's highest speed.")
+
+
+def load_stability_file(path: str | None) -> StabilityFile:
+    """A stability file read and validated (None: the test bogie); one sentence for bad input."""
+    from pathlib import Path
+
+    from pydantic import ValidationError
+
+    from ttbsim.scenario.load import format_validation_error, missing_file, read_toml
+
+    if path is None:
+        return StabilityFile()
+    file = Path(path)
+    if not file.is_file():
+        raise TtbsimError(missing_file(file, "stability file", "a .toml file with a [bogie] table"))
+    data = dict(read_toml(file, "stability file"))
+    scan = data.pop("stability", {})
+    if not isinstance(scan, dict):
+        raise TtbsimError(f"{file}: [stability] must be a table (lowest_speed_kmh, highest_speed_kmh)")
+    try:
+        spec = StabilityFile.model_validate({**data, **scan})
+    except ValidationError as exc:
+        raise TtbsimError(format_validation_error(exc, str(file))) from None
+    if spec.lowest_speed_kmh >= spec.highest_speed_kmh:
+        raise TtbsimError(f"{file}: [stability] lowest_speed_kmh = {spec.lowest_speed_kmh:g} must be below "
+                          f"highest_speed_kmh = {spec.highest_speed_kmh:g}")
+    return spec
