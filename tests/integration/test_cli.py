@@ -15,6 +15,7 @@ from typer.testing import CliRunner
 from ttbsim.channels import CHANNELS, PEAKS
 from ttbsim.cli.main import app
 from ttbsim.excitation.ground_motion import component_axis, read_record
+from ttbsim.lateral.spec import load_stability_file
 from ttbsim.sweep.plan import plan_sweep
 from ttbsim.sweep.spec import load_sweep_spec
 
@@ -268,6 +269,12 @@ def test_every_config_validates_and_the_small_ones_run(tmp_path: Path) -> None:
                     events = {(plan.events or {}).get(label) or read_record(path).event
                               for label, path in paths.items()}
                     assert len(events) == {"fragility.toml": 5, "fragility-far-field.toml": 13}[config.name], events
+            continue
+        if "bogie" in data:  # a stability file (ttbsim stability): it validates, and is no scenario
+            load_stability_file(str(config))
+            result = invoke("check", str(config))
+            said = " ".join(result.stderr.split())
+            assert result.exit_code == 1 and "is a stability file" in said and "`ttbsim stability`" in said
             continue
         record = data.get("earthquake", {}).get("record", "none")
         if record not in ("none", "synthetic") and not shared.is_dir():

@@ -11,7 +11,8 @@ import pytest
 from typer.testing import CliRunner
 
 from ttbsim.cli.main import app
-from ttbsim.lateral.bogie import LinearBogie, critical_speed, free_wheelset_run, matrices
+from ttbsim.lateral.bogie import critical_speed, free_wheelset_run, klingel_wavelength_m, matrices
+from ttbsim.lateral.spec import LinearBogie
 
 # the test bogie, as its table gives it
 M_W, I_W, R0, B, LAM, F11, F22 = 1800.0, 1100.0, 0.46, 0.7465, 0.15, 1.0e7, 1.0e7
@@ -103,7 +104,7 @@ def test_a_free_wheelset_traces_klingels_wavelength() -> None:
     klingel = 2 * math.pi * math.sqrt(R0 * B / LAM)
     assert klingel == pytest.approx(9.507, abs=1e-3)
     assert wavelengths == pytest.approx(np.full(len(wavelengths), klingel), rel=0.01)
-    assert LinearBogie().klingel_wavelength_m == pytest.approx(klingel, rel=1e-14)
+    assert klingel_wavelength_m(LinearBogie()) == pytest.approx(klingel, rel=1e-14)
 
 
 def test_ttbsim_stability_prints_the_critical_speed_with_its_unit(tmp_path) -> None:

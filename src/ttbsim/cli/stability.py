@@ -11,7 +11,8 @@ from rich import box
 from rich.table import Table
 
 from ttbsim.cli.common import console, handle_errors
-from ttbsim.lateral.bogie import critical_speed, load_stability_file
+from ttbsim.lateral.bogie import critical_speed, klingel_wavelength_m
+from ttbsim.lateral.spec import load_stability_file
 
 
 @handle_errors
@@ -43,4 +44,4 @@ def stability_command(
     console.print(f"linear critical speed: [bold]{result.critical_speed_kmh:.1f} km/h[/] "
                   f"({result.critical_speed_m_s:.2f} m/s); the hunting mode there: {result.frequency_hz:.2f} Hz, "
                   f"wavelength {result.wavelength_m:.2f} m (a free wheelset on these treads: "
-                  f"{b.klingel_wavelength_m:.2f} m, Klingel)", highlight=False)
+                  f"{klingel_wavelength_m(b):.2f} m, Klingel)", highlight=False)

@@ -18,53 +18,31 @@ coupling that makes a wheelset hunt above a critical speed.
 
 The linear critical speed is the lowest speed at which an eigenvalue of the first-order system
 crosses into the right half-plane: :func:`critical_speed` scans a speed range and locates the
-crossing by brentq on the largest real part. SI units: m, s, kg, N; speeds in m/s inside.
+crossing by brentq on the largest real part. SI units: m, s, kg, N; speeds in m/s inside. The
+parameters and the stability file are :mod:`ttbsim.lateral.spec`'s (pydantic); this module is numpy and
+scipy.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat
 from scipy import linalg, optimize
 
 from ttbsim.errors import TtbsimError
 
-#: The speed range ``ttbsim stability`` scans by default, km/h.
-SPEED_RANGE_KMH = (10.0, 720.0)
+if TYPE_CHECKING:  # the parameters' model; this module reads their attributes only
+    from ttbsim.lateral.spec import LinearBogie
 
 DOFS = ("y1", "psi1", "y2", "psi2", "y_b", "psi_b")
 
 
-class LinearBogie(BaseModel):
-    """The bogie's parameters. Defaults: the test bogie of docs/explanation/lateral.md (a test case,
-    not a real bogie)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-    wheelset_mass_kg: PositiveFloat = Field(1800.0, description="m_w, a wheelset's mass.")
-    wheelset_yaw_inertia_kg_m2: PositiveFloat = Field(1100.0, description="I_w, a wheelset's yaw inertia.")
-    rolling_radius_m: PositiveFloat = Field(0.46, description="r0, the rolling radius in the centred position.")
-    half_contact_spacing_m: PositiveFloat = Field(0.7465, description="b, half the lateral spacing of the contacts.")
-    conicity: PositiveFloat = Field(0.15, le=1.0, description="λ, the treads' conicity (equivalent conicity).")
-    creep_longitudinal_n: PositiveFloat = Field(1.0e7, description="f11, Kalker's longitudinal creep coefficient, a "
-                                                "wheel.")
-    creep_lateral_n: PositiveFloat = Field(1.0e7, description="f22, Kalker's lateral creep coefficient, a wheel.")
-    axlebox_longitudinal_n_per_m: PositiveFloat = Field(1.2e7, description="k_x, an axle box's longitudinal stiffness.")
-    axlebox_lateral_n_per_m: PositiveFloat = Field(4.0e6, description="k_y, an axle box's lateral stiffness.")
-    axlebox_half_spacing_m: PositiveFloat = Field(1.0, description="d, half the lateral spacing of the axle boxes.")
-    half_wheelbase_m: PositiveFloat = Field(1.25, description="a, half the wheelbase.")
-    frame_mass_kg: PositiveFloat = Field(2500.0, description="m_b, the bogie frame's mass.")
-    frame_yaw_inertia_kg_m2: PositiveFloat = Field(2000.0, description="I_b, the frame's yaw inertia.")
-    frame_lateral_n_per_m: PositiveFloat = Field(3.0e5, description="k_sy, the frame's lateral stiffness to the body.")
-    frame_yaw_n_m_per_rad: PositiveFloat = Field(1.0e6, description="k_sψ, the frame's yaw stiffness to the body.")
-
-    @property
-    def klingel_wavelength_m(self) -> float:
-        """The kinematic wavelength of a free wheelset on these treads, 2 π √(r0 b / λ) (Klingel)."""
-        return 2 * math.pi * math.sqrt(self.rolling_radius_m * self.half_contact_spacing_m / self.conicity)
+def klingel_wavelength_m(bogie: LinearBogie) -> float:
+    """The kinematic wavelength of a free wheelset on the bogie's treads, 2 π √(r0 b / λ) (Klingel)."""
+    return 2 * math.pi * math.sqrt(bogie.rolling_radius_m * bogie.half_contact_spacing_m / bogie.conicity)
 
 
 def creep_matrices(bogie: LinearBogie, speed_m_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -172,41 +150,3 @@ def critical_speed(bogie: LinearBogie, lowest_m_s: float = 1.0, highest_m_s: flo
     v_c = optimize.brentq(lambda v: largest_real_part(bogie, v), speeds[j - 1], speeds[j], xtol=1e-12, rtol=1e-10)
     f_hz = abs(float(eigenvalues(bogie, v_c)[0].imag)) / (2 * math.pi)
     return Stability(speeds, real, float(v_c), f_hz, float(v_c) / f_hz if f_hz > 0 else None)
-
-
-class StabilityFile(BaseModel):
-    """A ``ttbsim stability`` file: the bogie (``[bogie]``) and the speed range (``[stability]``)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-    title: str = ""
-    bogie: LinearBogie = Field(default_factory=LinearBogie)
-    lowest_speed_kmh: PositiveFloat = Field(SPEED_RANGE_KMH[0], description="The scan's lowest speed.")
-    highest_speed_kmh: PositiveFloat = Field(SPEED_RANGE_KMH[1], le=1500.0, description="The scan's highest speed.")
-
-
-def load_stability_file(path: str | None) -> StabilityFile:
-    """A stability file read and validated (None: the test bogie); one sentence for bad input."""
-    from pathlib import Path
-
-    from pydantic import ValidationError
-
-    from ttbsim.scenario.load import format_validation_error, missing_file, read_toml
-
-    if path is None:
-        return StabilityFile()
-    file = Path(path)
-    if not file.is_file():
-        raise TtbsimError(missing_file(file, "stability file", "a .toml file with a [bogie] table"))
-    data = dict(read_toml(file, "stability file"))
-    scan = data.pop("stability", {})
-    if not isinstance(scan, dict):
-        raise TtbsimError(f"{file}: [stability] must be a table (lowest_speed_kmh, highest_speed_kmh)")
-    try:
-        spec = StabilityFile.model_validate({**data, **scan})
-    except ValidationError as exc:
-        raise TtbsimError(format_validation_error(exc, str(file))) from None
-    if spec.lowest_speed_kmh >= spec.highest_speed_kmh:
-        raise TtbsimError(f"{file}: [stability] lowest_speed_kmh = {spec.lowest_speed_kmh:g} must be below "
-                          f"highest_speed_kmh = {spec.highest_speed_kmh:g}")
-    return spec

@@ -182,7 +182,11 @@ def load_scenario(path: str | Path | None = None, *, overrides: Iterable[str] = 
         p = Path(path)
         if not p.is_file():
             raise TtbsimError(missing_file(p, "scenario file", "the path of a .toml file"))
-        return scenario_from_dict(read_toml(p, "scenario"), str(path), overrides, p.resolve().parent)
+        data = read_toml(p, "scenario")
+        if "bogie" in data and not {"train", "bridge", "earthquake", "simulation"} & set(data):
+            raise TtbsimError(f"'{path}' is a stability file (a [bogie] table), not a scenario; run it with "
+                              "`ttbsim stability`")
+        return scenario_from_dict(data, str(path), overrides, p.resolve().parent)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
