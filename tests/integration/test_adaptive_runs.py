@@ -123,3 +123,21 @@ def test_a_fine_step_that_cannot_refine_is_one_sentence(args, words) -> None:
     assert result.exit_code == 1
     assert words in " ".join(result.output.split())
     assert "Traceback" not in result.output
+
+
+def test_the_refined_run_is_the_same_with_the_numpy_reference_engine() -> None:
+    """The adaptive engine wraps either engine: on a 0.3-mm rail wave at 1.0 g (every window refined),
+    the reference engine's refined run is the compiled one's to the kernel tests' rounding tolerance
+    for accelerations (tests/integration/test_kernel.py: 1e-7 of a channel's peak; measured 5e-9)."""
+    sc = scenario_from_dict({
+        "simulation": {"duration_s": 0.3, "time_step_s": 5e-4, "fine_time_step_s": 1e-4, "discard_initial_s": 0.0,
+                       "settle_after_entry_s": 0.0, "output_every": 1},
+        "train": {"start": "on-bridge", "cars": ["ICE3-motor", "ICE3-trailer", "ICE3-motor"]},
+        "bridge": {"model": "closed-loop", "n_spans": 9},
+        "irregularity": {"spectrum": "harmonic", "amplitude_m": 3.0e-4, "wavelength_m": 2.0},
+        "earthquake": {"record": "synthetic", "amplitude_g": 1.0, "start_s": 0.0}})
+    reference, compiled = ttbsim.run(sc, engine="reference"), ttbsim.run(sc)
+    assert reference.info.refined_steps == compiled.info.refined_steps > 0
+    for name, values in compiled.histories.items():
+        scale = max(float(np.max(np.abs(values))), 1e-30)
+        assert np.max(np.abs(reference.histories[name] - values)) <= 1e-7 * scale, name
