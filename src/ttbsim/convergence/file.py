@@ -112,4 +112,4 @@ def read_convergence(path: str | Path) -> "Convergence":
         recommended = float(a["recommended_time_step_s"]) or None
         return Convergence(runs, float(a["tolerance"]), changes, agrees, recommended, float(a["duration_s"]),
                            bool(a["shortened"]), str(a["scenario"]), tuple(json.loads(a.get("labels", "[]"))),
-                           float(a.get("force_scale_n", 0.0)), bool(a.get("refine", False)))
+                           float(a.get("force_scale_n", 0.0)))

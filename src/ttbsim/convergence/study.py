@@ -31,7 +31,7 @@ from ttbsim.convergence.rules import (
     recommend,
 )
 from ttbsim.errors import TtbsimError
-from ttbsim.scenario.schema import MAX_REFINEMENT, Scenario
+from ttbsim.scenario.schema import MAX_REFINEMENT, Scenario, whole_ratio
 from ttbsim.spec import StudySpec
 from ttbsim.workers import IDLE_WORKER_TIMEOUT_S
 
@@ -67,11 +67,15 @@ class Convergence:
     scenario_json: str
     labels: tuple[str, ...] = ()  # the proof's scenarios when there are several (a sweep's jobs)
     force_scale_n: float = 0.0    # the static axle load P0 the forces' changes are relative to (at least)
-    refine: bool = False          # the candidates coarser than the finest refined at it (ttbsim.integrate.adaptive)
 
     @property
     def time_steps_s(self) -> tuple[float, ...]:
         return tuple(r.time_step_s for r in self.runs)
+
+    @property
+    def refine(self) -> bool:
+        """Whether the candidates coarser than the finest ran refined at it (ttbsim.integrate.adaptive)."""
+        return any(r.fine_time_step_s is not None for r in self.runs)
 
     @property
     def recommended_fine_s(self) -> float | None:
@@ -300,7 +304,7 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
     duration = scenarios[0].simulation.duration_s if duration_s is None else duration_s
     return Convergence(tuple(runs), tolerance, changes, agrees, best, duration,
                        duration_s is not None and duration_s < scenarios[0].simulation.duration_s,
-                       scenarios[0].model_dump_json(), labels, force_scale, refine)
+                       scenarios[0].model_dump_json(), labels, force_scale)
 
 
 def check_refinable(time_steps: Sequence[float], what: str = "--time-steps") -> None:
@@ -308,8 +312,8 @@ def check_refinable(time_steps: Sequence[float], what: str = "--time-steps") -> 
     whole multiple of it (ttbsim.scenario.schema.Simulation.fine_time_step_s)."""
     finest = time_steps[0]
     for dt in time_steps[1:]:
-        ratio = dt / finest
-        if abs(ratio - round(ratio)) > 1e-6 * ratio or round(ratio) > MAX_REFINEMENT:
+        ratio = whole_ratio(dt, finest)
+        if ratio is None or ratio > MAX_REFINEMENT:
             raise TtbsimError(f"{what} with --refine: {dt:g} s is not a whole multiple of the finest, "
                               f"{finest:g} s (at most {MAX_REFINEMENT} times), which refines it; give candidates "
                               f"that are, e.g. {finest:g},{2 * finest:g},{5 * finest:g},{10 * finest:g}")

@@ -105,6 +105,27 @@ class Recorder:
             self._add_refined(first_step, chunk, refine)
             return
         k = len(values)
+        lo, hi = self._blocks_and_histories(first_step, k, chunk, chunk)
+        if hi > lo:
+            self._peaks(chunk, slice(lo, hi), 1)
+
+    def _add_refined(self, first_step: int, fine: dict[str, np.ndarray], r: int) -> None:
+        """:meth:`add` of steps integrated r fine steps each (``fine``: the channels' rows, k r each)."""
+        k = len(fine["ground/acceleration"]) // r
+        at_steps = {name: x[r - 1::r] for name, x in fine.items()}  # the rows at the steps' times
+        means = {name: _centred_means(fine[name], at_steps[name], r) for name in self.block_sums}
+        lo, hi = self._blocks_and_histories(first_step, k, means, at_steps)
+        # the window's fine rows: those after the step before the window's first (all of the chunk's
+        # first step's rows when the window opened before it) up to the window's last step's time
+        if hi > lo:
+            first_row = 0 if self.window_start < first_step else lo * r + r - 1
+            self._peaks(fine, slice(first_row, hi * r), r)
+
+    def _blocks_and_histories(self, first_step: int, k: int, block_rows: dict[str, np.ndarray],
+                              history_rows: dict[str, np.ndarray]) -> tuple[int, int]:
+        """The steps first_step .. first_step + k - 1 added to the evaluated blocks (``block_rows``, a row
+        a step) and to the histories (``history_rows``, a row a step); returns the chunk's part of the
+        analysis window as step indices lo .. hi - 1 into the chunk."""
         every = self.output_every
         blocks = (first_step + np.arange(k)) // every
         first_of_block = np.flatnonzero(np.r_[True, blocks[1:] != blocks[:-1]])
@@ -112,45 +133,18 @@ class Recorder:
         self.block_counts[ids] += np.diff(np.r_[first_of_block, k])
         for name, sums in self.block_sums.items():
             if every <= 2:
-                _add_short_blocks(sums, chunk[name], first_step, every)
+                _add_short_blocks(sums, block_rows[name], first_step, every)
             else:
-                sums[ids] += np.add.reduceat(chunk[name], first_of_block, axis=0)
+                sums[ids] += np.add.reduceat(block_rows[name], first_of_block, axis=0)
         start = -first_step % every  # the chunk's first recorded step, then every output_every-th
         row0 = (first_step + start) // every
         kept = len(range(start, k, every))
         for name, history in self.histories.items():
-            history[row0:row0 + kept] = chunk[name][start::every]
+            history[row0:row0 + kept] = history_rows[name][start::every]
+        self.steps = first_step + k - 1
         # the window's part of the chunk: its steps are consecutive, so a slice
         lo = min(max(self.window_start - first_step, 0), k)
-        hi = max(min(self.window_end - first_step + 1, k), lo)
-        if hi > lo:
-            self._peaks(chunk, slice(lo, hi), 1)
-        self.steps = first_step + k - 1
-
-    def _add_refined(self, first_step: int, fine: dict[str, np.ndarray], r: int) -> None:
-        """:meth:`add` of steps integrated r fine steps each (``fine``: the channels' rows, k r each)."""
-        k = len(fine["ground/acceleration"]) // r
-        at_steps = {name: x[r - 1::r] for name, x in fine.items()}  # the rows at the steps' times
-        means = {name: _centred_means(fine[name], at_steps[name], r) for name in self.block_sums}
-        every = self.output_every
-        blocks = (first_step + np.arange(k)) // every
-        first_of_block = np.flatnonzero(np.r_[True, blocks[1:] != blocks[:-1]])
-        self.block_counts[blocks[first_of_block]] += np.diff(np.r_[first_of_block, k])
-        for name, sums in self.block_sums.items():
-            np.add.at(sums, blocks, means[name])
-        start = -first_step % every
-        row0 = (first_step + start) // every
-        kept = len(range(start, k, every))
-        for name, history in self.histories.items():
-            history[row0:row0 + kept] = at_steps[name][start::every]
-        # the window's fine rows: those after the step before the window's first (all of the chunk's
-        # first step's rows when the window opened before it) up to the window's last step's time
-        lo = min(max(self.window_start - first_step, 0), k)
-        hi = max(min(self.window_end - first_step + 1, k), lo)
-        if hi > lo:
-            first_row = 0 if self.window_start < first_step else lo * r + r - 1
-            self._peaks(fine, slice(first_row, hi * r), r)
-        self.steps = first_step + k - 1
+        return lo, max(min(self.window_end - first_step + 1, k), lo)
 
     def _peaks(self, chunk: dict[str, np.ndarray], window: slice, refine: int) -> None:
         """The running peaks and lift-offs updated by the rows ``window`` of a chunk's channels, each

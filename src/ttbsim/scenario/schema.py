@@ -79,6 +79,12 @@ class _FromPreset(_Component):
 MAX_REFINEMENT = 100
 
 
+def whole_ratio(step_s: float, fine_s: float) -> int | None:
+    """How many times ``fine_s`` divides ``step_s`` (to 1e-6 relative), or None if not a whole number."""
+    ratio = step_s / fine_s
+    return round(ratio) if abs(ratio - round(ratio)) <= 1e-6 * ratio else None
+
+
 class Simulation(_Component):
     duration_s: PositiveFloat = Field(
         15.0, description="Length of the run from its start (the train's start on the approach or on the bridge).")
@@ -112,20 +118,21 @@ class Simulation(_Component):
         fine = self.fine_time_step_s
         if fine is None:
             return self
-        ratio = self.time_step_s / fine
-        if not (ratio > 1.5 and abs(ratio - round(ratio)) <= 1e-6 * ratio):
+        r = whole_ratio(self.time_step_s, fine)
+        if r is None or r < 2:
             raise ValueError(
                 f"fine_time_step_s = {fine:g} s must divide time_step_s = {self.time_step_s:g} s a whole "
-                f"number of times, at least 2 (it does {ratio:.4g} times); e.g. {self.time_step_s / 5:g} s")
-        if round(ratio) > MAX_REFINEMENT:
+                f"number of times, at least 2 (it does {self.time_step_s / fine:.4g} times); e.g. "
+                f"{self.time_step_s / 5:g} s")
+        if r > MAX_REFINEMENT:
             raise ValueError(f"fine_time_step_s = {fine:g} s divides time_step_s = {self.time_step_s:g} s "
-                             f"{round(ratio)} times; at most {MAX_REFINEMENT}")
+                             f"{r} times; at most {MAX_REFINEMENT}")
         return self
 
     @property
     def refinement(self) -> int:
         """How many fine steps make one step (1: no fine step)."""
-        return 1 if self.fine_time_step_s is None else round(self.time_step_s / self.fine_time_step_s)
+        return 1 if self.fine_time_step_s is None else whole_ratio(self.time_step_s, self.fine_time_step_s)
 
     @model_validator(mode="after")
     def _unconditionally_stable(self) -> "Simulation":
