@@ -129,3 +129,64 @@ def test_a_finished_job_without_a_value_is_stepped_around_as_a_failed_one() -> N
     kept = [a for a in GRID if a != 0.5]
     assert crossing(runs, LRR) == first_crossing(kept, [response(a)[LRR.key] for a in kept], 0.6)
     assert 0.4 in runs
+
+
+def search_record(responses: dict[int, object], limits, fails=(), guided: bool = True):
+    """Run the search over one record's seeds (``responses``: seed -> response(a) -> row) to its end, as a
+    sweep's rounds run; returns per seed the runs and the round of each run."""
+    from ttbsim.sweep.search import next_round
+
+    runs = {("A", seed, 300.0): {} for seed in responses}
+    when: dict[int, dict[float, int]] = {seed: {} for seed in responses}
+    for n in range(1, 100):
+        nxt = next_round(runs, GRID, limits, guided)
+        if not nxt:
+            return {c[1]: r for c, r in runs.items()}, when
+        for chain, amplitudes in nxt.items():
+            assert not set(amplitudes) & set(runs[chain]), "the search ran an amplitude twice"
+            for a in amplitudes:
+                runs[chain][a] = None if (chain[1], a) in fails else responses[chain[1]](a)
+                when[chain[1]][a] = n
+    raise AssertionError("the search did not end")
+
+
+def _full(response, lim):
+    return first_crossing(GRID, [lim.value_in(response(a)) for a in GRID], lim.value)
+
+
+def test_a_records_other_seeds_start_from_the_brackets_of_its_first_and_need_fewer_runs() -> None:
+    # four seeds of one record, LRR = a / scale and the lift rising, their crossings a few hundredths apart
+    def response(scale):
+        return lambda a: row(a / scale, 0.028 * (a / (0.9 * scale)) ** 2)
+
+    responses = {seed: response(0.62 + 0.01 * seed) for seed in (1, 2, 3, 4)}
+    runs, when = search_record(responses, [LRR, LIFT])
+    alone, _ = search_record(responses, [LRR, LIFT], guided=False)
+    for seed, resp in responses.items():
+        for lim in (LRR, LIFT):
+            assert crossing(runs[seed], lim) == _full(resp, lim) == crossing(alone[seed], lim)
+    assert runs[1] == alone[1]  # the first seed searches alone
+    last = max(when[1].values())
+    for seed in (2, 3, 4):
+        assert when[seed][1.0] == 1  # the highest amplitude in the first round, with the leader
+        assert set(when[seed].values()) == {1, last + 1}  # then the leader's brackets at once, when it is done
+        assert len(runs[seed]) < len(alone[seed])
+    assert sum(map(len, runs.values())) < sum(map(len, alone.values()))
+
+
+def test_a_seed_that_crosses_elsewhere_than_its_guide_goes_on_bisecting_to_its_own_crossing() -> None:
+    # the second seed crosses 0.6 two grid steps below the first, the third two above, the fourth never
+    responses = {1: lambda a: row(a), 2: lambda a: row(a + 0.2), 3: lambda a: row(a - 0.2),
+                 4: lambda a: row(0.1)}
+    runs, when = search_record(responses, [LRR])
+    for seed, resp in responses.items():
+        assert crossing(runs[seed], LRR) == _full(resp, LRR), seed
+    assert max(when[2].values()) > max(when[1].values()) + 1  # guided, then bisected on
+    assert crossing(runs[4], LRR).kind == "not-reached" and 1.0 in runs[4]
+
+
+def test_a_seed_whose_highest_job_failed_hunts_down_alone() -> None:
+    responses = {1: lambda a: row(a), 2: lambda a: row(a)}
+    runs, when = search_record(responses, [LRR], fails={(2, 1.0)})
+    assert runs[2][1.0] is None and when[2][0.9] == 2  # down from the top at once, not waiting for the guide
+    assert crossing(runs[2], LRR) == first_crossing(GRID[:9], [a for a in GRID[:9]], 0.6)
