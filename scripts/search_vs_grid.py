@@ -1,16 +1,13 @@
 """The amplitude search against the whole grid, on a sweep's own results (docs/explanation/amplitude-search.md).
 
-    python scripts/search_vs_grid.py GRID.h5 [BRACKET.h5 | --unguided]
+    python scripts/search_vs_grid.py GRID.h5 [BRACKET.h5]
 
 GRID.h5 is a sweep that ran every amplitude. The script replays the search (ttbsim.sweep.search) on
-its jobs: round by round, for each record, seed and speed, the amplitudes the search would have run
-(a record's seeds guided by its lowest one), taken from the grid's results. It prints the runs per
-chain against the grid's, the jobs of each round with their batches of 8 and the batch times two
-workers would take (each round's batches split between them), and, for each running-safety limit,
-how many first crossings (ttbsim.ida.first_crossing) differ from the grid's and by how much in g.
-With BRACKET.h5, a sweep of the same plan run with amplitude_search = "bracket", it compares that
-file's jobs and crossings with the grid's instead of a replay. With --unguided, the replay searches
-each chain alone, as the search did before a record's seeds guided each other.
+its jobs: for each record, seed and speed, the amplitudes the search would have run, taken from the
+grid's results. It prints the runs per chain against the grid's, the rounds, and, for each
+running-safety limit, how many first crossings (ttbsim.ida.first_crossing) differ from the grid's
+and by how much in g. With BRACKET.h5, a sweep of the same plan run with amplitude_search =
+"bracket", it compares that file's jobs and crossings with the grid's instead of a replay.
 """
 
 from __future__ import annotations
@@ -25,12 +22,11 @@ import numpy as np
 
 from ttbsim.ida import first_crossing
 from ttbsim.sweep.file import BASELINE, read_summary
-from ttbsim.sweep.search import next_round, search_limits
+from ttbsim.sweep.search import next_amplitudes, search_limits
 
 
-def chains(path: Path) -> tuple[dict[tuple, dict[float, dict | None]], list[float], int]:
-    """Per (record, seed, speed) the finished amplitudes with their summary rows (None: failed); the
-    amplitudes; the jobs without earthquake."""
+def chains(path: Path) -> tuple[dict[tuple, dict[float, dict | None]], list[float]]:
+    """Per (record, seed, speed) the finished amplitudes with their summary rows (None: failed)."""
     with h5py.File(path, "r") as f:
         cols = read_summary(f)
     out: dict[tuple, dict[float, dict | None]] = defaultdict(dict)
@@ -42,20 +38,16 @@ def chains(path: Path) -> tuple[dict[tuple, dict[float, dict | None]], list[floa
         row = {k: float(cols[k][i]) for k in numeric} if cols["status"][i] == "done" else None
         out[key][float(cols["amplitude_g"][i])] = row
     grid = sorted({a for runs in out.values() for a in runs})
-    return dict(out), grid, int(np.sum(cols["record"] == BASELINE))
+    return dict(out), grid
 
 
-def replay(full: dict[tuple, dict[float, dict | None]], grid: list[float],
-           guided: bool = True) -> tuple[dict[tuple, dict], list[int]]:
-    """The search on the grid's results, every chain at once as a sweep runs them (a record's seeds guided
-    by its lowest one; ``guided=False``: each chain alone): the runs each chain makes, and the jobs of
-    each round."""
-    made: dict[tuple, dict[float, dict | None]] = {c: {} for c in full}
-    rounds: list[int] = []
-    while nxt := next_round(made, grid, search_limits(), guided):
-        rounds.append(sum(len(a) for a in nxt.values()))
-        for c, amplitudes in nxt.items():
-            made[c].update({a: full[c].get(a) for a in amplitudes})
+def replay(runs: dict[float, dict | None], grid: list[float]) -> tuple[dict[float, dict | None], int]:
+    """The search on one chain's grid results: the runs it makes and its rounds."""
+    made: dict[float, dict | None] = {}
+    rounds = 0
+    while nxt := next_amplitudes(grid, made, search_limits()):
+        rounds += 1
+        made.update({a: runs.get(a) for a in nxt})
     return made, rounds
 
 
@@ -66,14 +58,12 @@ def crossing(runs: dict[float, dict | None], lim):
 
 
 def main(argv: list[str]) -> int:
-    guided = "--unguided" not in argv
-    argv = [a for a in argv if a != "--unguided"]
-    if len(argv) not in (2, 3) or (len(argv) == 3 and not guided):
+    if len(argv) not in (2, 3):
         print(__doc__)
         return 2
-    full, grid, baselines = chains(Path(argv[1]))
+    full, grid = chains(Path(argv[1]))
     if len(argv) == 3:
-        searched, _, _ = chains(Path(argv[2]))
+        searched, _ = chains(Path(argv[2]))
         rounds = []
         missing = sorted(set(full) ^ set(searched))
         if missing:
@@ -84,15 +74,14 @@ def main(argv: list[str]) -> int:
                                            equal_nan=True))
         print(f"jobs of the search whose peaks are not the grid's to the bit: {differ}")
     else:
-        searched, rounds = replay(full, grid, guided)
+        searched, rounds = {}, []
+        for c, runs in full.items():
+            searched[c], n = replay(runs, grid)
+            rounds.append(n)
     n_runs = [len(v) for v in searched.values()]
     print(f"{len(full)} chains on {len(grid)} amplitudes: {np.mean(n_runs):.2f} runs a chain (grid {len(grid)}), "
           f"{sum(n_runs)} jobs with earthquake against {sum(len(v) for v in full.values())}"
-          + (f", in {len(rounds)} rounds" if rounds else ""))
-    if rounds:  # the first round also runs the jobs without earthquake
-        batches = [math.ceil((n + baselines * (i == 0)) / 8) for i, n in enumerate(rounds)]
-        print(f"jobs a round {rounds}; batches of 8 {batches} ({sum(batches)}); "
-              f"on two workers {sum(math.ceil(b / 2) for b in batches)} batch times")
+          + (f", at most {max(rounds)} rounds" if rounds else ""))
     worst = 0.0
     for lim in search_limits():
         kinds, moved, changed, other_kind = defaultdict(int), [], 0, 0

@@ -19,15 +19,6 @@ of the grid:
 - It ends when every limit of every chain is bracketed by two adjacent run amplitudes of the grid (a
   failed job counts as run, its response unknown, as in the grid).
 
-**A record's seeds guide each other.** The irregularity seeds of one record (and speed) cross its limits
-at nearly the same amplitudes (their dispersion β_seed is a few hundredths). The chain of the lowest seed
-leads: it searches as above. The others run their highest amplitude in the first round, with every
-chain (down from it where that fails), and then wait for the leader. Once it is done, each of them runs
-at once every amplitude that brackets one of the leader's crossings (both ends of each limit's bracket,
-:func:`guided_start`), and from there on searches as above. Where a seed crosses where its leader did,
-it is done after that one round, without the bisection's steps on the way; where it does not, the
-bisection goes on from the amplitudes it ran, so the rule that ends a chain is the same for every chain.
-
 The state is the jobs run, nothing else: a search resumes from the jobs an earlier run finished.
 
 **The stripes.** A fit on the jobs at each amplitude (ttbsim.fragility) needs every chain at every
@@ -47,7 +38,7 @@ docs/explanation/amplitude-search.md gives the comparison with the full grid on 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 from ttbsim.indicators.limits import LIMITS, Limit, safety, with_raw_unloading
 from ttbsim.sweep.file import BASELINE
@@ -74,22 +65,6 @@ def exceeds(limit: Limit, row: Mapping[str, float]) -> bool | None:
     return None if math.isnan(value) else limit.exceeded_by(value)
 
 
-def _brackets(grid: Sequence[float], runs: Mapping[float, Mapping[str, float] | None],
-              limits: Sequence[Limit]) -> Iterator[tuple[int, int]]:
-    """For each limit that a finished run exceeds: (lo, hi), the grid's indices of the lowest run that
-    exceeds it and of the highest run below that (−1: none), module docstring."""
-    tried = {i for i, a in enumerate(grid) if a in runs}
-    for lim in limits:
-        # a job that finished without a value for this limit (NaN) counts as one that failed: the
-        # crossing (ttbsim.ida.first_crossing) steps over it, so the bisection steps around it
-        verdicts = {i: v for i in tried if runs[grid[i]] is not None
-                    and (v := exceeds(lim, runs[grid[i]])) is not None}
-        over = [i for i, v in verdicts.items() if v]
-        if over:  # none: not reached, censored above the highest amplitude
-            hi = min(over)
-            yield max((i for i in verdicts if i < hi), default=-1), hi
-
-
 def next_amplitudes(amplitudes_g: Sequence[float], runs: Mapping[float, Mapping[str, float] | None],
                     limits: Sequence[Limit]) -> list[float]:
     """The amplitudes one chain runs next (none: every limit is bracketed), module docstring.
@@ -105,68 +80,23 @@ def next_amplitudes(amplitudes_g: Sequence[float], runs: Mapping[float, Mapping[
         untried = [i for i in range(len(grid)) if i not in tried]
         return [grid[untried[-1]]] if untried else []
     out: set[int] = set()
-    for lo, hi in _brackets(grid, runs, limits):
+    for lim in limits:
+        # a job that finished without a value for this limit (NaN) counts as one that failed: the
+        # crossing (ttbsim.ida.first_crossing) steps over it, so the bisection steps around it
+        verdicts = {i: v for i in tried if runs[grid[i]] is not None
+                    and (v := exceeds(lim, runs[grid[i]])) is not None}
+        over = [i for i, v in verdicts.items() if v]
+        if not over:
+            continue  # not reached: censored above the highest amplitude
+        hi = min(over)
+        lo = max((i for i in verdicts if i < hi), default=-1)
         between = [i for i in range(lo + 1, hi) if i not in tried]
         if between:
             out.add(between[len(between) // 2])
     return [grid[i] for i in sorted(out)]
 
 
-def guided_start(amplitudes_g: Sequence[float], runs: Mapping[float, Mapping[str, float] | None],
-                 guide: Mapping[float, Mapping[str, float] | None], limits: Sequence[Limit]) -> list[float]:
-    """The amplitudes a chain that has run only its start (its highest amplitude, or down from it to the
-    first job that finished) runs next, guided by ``guide``, the runs of
-    a finished chain of the same record: both ends of each of its limits' brackets, those not yet run
-    (module docstring). Empty where the guide brackets nothing the chain has not run."""
-    grid = sorted(amplitudes_g)
-    ends = {i for bracket in _brackets(grid, guide, limits) for i in bracket if i >= 0}
-    return [grid[i] for i in sorted(ends) if grid[i] not in runs]
-
-
-Chain = tuple[str, int, float]
-
-
-def next_round(chains: Mapping[Chain, Mapping[float, Mapping[str, float] | None]], amplitudes_g: Sequence[float],
-               limits: Sequence[Limit], guided: bool = True) -> dict[Chain, list[float]]:
-    """Every chain's next amplitudes (module docstring), the chains of one record and speed guided by the
-    one of their lowest seed. ``chains``: per chain (record, seed, speed), the amplitudes it ran so far
-    with their summary rows (None: failed); every chain of the sweep, those not yet run with no runs.
-    Returns the chains that run in the next round (none: the search is over). ``guided=False``: each
-    chain searches alone, as the search did before its seeds guided each other (for comparisons,
-    scripts/search_vs_grid.py)."""
-    grid = sorted(amplitudes_g)
-    groups: dict[tuple, list[Chain]] = {}
-    for chain in chains:
-        groups.setdefault((chain[0], chain[2]) if guided else chain, []).append(chain)
-    out: dict[Chain, list[float]] = {}
-    for members in groups.values():
-        leader, *followers = sorted(members, key=lambda c: c[1])
-        lead = next_amplitudes(amplitudes_g, chains[leader], limits)
-        if lead:
-            out[leader] = lead
-        for chain in followers:
-            runs = chains[chain]
-            started = any(r is not None for r in runs.values())
-            if not started:  # its highest amplitude, or down from it where that failed
-                nxt = next_amplitudes(amplitudes_g, runs, limits)
-            elif lead:  # the leader is still searching: wait
-                nxt = []
-            else:
-                nxt = (guided_start(amplitudes_g, runs, chains[leader], limits) if _from_the_top(grid, runs) else []
-                       ) or next_amplitudes(amplitudes_g, runs, limits)
-            if nxt:
-                out[chain] = nxt
-    return out
-
-
-def _from_the_top(grid: Sequence[float], runs: Mapping[float, Mapping[str, float] | None]) -> bool:
-    """Whether a chain has run only its start: its highest amplitude, or down from it to the first job
-    that finished."""
-    ran = sorted(runs, reverse=True)
-    return ran == list(reversed(grid))[:len(ran)] and all(runs[a] is None for a in ran[:-1])
-
-
-def chain_of(job: Job) -> Chain:
+def chain_of(job: Job) -> tuple[str, int, float]:
     """The chain a job belongs to: its record, irregularity seed and speed."""
     return job.record.label, job.seed, job.speed_kmh
 
@@ -179,18 +109,19 @@ def next_jobs(plan: SweepPlan, runs: Mapping[str, Mapping[str, float] | None],
     earthquake run in the first round; each chain's next amplitudes are :func:`next_amplitudes` over
     ``limits`` (default :func:`search_limits`)."""
     limits = search_limits() if limits is None else list(limits)
-    chains: dict[Chain, dict[float, Job]] = {}
+    chains: dict[tuple[str, int, float], list[Job]] = {}
     picked: set[str] = set()
     for job in plan.jobs:
         if job.record.label == BASELINE:
             if job.key not in runs:
                 picked.add(job.key)
         else:
-            chains.setdefault(chain_of(job), {})[job.amplitude_g] = job
-    ran = {c: {a: runs[j.key] for a, j in jobs.items() if j.key in runs} for c, jobs in chains.items()}
-    amplitudes = sorted({a for jobs in chains.values() for a in jobs})
-    for chain, nxt in next_round(ran, amplitudes, limits).items():
-        picked.update(chains[chain][a].key for a in nxt)
+            chains.setdefault(chain_of(job), []).append(job)
+    for jobs in chains.values():
+        by_amplitude = {j.amplitude_g: j for j in jobs}
+        run = {j.amplitude_g: runs[j.key] for j in jobs if j.key in runs}
+        for amplitude in next_amplitudes(list(by_amplitude), run, limits):
+            picked.add(by_amplitude[amplitude].key)
     return [j for j in plan.jobs if j.key in picked]
 
 
