@@ -9,6 +9,8 @@
                                                # paper sweep with --time-step auto (proof + jobs)
     python scripts/bench.py --stops            # issue 30: the bump stops' cost, Kobe KJMA 0.2 and 1.0 g, stops
                                                # at their defaults vs train.bump_stops = "none"
+    python scripts/bench.py --avx2-code        # issue 31: on an AVX-512 host, the loop built for AVX2 against
+                                               # its own code, on a far-field batch (~10 min)
     python scripts/bench.py --all              # all of them
     python scripts/bench.py --save docs/benchmarks   # any of the above, also written to a file there
 
@@ -413,6 +415,69 @@ _CHILD = ("import atexit, re, runpy, sys\n"
           "runpy.run_module('ttbsim', run_name='__main__')\n")
 
 
+# one batch of configs/fragility-far-field.toml in a child: the eight seeds 1-8 of Kobe NIS at 0.5 g, 45 s at
+# 5e-4 s refined at 1e-4 s, from the start (no shared first steps), timed REPEATS times; prints the loop's
+# time a step of each and the batch's largest raw LRR of each job (to compare the code paths' results)
+_BATCH_CHILD = (
+    "import json, sys, warnings\n"
+    "from pathlib import Path\n"
+    "from ttbsim.pipeline import run_batch\n"
+    "from ttbsim.sweep.plan import plan_sweep\n"
+    "from ttbsim.sweep.spec import load_sweep_spec\n"
+    "cfg = Path(sys.argv[1])\n"
+    "plan = plan_sweep(load_sweep_spec(cfg, amplitude_search='grid', seeds=list(range(1, 9))), cfg)\n"
+    "jobs = [j.retimed(5e-4, 1e-4) for j in plan.jobs if j.record.label == 'RSN1111_KOBE_NIS-UP'\n"
+    "        and abs(j.amplitude_g - 0.5) < 1e-9]\n"
+    "warnings.simplefilter('ignore')\n"
+    "out = []\n"
+    "for _ in range(int(sys.argv[2])):\n"
+    "    res = run_batch([j.scenario for j in jobs], share_steps=False)\n"
+    "    out.append(1e6 * res[0].info.loop_s / res[0].info.steps_done)\n"
+    "print(json.dumps({'us_per_step': out, 'lrr': [float(r.peaks['load_reduction_ratio_max'].max()) for r in res]}))\n")
+
+
+def avx2_code_case(rounds: int = 2, repeats: int = 2) -> list[dict[str, object]]:
+    """Issue 31: on an AVX-512 host, the compiled loop built for AVX2 (numba told the host's features without
+    AVX-512, NUMBA_CPU_FEATURES, and a Zen 3 as its CPU) against the host's own code, on one batch of the
+    far-field sweep. Two children at once, as a sweep's two workers run, in ``rounds`` rounds alternating
+    between the two codes, ``repeats`` batches each; each code compiled first, untimed, in a cache of its own.
+    It tells how much of the cost between the AVX-512 and the AVX2 host is the vector extension of the code."""
+    from llvmlite import binding
+
+    host = binding.get_host_cpu_features()
+    if not host.get("avx512f", False):
+        return [{"case": "issue 31: AVX2 code on an AVX-512 host", "skipped": "this host has no AVX-512"}]
+    avx2 = ",".join(("+" if on and not name.startswith("avx512") else "-") + name for name, on in host.items())
+    cfg = str(ROOT / "configs" / "fragility-far-field.toml")
+    with tempfile.TemporaryDirectory() as tmp:
+        envs = {"AVX-512": {"NUMBA_CACHE_DIR": f"{tmp}/avx512"},
+                "AVX2": {"NUMBA_CACHE_DIR": f"{tmp}/avx2", "NUMBA_CPU_NAME": "znver3", "NUMBA_CPU_FEATURES": avx2}}
+
+        def pair(code: str, n: int) -> list[dict]:
+            children = [subprocess.Popen([sys.executable, "-c", _BATCH_CHILD, cfg, str(n)], stdout=subprocess.PIPE,
+                                         stderr=subprocess.DEVNULL, env={**os.environ, **envs[code]}, text=True)
+                        for _ in range(2)]
+            return [json.loads(c.communicate()[0]) for c in children]
+
+        for code in envs:  # compile each code once (both children of a pair share its cache afterwards)
+            pair(code, 1)
+        steps = {code: [] for code in envs}
+        lrr = {}
+        for _ in range(rounds):
+            for code in envs:
+                for out in pair(code, repeats):
+                    steps[code] += out["us_per_step"]
+                    lrr[code] = out["lrr"]
+    rows = [{"case": f"issue 31: a far-field batch of 8 (Kobe NIS 0.5 g, 45 s, 5e-4 s refined at 1e-4 s), two at once, "
+                     f"{code} code, µs a step", "best": round(min(v), 1), "median": round(float(np.median(v)), 1),
+             "runs": [round(x, 1) for x in v]} for code, v in steps.items()]
+    rows.append({"case": "issue 31: AVX2 code / AVX-512 code on this host, µs a step",
+                 "best": round(min(steps["AVX2"]) / min(steps["AVX-512"]), 3),
+                 "median": round(float(np.median(steps["AVX2"]) / np.median(steps["AVX-512"])), 3),
+                 "same_peaks_to_the_bit": lrr["AVX2"] == lrr["AVX-512"]})
+    return rows
+
+
 def conventional_45_case(record: Path) -> dict[str, object]:
     """The 45-s El Centro run on the 115-span conventional bridge, in a child process: wall and peak RSS."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -488,6 +553,9 @@ def main() -> None:
                         help="issue 31: Kobe KJMA 1.0 g, 15 s, at 1e-4 s and at 5e-4 / 1e-3 s refined at 1e-4 s")
     parser.add_argument("--far-field", action="store_true",
                         help="issue 31: configs/fragility-far-field.toml end to end (sweep + report) on 2 workers")
+    parser.add_argument("--avx2-code", action="store_true",
+                        help="issue 31: on an AVX-512 host, a far-field batch's step with the loop built for AVX2 "
+                        "against the host's own code")
     parser.add_argument("--lateral", action="store_true",
                         help="issue 34: the contact tables, a kicked run of the test bogie on real profiles and the "
                         "3-D train's cost per step")
@@ -549,6 +617,9 @@ def main() -> None:
             emit(row)
     if args.far_field:
         for row in fragility_case(2, args.keep, "fragility-far-field"):
+            emit(row)
+    if args.avx2_code:
+        for row in avx2_code_case():
             emit(row)
     if args.lateral or args.all:
         for row in lateral_case():

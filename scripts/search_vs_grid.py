@@ -4,8 +4,9 @@
 
 GRID.h5 is a sweep that ran every amplitude. The script replays the search (ttbsim.sweep.search) on
 its jobs: for each record, seed and speed, the amplitudes the search would have run, taken from the
-grid's results. It prints the runs per chain against the grid's, the rounds, and, for each
-running-safety limit, how many first crossings (ttbsim.ida.first_crossing) differ from the grid's
+grid's results. It prints the runs per chain against the grid's, the jobs of each round with their
+batches of 8 and the batch times two workers would take (each round's batches split between them),
+and, for each running-safety limit, how many first crossings (ttbsim.ida.first_crossing) differ from the grid's
 and by how much in g. With BRACKET.h5, a sweep of the same plan run with amplitude_search =
 "bracket", it compares that file's jobs and crossings with the grid's instead of a replay.
 """
@@ -25,8 +26,9 @@ from ttbsim.sweep.file import BASELINE, read_summary
 from ttbsim.sweep.search import next_amplitudes, search_limits
 
 
-def chains(path: Path) -> tuple[dict[tuple, dict[float, dict | None]], list[float]]:
-    """Per (record, seed, speed) the finished amplitudes with their summary rows (None: failed)."""
+def chains(path: Path) -> tuple[dict[tuple, dict[float, dict | None]], list[float], int]:
+    """Per (record, seed, speed) the finished amplitudes with their summary rows (None: failed); the
+    amplitudes; the jobs without earthquake."""
     with h5py.File(path, "r") as f:
         cols = read_summary(f)
     out: dict[tuple, dict[float, dict | None]] = defaultdict(dict)
@@ -38,15 +40,15 @@ def chains(path: Path) -> tuple[dict[tuple, dict[float, dict | None]], list[floa
         row = {k: float(cols[k][i]) for k in numeric} if cols["status"][i] == "done" else None
         out[key][float(cols["amplitude_g"][i])] = row
     grid = sorted({a for runs in out.values() for a in runs})
-    return dict(out), grid
+    return dict(out), grid, int(np.sum(cols["record"] == BASELINE))
 
 
-def replay(runs: dict[float, dict | None], grid: list[float]) -> tuple[dict[float, dict | None], int]:
-    """The search on one chain's grid results: the runs it makes and its rounds."""
+def replay(runs: dict[float, dict | None], grid: list[float]) -> tuple[dict[float, dict | None], list[list[float]]]:
+    """The search on one chain's grid results: the runs it makes, and the amplitudes of each of its rounds."""
     made: dict[float, dict | None] = {}
-    rounds = 0
+    rounds: list[list[float]] = []
     while nxt := next_amplitudes(grid, made, search_limits()):
-        rounds += 1
+        rounds.append(nxt)
         made.update({a: runs.get(a) for a in nxt})
     return made, rounds
 
@@ -61,9 +63,9 @@ def main(argv: list[str]) -> int:
     if len(argv) not in (2, 3):
         print(__doc__)
         return 2
-    full, grid = chains(Path(argv[1]))
+    full, grid, baselines = chains(Path(argv[1]))
     if len(argv) == 3:
-        searched, _ = chains(Path(argv[2]))
+        searched, _, _ = chains(Path(argv[2]))
         rounds = []
         missing = sorted(set(full) ^ set(searched))
         if missing:
@@ -76,12 +78,18 @@ def main(argv: list[str]) -> int:
     else:
         searched, rounds = {}, []
         for c, runs in full.items():
-            searched[c], n = replay(runs, grid)
-            rounds.append(n)
+            searched[c], chain_rounds = replay(runs, grid)
+            for i, amplitudes in enumerate(chain_rounds):  # the sweep's round i runs every chain's round i
+                rounds.extend([0] * (i + 1 - len(rounds)))
+                rounds[i] += len(amplitudes)
     n_runs = [len(v) for v in searched.values()]
     print(f"{len(full)} chains on {len(grid)} amplitudes: {np.mean(n_runs):.2f} runs a chain (grid {len(grid)}), "
           f"{sum(n_runs)} jobs with earthquake against {sum(len(v) for v in full.values())}"
-          + (f", at most {max(rounds)} rounds" if rounds else ""))
+          + (f", in {len(rounds)} rounds" if rounds else ""))
+    if rounds:  # the first round also runs the jobs without earthquake
+        batches = [math.ceil((n + baselines * (i == 0)) / 8) for i, n in enumerate(rounds)]
+        print(f"jobs a round {rounds}; batches of 8 {batches} ({sum(batches)}); "
+              f"on two workers {sum(math.ceil(b / 2) for b in batches)} batch times")
     worst = 0.0
     for lim in search_limits():
         kinds, moved, changed, other_kind = defaultdict(int), [], 0, 0
