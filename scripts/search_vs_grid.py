@@ -4,11 +4,12 @@
 
 GRID.h5 is a sweep that ran every amplitude. The script replays the search (ttbsim.sweep.search) on
 its jobs: for each record, seed and speed, the amplitudes the search would have run, taken from the
-grid's results. It prints the runs per chain against the grid's, the jobs of each round with their
-batches of 8 and the batch times two workers would take (each round's batches split between them),
-and, for each running-safety limit, how many first crossings (ttbsim.ida.first_crossing) differ from the grid's
-and by how much in g. With BRACKET.h5, a sweep of the same plan run with amplitude_search =
-"bracket", it compares that file's jobs and crossings with the grid's instead of a replay.
+grid's results. It prints the runs per chain against the grid's; the jobs of each round with their
+batches of 8 and the batch times two workers would take (each round's batches split between them);
+the fewest jobs any search would need (each chain's crossings known); and, for each running-safety
+limit, how many first crossings (ttbsim.ida.first_crossing) differ from the grid's and by how much in
+g. With BRACKET.h5, a sweep of the same plan run with amplitude_search = "bracket", it compares that
+file's jobs and crossings with the grid's instead of a replay.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import numpy as np
 
 from ttbsim.ida import first_crossing
 from ttbsim.sweep.file import BASELINE, read_summary
-from ttbsim.sweep.search import next_amplitudes, search_limits
+from ttbsim.sweep.search import exceeds, next_amplitudes, search_limits
 
 
 def chains(path: Path) -> tuple[dict[tuple, dict[float, dict | None]], list[float], int]:
@@ -51,6 +52,17 @@ def replay(runs: dict[float, dict | None], grid: list[float]) -> tuple[dict[floa
         rounds.append(nxt)
         made.update({a: runs.get(a) for a in nxt})
     return made, rounds
+
+
+def floor(runs: dict[float, dict | None], grid: list[float]) -> int:
+    """The fewest jobs that bracket every first crossing of one chain on the grid, its crossings known: the
+    highest amplitude, and for each limit the grid's first amplitude that exceeds it and the one below."""
+    need = {grid[-1]}
+    for lim in search_limits():
+        over = [i for i, a in enumerate(grid) if runs.get(a) is not None and exceeds(lim, runs[a])]
+        if over:
+            need.update(grid[i] for i in (min(over) - 1, min(over)) if i >= 0)
+    return len(need)
 
 
 def crossing(runs: dict[float, dict | None], lim):
@@ -90,6 +102,9 @@ def main(argv: list[str]) -> int:
         batches = [math.ceil((n + baselines * (i == 0)) / 8) for i, n in enumerate(rounds)]
         print(f"jobs a round {rounds}; batches of 8 {batches} ({sum(batches)}); "
               f"on two workers {sum(math.ceil(b / 2) for b in batches)} batch times")
+        least = sum(floor(runs, grid) for runs in full.values())
+        print(f"knowing every crossing in advance, a chain would still run {least / len(full):.2f} jobs "
+              f"({least} in all): the highest amplitude and both ends of each limit's bracket")
     worst = 0.0
     for lim in search_limits():
         kinds, moved, changed, other_kind = defaultdict(int), [], 0, 0
