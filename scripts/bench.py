@@ -417,7 +417,7 @@ _CHILD = ("import atexit, re, runpy, sys\n"
 
 # one batch of configs/fragility-far-field.toml in a child: the eight seeds 1-8 of Kobe NIS at 0.5 g, 45 s at
 # 5e-4 s refined at 1e-4 s, from the start (no shared first steps), timed REPEATS times; prints the loop's
-# time a step of each and the batch's largest raw LRR of each job (to compare the code paths' results)
+# time a step of each and every job's summary values (to compare the two builds' results)
 _BATCH_CHILD = (
     "import json, sys, warnings\n"
     "from pathlib import Path\n"
@@ -433,7 +433,8 @@ _BATCH_CHILD = (
     "for _ in range(int(sys.argv[2])):\n"
     "    res = run_batch([j.scenario for j in jobs], share_steps=False)\n"
     "    out.append(1e6 * res[0].info.loop_s / res[0].info.steps_done)\n"
-    "print(json.dumps({'us_per_step': out, 'lrr': [float(r.peaks['load_reduction_ratio_max'].max()) for r in res]}))\n")
+    "from ttbsim.channels import summary_values\n"
+    "print(json.dumps({'us_per_step': out, 'summary': [summary_values(r.peaks) for r in res]}))\n")
 
 
 def avx2_code_case(rounds: int = 2, repeats: int = 2) -> list[dict[str, object]]:
@@ -462,19 +463,19 @@ def avx2_code_case(rounds: int = 2, repeats: int = 2) -> list[dict[str, object]]
         for code in envs:  # compile each code once (both children of a pair share its cache afterwards)
             pair(code, 1)
         steps = {code: [] for code in envs}
-        lrr = {}
+        summaries = {code: [] for code in envs}
         for _ in range(rounds):
             for code in envs:
                 for out in pair(code, repeats):
                     steps[code] += out["us_per_step"]
-                    lrr[code] = out["lrr"]
+                    summaries[code].append(json.dumps(out["summary"]))  # NaN as NaN, compared as text
     rows = [{"case": f"issue 31: a far-field batch of 8 (Kobe NIS 0.5 g, 45 s, 5e-4 s refined at 1e-4 s), two at once, "
                      f"{code} code, µs a step", "best": round(min(v), 1), "median": round(float(np.median(v)), 1),
              "runs": [round(x, 1) for x in v]} for code, v in steps.items()]
     rows.append({"case": "issue 31: AVX2 code / AVX-512 code on this host, µs a step",
                  "best": round(min(steps["AVX2"]) / min(steps["AVX-512"]), 3),
                  "median": round(float(np.median(steps["AVX2"]) / np.median(steps["AVX-512"])), 3),
-                 "same_peaks_to_the_bit": lrr["AVX2"] == lrr["AVX-512"]})
+                 "same_summaries_to_the_bit": len(set(summaries["AVX2"]) | set(summaries["AVX-512"])) == 1})
     return rows
 
 
