@@ -55,13 +55,16 @@ def replay(runs: dict[float, dict | None], grid: list[float]) -> tuple[dict[floa
 
 
 def floor(runs: dict[float, dict | None], grid: list[float]) -> int:
-    """The fewest jobs that bracket every first crossing of one chain on the grid, its crossings known: the
-    highest amplitude, and for each limit the grid's first amplitude that exceeds it and the one below."""
-    need = {grid[-1]}
+    """The fewest jobs that bracket every first crossing of one chain on the grid, its crossings known: for
+    each limit the grid's first amplitude that exceeds it and the one below, and the highest amplitude
+    where a limit is not reached (only a run there says so)."""
+    need: set[float] = set()
     for lim in search_limits():
         over = [i for i, a in enumerate(grid) if runs.get(a) is not None and exceeds(lim, runs[a])]
         if over:
             need.update(grid[i] for i in (min(over) - 1, min(over)) if i >= 0)
+        else:
+            need.add(grid[-1])
     return len(need)
 
 
@@ -104,7 +107,7 @@ def main(argv: list[str]) -> int:
               f"on two workers {sum(math.ceil(b / 2) for b in batches)} batch times")
         least = sum(floor(runs, grid) for runs in full.values())
         print(f"knowing every crossing in advance, a chain would still run {least / len(full):.2f} jobs "
-              f"({least} in all): the highest amplitude and both ends of each limit's bracket")
+              f"({least} in all): both ends of each limit's bracket, the highest amplitude where one is not reached")
     worst = 0.0
     for lim in search_limits():
         kinds, moved, changed, other_kind = defaultdict(int), [], 0, 0
