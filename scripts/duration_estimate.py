@@ -28,6 +28,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from scipy import integrate
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "fragility-far-field.toml"
@@ -103,7 +104,8 @@ def arias_time(job, fraction: float) -> float:
 
     gm = read_record(job.record.path)
     a = np.asarray(gm.acceleration_m_s2)
-    cumulative = np.cumsum(a * a)
+    # by the trapezoidal rule, as ttbsim.excitation.intensity integrates the Arias intensity
+    cumulative = integrate.cumulative_trapezoid(a * a, dx=gm.time_step_s, initial=0.0)
     return float(np.argmax(cumulative >= fraction * cumulative[-1]) * gm.time_step_s)
 
 
@@ -115,8 +117,15 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=1, help="the irregularity seed (default 1)")
     parser.add_argument("-j", type=int, default=2, help="processes (default 2)")
     args = parser.parse_args()
-    amplitudes = [float(a) for a in args.amplitudes.split(",")]
+    try:
+        amplitudes = [float(a) for a in args.amplitudes.split(",")]
+    except ValueError:
+        parser.error(f"--amplitudes {args.amplitudes!r} is not a comma list of amplitudes in g, e.g. 1.0,0.5")
     jobs = jobs_of(amplitudes, args.seed)
+    missing = [a for a in amplitudes if not any(abs(j.amplitude_g - a) < 1e-9 for j in jobs)]
+    if missing:
+        parser.error(f"--amplitudes {', '.join(f'{a:g}' for a in missing)} g: not an amplitude of "
+                     f"{CONFIG.relative_to(ROOT)} (0.1 to 1.0 g in steps of 0.1 g); give amplitudes of its grid")
     chunks = [jobs[i:i + 8] for i in range(0, len(jobs), 8)]
     parts = Parallel(n_jobs=args.j)(delayed(run_batch_of)([j.scenario for j in c]) for c in chunks)
     found = {(j.record.label, j.amplitude_g): row for c, rows in zip(chunks, parts) for j, row in zip(c, rows)}
