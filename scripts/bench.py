@@ -354,12 +354,18 @@ def fragility_case(jobs: int, out_dir: Path | None, config: str = "fragility") -
             refined = refined_share(f)
             search = str(f.attrs.get("amplitude_search", "grid"))
             grid_jobs = int(f.attrs.get("grid_jobs", -1))
+            durations = json.loads(str(f.attrs.get("durations", "") or '{"mode": "full"}'))
+            ran_s = read_summary(f).get("duration_s")
+            full_s = json.loads(f.attrs["scenario"])["simulation"]["duration_s"]
         issue = "issue 17" if config == "fragility" else "issue 31"
         return [{"case": f"{issue}: configs/{config}.toml end to end (sweep + report), {jobs} workers",
                  "jobs": len(status), "jobs_done": sum(s == "done" for s in status),
                  "amplitude_search": search, "grid_jobs": grid_jobs if grid_jobs > 0 else len(status),
                  "time_step_s": proof.get("recommended_s"), "fine_time_step_s": proof.get("fine_time_step_s"),
-                 "refined_share_of_steps": refined,
+                 "refined_share_of_steps": refined, "durations": durations.get("mode", "full"),
+                 "margin_s": durations.get("margin_s"),
+                 "steps_share_of_full": (None if ran_s is None
+                                         else round(float(np.nansum(ran_s)) / (len(status) * full_s), 3)),
                  "proof_wall_s_per_candidate": [round(w, 1) for w in proof.get("wall_time_s", [])],
                  "sweep_s": round(sweep_s, 1), "report_s": round(report_s, 1),
                  "total_min": round((sweep_s + report_s) / 60, 1), "target_min": 20,

@@ -41,7 +41,7 @@ from ttbsim.integrate.driver import simulate
 from ttbsim.integrate.engine import Engine
 from ttbsim.integrate.newmark import NewmarkCoefficients
 from ttbsim.integrate.prefix import PREFIXES, Prefix, column, shared_steps, stacked
-from ttbsim.integrate.recorder import Recorder
+from ttbsim.integrate.recorder import SETTLE_TOLERANCE, Recorder
 from ttbsim.integrate.state import State
 from ttbsim.integrate.system import CoupledSystem
 from ttbsim.model.stops import bump_stops
@@ -127,10 +127,12 @@ def fine_ground_motion(sc: Scenario, record: GroundMotion | None, start_s: float
 BATCH_FIELDS = ("earthquake.record", "earthquake.amplitude_g", "irregularity.seed")
 
 
-def batch_signature(sc: Scenario) -> str:
-    """The scenario without the fields of BATCH_FIELDS: equal signatures can share a batch."""
+def batch_signature(sc: Scenario, duration: bool = True) -> str:
+    """The scenario without the fields of BATCH_FIELDS: equal signatures can share a batch. Without
+    ``duration``, without ``simulation.duration_s`` too: runs that differ only in it take the same steps
+    up to the shorter one's end."""
     data = sc.model_dump(mode="json")
-    for field in BATCH_FIELDS:
+    for field in BATCH_FIELDS + (() if duration else ("simulation.duration_s",)):
         group, name = field.split(".")
         data[group] = {k: v for k, v in data[group].items() if k != name}
     data.pop("title", None)
@@ -479,8 +481,10 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status, shar
     while todo:
         ground = np.column_stack([grounds[j][2] for j in todo])
         fine = None if fines[0] is None else np.column_stack([fines[j] for j in todo])
+        # the steps before the earthquake do not depend on the run's end: batches of other durations share them
         shared, before = (_shared_start(p, ground, engine, [scenarios[j] for j in todo], [profiles[j] for j in todo],
-                                        signature, progress, on_status, fine) if share_steps else (None, None))
+                                        batch_signature(first, duration=False), progress, on_status, fine)
+                          if share_steps else (None, None))
         it = integrate(p, ground, engine, progress, on_status, profiles=[profiles[j] for j in todo], start=shared,
                        fine_ground_m_s2=fine)
         if before is not None:  # the shared steps integrated here: their set-up and compile count too
@@ -488,12 +492,13 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status, shar
             it.compile_s += before.compile_s
         failed = set() if it.failure is None else set(it.failure.columns)
         outcomes = it.recorder.finish()
+        settled = it.recorder.settled_s(SETTLE_TOLERANCE)
         wall = time.perf_counter() - start
         for col, j in enumerate(todo):
             if it.failure is None or col in failed:
                 histories, peaks = outcomes[col]
                 results[j] = _result(scenarios[j], p, it, col, len(todo), histories, peaks, grounds[j], wall,
-                                     None if it.failure is None else it.failure, profiles[j])
+                                     None if it.failure is None else it.failure, profiles[j], settled[col])
         todo = [] if it.failure is None else [j for col, j in enumerate(todo) if col not in failed]
         on_status = None
     return [r for r in results if r is not None]
@@ -536,7 +541,7 @@ def _shared_start(p: Prepared, ground: np.ndarray, engine: str, scenarios: list[
 
 
 def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histories, peaks, ground,
-            wall: float, failure: SimulationError | None, profile: Profile) -> Result:
+            wall: float, failure: SimulationError | None, profile: Profile, settled_s: float = math.nan) -> Result:
     record, eq_start, _ = ground
     sim = sc.simulation
     eng = it.engine
@@ -572,6 +577,7 @@ def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histo
         record=None if record is None else record.source,
         fine_time_step_s=sim.fine_time_step_s if sprung else None,  # moving forces: no contact to refine
         refined_steps=getattr(eng, "refined_steps", None),
+        settled_s=None if failure is not None or math.isnan(settled_s) else float(settled_s),
     )
     status, message = ("done", "") if failure is None else ("failed", str(failure))
     # the batch's shared warnings, with the first job's earthquake checks replaced by this job's own

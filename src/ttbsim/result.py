@@ -50,13 +50,15 @@ class RunInfo:
     histories: str | None = None          # what a sweep kept of the job's histories (None: a run's own file)
     fine_time_step_s: float | None = None  # the finer step where the contact needed it (None: none)
     refined_steps: int | None = None       # ... the steps (at time_step_s) integrated at it, the batch's
+    settled_s: float | None = None         # from when no running-safety value grew by more than 0.5 %
+                                           # (ttbsim.integrate.recorder.Recorder.settled_s); None: not known
 
     def to_dict(self, window_start_s: float, window_end_s: float) -> dict[str, Any]:
         """The ``solver`` attribute's dict: every field, the window after ``entry_time_s``, ``histories``
         only where a sweep set it."""
         out: dict[str, Any] = {}
         for key, value in asdict(self).items():
-            if key in ("histories", "fine_time_step_s", "refined_steps") and value is None:
+            if key in ("histories", "fine_time_step_s", "refined_steps", "settled_s") and value is None:
                 continue
             out[key] = value
             if key == "entry_time_s":

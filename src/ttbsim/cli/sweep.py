@@ -47,6 +47,10 @@ def sweep_command(
     search: Optional[str] = typer.Option(None, "--search", help="grid (every amplitude) or bracket (each record and "
                                          "seed at the amplitudes that bracket its first crossing of each "
                                          "running-safety limit)."),
+    durations: Optional[str] = typer.Option(None, "--durations", help="full (every job to the scenario's end) or "
+                                            "settled (each record's jobs end 10 s after its highest amplitude's "
+                                            "running-safety values settled; a job not settled by then runs again "
+                                            "in full)."),
     drop_unplanned: bool = typer.Option(False, "--drop-unplanned", help="Drop the finished jobs (and a time-step "
                                         "proof) an existing output holds that this sweep does not plan."),
 ) -> None:
@@ -54,7 +58,7 @@ def sweep_command(
     spec = load_sweep_spec(sweep_file, records=records, amplitudes_g=amplitudes, histories=histories, set=set_ or None,
                       skip_missing=skip_missing or None, time_step_s=time_step, convergence_time_steps_s=time_steps,
                       convergence_tolerance=tolerance, convergence_refine=refine, seeds=seeds,
-                      irregularity_samples=samples, speeds_kmh=speeds, amplitude_search=search)
+                      irregularity_samples=samples, speeds_kmh=speeds, amplitude_search=search, durations=durations)
     view = render.SweepView(jobs, batch_size)
     try:
         result = sweep(spec, output=output, source=sweep_file, n_jobs=jobs, backend=backend, scheduler=scheduler,

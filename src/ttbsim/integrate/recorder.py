@@ -12,6 +12,10 @@ For the evaluated peaks (ttbsim.indicators.evaluation) the recorder also keeps t
 block of ``output_every`` steps of the channels that have an evaluation; at the end it filters
 those block means over the whole run and takes the peaks of the filtered series in the window,
 refined between the block centres (ttbsim.indicators.peaks.reduce_sampled).
+
+For a duration proof (ttbsim.sweep.durations) it also keeps, after each chunk, the train's running
+running-safety values so far (:data:`SETTLE_PEAKS`, the largest over the wheelsets, and whether a
+wheel has left the rail): :meth:`Recorder.settled_s` finds from them when they stopped growing.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import numpy as np
 
 from ttbsim.channels import CHANNEL, Channel, Context, Peak
 from ttbsim.indicators.evaluation import Evaluation
+from ttbsim.indicators.limits import FLANGE_HEIGHT_M
 from ttbsim.indicators.peaks import combine, lift_off_chunk, reduce_chunk, reduce_sampled
 from ttbsim.indicators.ride import mtvv, sperling_index, vdv
 from ttbsim.integrate.system import PickTable
@@ -30,6 +35,14 @@ from ttbsim.integrate.system import PickTable
 LIFT_OFF = ("lift_off_count", "lift_off_time")
 #: The peaks reduced from the recorded history at the end, by their functions (ttbsim.indicators.ride).
 HISTORY_REDUCTIONS = {"sperling": sperling_index, "mtvv": mtvv, "vdv": vdv}
+#: The running-safety peaks whose settling :meth:`Recorder.settled_s` finds, each with the scale a change
+#: of it is judged against (ttbsim.convergence.rules.relative_change: the LRR against its own value, the
+#: lift against the flange height, ttbsim.indicators.limits.FLANGE_HEIGHT_M), and the evaluated LRR.
+SETTLE_PEAKS = {"load_reduction_ratio_max": 0.0, "wheel_lift_max": FLANGE_HEIGHT_M}
+CHANNEL_OF_EVALUATED = "train/load_reduction_ratio"
+#: How much a value may still grow after it has settled: the time-step proof's tolerance
+#: (ttbsim.convergence.rules.DEFAULT_TOLERANCE, which this module cannot import).
+SETTLE_TOLERANCE = 0.005
 
 
 @dataclass(frozen=True)
@@ -43,11 +56,12 @@ class Recorded:
     block_counts: np.ndarray               # (rows,)
     peaks: dict[str, np.ndarray]           # the running peaks in the window so far
     lift_off: dict[str, list[np.ndarray]]  # events begun, steps off, the last step's state
+    envelope: tuple[tuple[int, np.ndarray], ...] = ()  # (step, the running values of SETTLE_PEAKS and lift-off)
 
     @property
     def nbytes(self) -> int:
         arrays = [*self.histories.values(), *self.block_sums.values(), self.block_counts, *self.peaks.values(),
-                  *(a for state in self.lift_off.values() for a in state)]
+                  *(a for state in self.lift_off.values() for a in state), *(v for _, v in self.envelope)]
         return sum(a.nbytes for a in arrays)
 
 
@@ -80,6 +94,9 @@ class Recorder:
         self.block_counts = np.zeros(n_out, dtype=np.int64)
         # lift-off: per channel, events begun, steps off the rail and the last step's state, in the window
         self.lift_off: dict[str, list] = {}
+        # after each chunk in the window: (its last step, (B, len(SETTLE_PEAKS) + 1) the train's running
+        # values of SETTLE_PEAKS, the largest over the wheelsets, and 1 once a wheel has left the rail)
+        self.envelope: list[tuple[int, np.ndarray]] = []
 
     def add(self, first_step: int, values: np.ndarray, ground: np.ndarray, refine: int = 1) -> None:
         """The steps first_step .. first_step + k - 1: values (k, B, n_picks), ground (k, B).
@@ -108,6 +125,7 @@ class Recorder:
         lo, hi = self._blocks_and_histories(first_step, k, chunk, chunk)
         if hi > lo:
             self._peaks(chunk, slice(lo, hi), 1)
+            self._envelope()
 
     def _add_refined(self, first_step: int, fine: dict[str, np.ndarray], r: int) -> None:
         """:meth:`add` of steps integrated r fine steps each (``fine``: the channels' rows, k r each)."""
@@ -120,6 +138,17 @@ class Recorder:
         if hi > lo:
             first_row = 0 if self.window_start < first_step else lo * r + r - 1
             self._peaks(fine, slice(first_row, hi * r), r)
+            self._envelope()
+
+    def _envelope(self) -> None:
+        """The train's running running-safety values after the chunk just added (``self.envelope``)."""
+        if not all(name in self.peaks for name in SETTLE_PEAKS):
+            return  # a model without them (moving forces: no lift)
+        values = [self.peaks[name].reshape(len(self.peaks[name]), -1).max(axis=1) for name in SETTLE_PEAKS]
+        lifted = self.lift_off.get("train/wheel_rail_force")
+        nb = len(values[0])
+        values.append(np.zeros(nb) if lifted is None else (lifted[0].reshape(nb, -1).sum(axis=1) > 0).astype(float))
+        self.envelope.append((self.steps, np.column_stack(values)))
 
     def _blocks_and_histories(self, first_step: int, k: int, block_rows: dict[str, np.ndarray],
                               history_rows: dict[str, np.ndarray]) -> tuple[int, int]:
@@ -163,7 +192,8 @@ class Recorder:
         return Recorded(self.steps, {k: v[:rows, j].copy() for k, v in self.histories.items()},
                         {k: v[:rows, j].copy() for k, v in self.block_sums.items()}, self.block_counts[:rows].copy(),
                         {k: v[j].copy() for k, v in self.peaks.items()},
-                        {k: [a[j].copy() for a in state] for k, state in self.lift_off.items()})
+                        {k: [a[j].copy() for a in state] for k, state in self.lift_off.items()},
+                        tuple((step, v[j].copy()) for step, v in self.envelope))
 
     def resume(self, columns: Sequence[Recorded]) -> None:
         """Go on from ``columns``, one a batch column, recorded over the same first steps: this
@@ -181,6 +211,8 @@ class Recorder:
         self.peaks = {name: np.stack([c.peaks[name] for c in columns]) for name in first.peaks}
         self.lift_off = {name: [np.stack([c.lift_off[name][i] for c in columns]) for i in range(3)]
                          for name in first.lift_off}
+        self.envelope = [(step, np.stack([c.envelope[i][1] for c in columns])) for i, (step, _) in
+                         enumerate(first.envelope)]
         self.steps = first.steps
 
     def _lift_off(self, channel: str, values: np.ndarray, refine: int = 1) -> None:
@@ -252,6 +284,32 @@ class Recorder:
                     continue
         return times, out
 
+    def settled_s(self, tolerance: float) -> np.ndarray:
+        """Per batch column, the earliest time from which none of the train's running-safety values grows
+        by more than ``tolerance`` to its end: the raw LRR and lift (:data:`SETTLE_PEAKS`, judged as
+        ttbsim.convergence.rules.relative_change judges a change), the evaluated LRR (its filtered
+        series), and contact loss (the first lift-off). The raw values are kept after each chunk, so a
+        time is the end of the chunk in which a value came within the tolerance of its final one (at
+        most ``CHUNK_STEPS`` steps late). NaN where the window never opened."""
+        nb = next(iter(self.histories.values())).shape[1]
+        out = np.full(nb, np.nan)
+        if self.envelope:
+            times = np.array([step for step, _ in self.envelope]) * self.dt
+            values = np.stack([v for _, v in self.envelope])  # (chunks, B, quantities)
+            scales = np.array([*SETTLE_PEAKS.values(), 1.0])
+            out = np.max(times[_first_within(values, scales, tolerance)], axis=-1)
+        t, filtered = self.evaluated_channels(self.steps // self.output_every + 1 if self.steps >= 0 else 0)
+        lrr = filtered.get(CHANNEL_OF_EVALUATED)
+        if lrr is not None and len(t):
+            edge = self.evaluations[CHANNEL[CHANNEL_OF_EVALUATED].evaluation].edge_s
+            valid = ((t >= self.window_s[0] - 1e-12) & (t <= self.window_s[1] + 1e-12) & (t >= t[0] + edge - 1e-12)
+                     & (t <= t[-1] - edge + 1e-12))
+            if np.any(valid):
+                running = np.maximum.accumulate(lrr[valid].reshape(int(valid.sum()), nb, -1).max(axis=2), axis=0)
+                late = t[valid][_first_within(running[:, :, None], np.zeros(1), tolerance)[:, 0]]
+                out = np.fmax(out, late)
+        return out
+
     def _evaluated_peaks(self, n_rows: int) -> dict[str, np.ndarray]:
         times, filtered = self.evaluated_channels(n_rows)
         peaks: dict[str, np.ndarray] = {}
@@ -266,6 +324,16 @@ class Recorder:
             if np.any(valid):
                 peaks[p.name] = reduce_sampled(filtered[p.channel][valid], p.reduction)
         return peaks
+
+
+def _first_within(running: np.ndarray, scales: np.ndarray, tolerance: float) -> np.ndarray:
+    """For running values (rows, ..., q) that never fall, the first row of each series within
+    ``tolerance`` of its last, relative to max(|last|, scale) per quantity q (an exact match where both
+    are 0)."""
+    final = running[-1]
+    size = np.maximum(np.abs(final), scales)
+    close = np.abs(final - running) <= tolerance * size
+    return np.argmax(close, axis=0)
 
 
 def _centred_means(x: np.ndarray, at_steps: np.ndarray, r: int) -> np.ndarray:

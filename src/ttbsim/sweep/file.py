@@ -7,7 +7,9 @@ A sweep's output (``ttbsim sweep``) is one HDF5 file:
                   plan_fingerprint, record_hashes, time_step_s, time_step_proof (JSON, "" without a proof),
                   time_step_proof_key, seeds, speeds_kmh (JSON lists or null), records (the records'
                   events and measures, JSON: ttbsim.sweep.records), amplitude_search ("grid" | "bracket"),
-                  grid_jobs (the jobs of the full grid; -1 in files before the search), search_limits (JSON, the
+                  durations (JSON: {"mode": "full"}, or "settled" with margin_s, full_s, tolerance and each
+                  record's ends_s, ttbsim.sweep.durations; absent in files before it: full), grid_jobs (the jobs
+                  of the full grid; -1 in files before the search), search_limits (JSON, the
                   limits a bracketing sweep bracketed, "COLUMN > VALUE"), amplitudes_g (JSON, the plan's amplitudes;
                   [] in files before it), ttbsim_version, complete
     jobs/KEY/     one run's group per job (ttbsim.io.hdf5's layout), with attrs record, amplitude_g, seed,
@@ -32,6 +34,10 @@ the dimension ``job``:
     summary/status           (n,) str   done | failed | missing
     summary/<peak column>    (n,) f8    ttbsim.channels.summary_peak_columns(), NaN where not computed
     summary/wall_time_s      (n,) f8    s
+    summary/duration_s       (n,) f8    s   how long the job ran (shorter than the scenario's with
+                                            durations = "settled", ttbsim.sweep.durations); NaN: not run
+    summary/settled_s        (n,) f8    s   from when its running-safety values grew by no more than 0.5 %
+                                            (ttbsim.integrate.recorder.Recorder.settled_s); NaN: not known
     summary/message          (n,) str
 
 Each column has ``units`` (and ``description`` where it needs one). Files of ttbsim 0.1 before this
@@ -85,12 +91,22 @@ class JobRow:
     peaks: dict[str, float]
     wall_time_s: float
     event: str = ""      # the record's earthquake (ttbsim.sweep.records); "" for the jobs without earthquake
+    duration_s: float = math.nan  # how long the job ran (simulation.duration_s, ttbsim.sweep.durations)
+    settled_s: float = math.nan   # from when its running-safety values grew by no more than 0.5 %
+
+
+def job_values(result: Result) -> dict[str, float]:
+    """What a sweep's rounds read of a finished job (ttbsim.sweep.search, ttbsim.sweep.durations): its
+    summary values, its duration and when its running-safety values settled (NaN: not known)."""
+    settled = result.info.settled_s
+    return {**summary_values(result.peaks), "duration_s": float(result.scenario.simulation.duration_s),
+            "settled_s": math.nan if settled is None else float(settled)}
 
 
 def summary_columns() -> list[str]:
     """The summary's columns, in their order (HDF5 and CSV)."""
     return ["job", "record", "event", "amplitude_g", "seed", "speed_kmh", "status", *SUMMARY_PEAKS, "wall_time_s",
-            "message"]
+            "duration_s", "settled_s", "message"]
 
 
 def sweep_attributes(*, sweep: str, scenario_json: str, histories: str, missing_records: list[str],
@@ -98,9 +114,10 @@ def sweep_attributes(*, sweep: str, scenario_json: str, histories: str, missing_
                      time_step_proof: dict | None, seeds: list[int] | None, speeds_kmh: list[float] | None,
                      records: dict, amplitude_search: str = "grid", grid_jobs: int | None = None,
                      search_limits: list[str] | None = None,
-                     amplitudes_g: list[float] | None = None) -> dict[str, object]:
+                     amplitudes_g: list[float] | None = None, durations: str = "") -> dict[str, object]:
     """The root attributes of a sweep file (the layout above), from the plan's values."""
-    return {"amplitude_search": amplitude_search, "grid_jobs": -1 if grid_jobs is None else grid_jobs,
+    return {"durations": durations or json.dumps({"mode": "full"}), "amplitude_search": amplitude_search,
+            "grid_jobs": -1 if grid_jobs is None else grid_jobs,
             "search_limits": json.dumps(search_limits or []), "amplitudes_g": json.dumps(amplitudes_g or []),
             "sweep": sweep, "scenario": scenario_json, "histories": histories,
             "missing_records": json.dumps(missing_records), "plan_fingerprint": plan_fingerprint,
@@ -138,8 +155,10 @@ def write_sweep_file(path: Path, jobs: Iterable[tuple[tuple[str, str, float, int
             write_group(g, result)
             # a failed job's partial peaks stay in its group, not in the summary
             peaks = summary_values(result.peaks if result.status == "done" else {})
+            settled = result.info.settled_s
             rows.append(JobRow(key, record, amplitude, seed, speed, result.status, result.message, peaks,
-                               float(result.wall_time_s), event))
+                               float(result.wall_time_s), event, float(result.scenario.simulation.duration_s),
+                               math.nan if settled is None else float(settled)))
             g.attrs["record"] = record
             g.attrs["amplitude_g"] = amplitude
             g.attrs["seed"] = seed
@@ -161,8 +180,11 @@ def write_summary(out: h5py.File | h5py.Group, rows: list[JobRow]) -> None:
     for column in SUMMARY_PEAKS:
         columns[column] = [r.peaks[column] for r in rows]
     columns["wall_time_s"] = [r.wall_time_s for r in rows]
+    columns["duration_s"] = [r.duration_s for r in rows]
+    columns["settled_s"] = [r.settled_s for r in rows]
     columns["message"] = [r.message for r in rows]
-    units = {"amplitude_g": "g", "wall_time_s": "s", "speed_kmh": "km/h", **summary_units()}
+    units = {"amplitude_g": "g", "wall_time_s": "s", "duration_s": "s", "settled_s": "s", "speed_kmh": "km/h",
+             **summary_units()}
     group = out.create_group("summary", track_order=True)  # the columns in the table's order
     text = h5py.string_dtype()
     job = group.create_dataset("job", data=np.array(columns["job"], dtype=object), dtype=text)
@@ -197,7 +219,8 @@ def write_summary_csv(path: Path, rows: list[JobRow]) -> None:
         w.writerow(summary_columns())
         for r in rows:
             w.writerow([r.key, r.record, r.event, exact_text(r.amplitude_g), r.seed, exact_text(r.speed_kmh), r.status,
-                        *(f"{v:.6g}" for v in r.peaks.values()), f"{r.wall_time_s:.3f}", r.message])
+                        *(f"{v:.6g}" for v in r.peaks.values()), f"{r.wall_time_s:.3f}", f"{r.duration_s:.6g}",
+                        f"{r.settled_s:.6g}", r.message])
 
 
 def read_summary(f: h5py.File) -> dict[str, np.ndarray]:

@@ -61,6 +61,11 @@ class Job:
         """The job at the time step ``dt``, refined at ``fine_s`` where the contact needs it (None: not)."""
         return Job(self.key, self.record, self.amplitude_g, at_time_step(self.scenario, dt, fine_s=fine_s)[0])
 
+    def ending(self, duration_s: float) -> "Job":
+        """The job run for ``duration_s`` instead (ttbsim.sweep.durations)."""
+        return Job(self.key, self.record, self.amplitude_g,
+                   _changed(self.scenario, f"the job {self.key}'s duration", simulation={"duration_s": duration_s}))
+
 
 @dataclass(frozen=True)
 class TimeStepRule:
@@ -85,6 +90,8 @@ class SweepPlan:
     events: dict[str, str] | None = None       # record label -> event where the sweep file names it
     scenario_path: str = ""                    # the base scenario's file ("" or "quickstart": built in)
     amplitude_search: str = "grid"             # "grid" or "bracket" (ttbsim.sweep.search)
+    durations: str = "full"                    # "full" or "settled" (ttbsim.sweep.durations)
+    settle_margin_s: float = 10.0              # ... with "settled": the time run after the values settled
 
     @property
     def records(self) -> list[str]:
@@ -214,7 +221,8 @@ def plan_sweep(spec: SweepSpec, source: str | Path = "") -> SweepPlan:
     return SweepPlan(jobs, missing, spec.histories, base, str(source or spec.scenario), rule,
                      seeds=None if seeds is None else tuple(seeds),
                      speeds_kmh=None if speeds_kmh is None else tuple(speeds_kmh), events=dict(spec.events) or None,
-                     scenario_path=str(spec.scenario or ""), amplitude_search=spec.amplitude_search)
+                     scenario_path=str(spec.scenario or ""), amplitude_search=spec.amplitude_search,
+                     durations=spec.durations, settle_margin_s=spec.settle_margin_s)
 
 
 def plan_inputs(plan: SweepPlan) -> list[Path]:
@@ -274,6 +282,8 @@ def plan_fingerprint(plan: SweepPlan) -> str:
     if plan.speeds_kmh is not None:
         data["train"].pop("speed_kmh", None)  # each job's key names its speed
     text = json.dumps(data, sort_keys=True) + "|histories=" + plan.histories + f"|results={RESULTS_VERSION}"
+    if plan.durations != "full":  # the jobs' ends (a full sweep's fingerprint as before)
+        text += f"|durations={plan.durations},{plan.settle_margin_s:g}"
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

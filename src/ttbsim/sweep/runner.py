@@ -16,13 +16,13 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from ttbsim.channels import summary_values
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import check_output
 from ttbsim.pipeline import TtbsimWarning, batch_signature, prepare, run_batch
 from ttbsim.result import Result
 from ttbsim.scenario.schema import Scenario
-from ttbsim.sweep.file import BASELINE, JobRow, sweep_attributes
+from ttbsim.sweep.durations import batches_by_end, durations_attribute, settled_round
+from ttbsim.sweep.file import BASELINE, JobRow, job_values, sweep_attributes
 from ttbsim.sweep.plan import (
     DEFAULT_BATCH_SIZE,
     SweepPlan,
@@ -132,13 +132,16 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
         raise TtbsimError("the sweep's time step is 'auto' but was not resolved; call resolve_time_step first")
     plan = keep_or_drop(plan, store, drop_unplanned)
     search = plan.amplitude_search == "bracket"
+    settled = plan.durations == "settled"
     done = store.completed()
     finished = {j.record.label for j in plan.jobs if j.key in done and j.record.label != BASELINE}
     store.claim(plan_fingerprint(plan), record_hashes(plan), finished)
-    runs = store.summary_rows(done) if search else {}
-    todo = next_jobs(plan, runs) if search else [j for j in plan.jobs if j.key not in done]
+    runs = store.summary_rows(done & {j.key for j in plan.jobs}) if search or settled else {}
+    todo = _next_round(plan, runs, done, search)
     resumed = len(done & {j.key for j in plan.jobs})
-    progress = Progress(total=resumed + len(todo) if search else len(plan.jobs), skipped=resumed, done=resumed)
+    again = sum(1 for j in todo if j.key in done)  # settled: jobs that ended early unsettled, run again in full
+    progress = Progress(total=resumed + len(todo) if search else len(plan.jobs) + again, skipped=resumed,
+                        done=resumed - again)
     if todo:  # the base scenario's checks at each speed, on the jobs without a record: a bad record fails its
         # own jobs only
         for sc in {batch_signature(j.scenario): j.scenario for j in plan.jobs if j.record.label == BASELINE}.values():
@@ -152,11 +155,11 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
         while todo:
             _run_jobs(todo, plan, store, n_jobs, backend, cluster.scheduler_address if cluster else scheduler,
                       batch_size, progress, on_progress, runs, joblib)
-            if not search:
+            if not (search or settled):
                 break
-            todo = next_jobs(plan, runs)
-            progress.total += len(todo)
-            progress.round += 1 if todo else 0
+            todo = _next_round(plan, runs, set(runs), search)
+            progress.total += len(todo) if search else sum(1 for j in todo if j.key in runs)  # + the runs again
+            progress.round += 1 if todo and search else 0
     finally:
         if cluster is not None:
             cluster.close()
@@ -175,11 +178,19 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
                              speeds_kmh=list(plan.speeds_kmh) if plan.speeds_kmh is not None else None, records=meta,
                              amplitude_search="bracket" if searched else "grid", grid_jobs=len(plan.jobs),
                              search_limits=[limit_label(lim) for lim in search_limits()] if searched else [],
-                             amplitudes_g=plan.amplitudes_g)
+                             amplitudes_g=plan.amplitudes_g, durations=durations_attribute(plan, runs))
     events = {label: r["event"] for label, r in meta["records"].items()}
     rows = store.assemble([(j.key, j.record.label, j.amplitude_g, j.seed, j.speed_kmh) for j in assembled], attrs,
                           events)
     return rows
+
+
+def _next_round(plan: SweepPlan, runs: dict[str, dict | None], done: set[str], search: bool) -> list:
+    """The jobs to run next: the search's next round (ttbsim.sweep.search) or the grid's jobs not done; with
+    ``durations = "settled"`` at their ends, with the jobs that must run again in full
+    (ttbsim.sweep.durations)."""
+    wanted = next_jobs(plan, runs) if search else [j for j in plan.jobs if j.key not in done]
+    return settled_round(plan, wanted, runs) if plan.durations == "settled" else wanted
 
 
 def _run_jobs(todo: list, plan: SweepPlan, store: SweepStore, n_jobs: int, backend: str, scheduler: str | None,
@@ -195,7 +206,7 @@ def _run_jobs(todo: list, plan: SweepPlan, store: SweepStore, n_jobs: int, backe
     todo = [j for j in todo if j.key not in unreadable]  # earlier failures are retried
     if on_progress:
         on_progress(progress)
-    batches = make_batches(todo, batch_size)
+    batches = batches_by_end(todo, batch_size) if plan.durations == "settled" else make_batches(todo, batch_size)
     run_one = functools.partial(execute_batch, histories=plan.histories, started_dir=str(store.jobs_dir),
                                 parent_pid=os.getpid() if backend == "loky" else None)
     pending = {j.key for j in todo}
@@ -212,7 +223,7 @@ def _run_jobs(todo: list, plan: SweepPlan, store: SweepStore, n_jobs: int, backe
                         store.save(key, value)  # type: ignore[arg-type]
                         if value.success:  # type: ignore[union-attr]
                             progress.done += 1
-                            runs[key] = summary_values(value.peaks)  # type: ignore[union-attr]
+                            runs[key] = job_values(value)  # type: ignore[arg-type]
                         else:
                             progress.failed += 1
                             runs[key] = None

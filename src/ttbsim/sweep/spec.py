@@ -175,6 +175,12 @@ class SweepSpec(BaseModel):
         "'grid': every record at every amplitude; 'bracket': each record, seed and speed only at the amplitudes "
         "that bracket its first crossing of each running-safety limit between two neighbouring amplitudes "
         "(ttbsim.sweep.search)."))
+    durations: Literal["full", "settled"] = Field("full", description=(
+        "'full': every job runs simulation.duration_s; 'settled': each record's jobs end settle_margin_s after "
+        "its highest amplitude's running-safety values settled, and a job whose own values had not settled "
+        "by then runs again in full (ttbsim.sweep.durations)."))
+    settle_margin_s: float = Field(10.0, gt=0.0, description=(
+        "With durations = 'settled': how long a job runs on after its running-safety values settled, s."))
 
     @model_validator(mode="before")
     @classmethod

@@ -26,7 +26,6 @@ from pathlib import Path
 import h5py
 
 from ttbsim import __version__
-from ttbsim.channels import summary_values
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import atomic_path, check_output, write_text
 from ttbsim.io.hdf5 import read_group, write_result
@@ -34,6 +33,7 @@ from ttbsim.result import Result
 from ttbsim.sweep.file import (
     JobRow,
     assembled_jobs,
+    job_values,
     read_plan_stamp,
     read_proof,
     read_summary,
@@ -175,15 +175,16 @@ class SweepStore:
         return read_proof(self.output)
 
     def summary_rows(self, keys: set[str]) -> dict[str, dict[str, float] | None]:
-        """The summary row (ttbsim.channels.summary_values) of each finished job of ``keys``, None for one
-        that failed on the way: from the jobs folder, else from the assembled file."""
+        """The summary row (ttbsim.channels.summary_values, with the job's duration_s and settled_s) of each
+        finished job of ``keys``, None for one that failed on the way: from the jobs folder, else from the
+        assembled file."""
         out: dict[str, dict[str, float] | None] = {}
         for key in keys:
             path = self._job_file(key)
             if path.is_file():
                 with h5py.File(path, "r") as f:
                     result = read_group(f)
-                out[key] = summary_values(result.peaks) if isinstance(result, Result) and result.success else None
+                out[key] = job_values(result) if isinstance(result, Result) and result.success else None
         left = keys - set(out)
         if left and self.output.is_file():
             with h5py.File(self.output, "r") as f:

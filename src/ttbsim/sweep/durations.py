@@ -1,0 +1,141 @@
+"""``durations = "settled"``: each record's jobs end where its response has settled, not at the scenario's end.
+
+A job's running-safety values (the raw and evaluated LRR, contact loss, the lift height) are what a
+fragility's crossings rest on (ttbsim.sweep.search.search_limits). After the record's strong motion
+they stop growing; the run's later steps then change none of them. The rule, in the order a sweep
+runs it (ttbsim.sweep.runner):
+
+1. The jobs without earthquake and the highest amplitude of each record (every seed and speed) run
+   in full. Each run says from when none of its running-safety values grew by more than the
+   time-step proof's 0.5 % (``settled_s``, ttbsim.integrate.recorder.Recorder.settled_s).
+2. Each record's other jobs end ``settle_margin_s`` after the latest ``settled_s`` of its highest
+   amplitude's jobs (:func:`record_ends`), rounded up to a whole ``ROUND_S``, at most the full
+   duration. A record whose highest amplitude did not finish everywhere runs in full.
+3. Every job that ended early must show the same of itself: its own ``settled_s`` at least
+   ``settle_margin_s`` before its end. One that does not runs again in full (:func:`unsettled`).
+
+So every job in the output either ran in full or ran at least ``settle_margin_s`` past the time its
+running-safety values last grew. What the rule cannot see is a value that grows again after the end:
+the irregularity goes on and its own peaks come at their places on the track. The jobs without
+earthquake run in full and show how large those are; docs/explanation/durations.md gives what the
+far-field study shows of it. The other peaks of an early-ended job (the comfort and deck values, the
+strokes) are over its shorter run, and the report says so.
+
+Jobs of one batch share a duration (ttbsim.pipeline.BATCH_FIELDS), so :func:`batches_by_end` sorts a
+round's jobs by their ends and gives each batch the latest end of its jobs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+
+from ttbsim.integrate.recorder import SETTLE_TOLERANCE
+from ttbsim.pipeline import batch_signature
+from ttbsim.sweep.file import BASELINE
+from ttbsim.sweep.plan import Job, SweepPlan
+
+#: The values of a sweep's ``durations``.
+DURATION_MODES = ("full", "settled")
+#: The ends are rounded up to a whole number of these, s.
+ROUND_S = 0.1
+#: Slack in comparing times that went through a file (s).
+_EPS_S = 1e-9
+
+
+def full_duration_s(plan: SweepPlan) -> float:
+    return float(plan.base.simulation.duration_s)
+
+
+def top_amplitude_jobs(plan: SweepPlan) -> dict[str, list[Job]]:
+    """Per record, its jobs at the plan's highest amplitude (every seed and speed)."""
+    top = max(plan.amplitudes_g)
+    out: dict[str, list[Job]] = {}
+    for job in plan.jobs:
+        if job.record.label != BASELINE and job.amplitude_g == top:
+            out.setdefault(job.record.label, []).append(job)
+    return out
+
+
+def first_jobs(plan: SweepPlan) -> set[str]:
+    """The keys of the jobs that run in full first: the jobs without earthquake and the highest amplitude."""
+    return {j.key for j in plan.jobs if j.record.label == BASELINE} | {
+        j.key for jobs in top_amplitude_jobs(plan).values() for j in jobs}
+
+
+def record_ends(plan: SweepPlan, runs: Mapping[str, Mapping[str, float] | None]) -> dict[str, float]:
+    """Per record, when its jobs end (step 2 of the module docstring); a record none of whose
+    highest-amplitude jobs has run yet is left out (its jobs wait for them)."""
+    full = full_duration_s(plan)
+    ends: dict[str, float] = {}
+    for label, jobs in top_amplitude_jobs(plan).items():
+        if not all(j.key in runs for j in jobs):
+            continue
+        settled = [float((runs[j.key] or {}).get("settled_s", math.nan)) for j in jobs]
+        if any(math.isnan(s) for s in settled):  # failed, or a value the run did not know
+            ends[label] = full
+            continue
+        end = math.ceil((max(settled) + plan.settle_margin_s) / ROUND_S - 1e-9) * ROUND_S
+        ends[label] = min(end, full)
+    return ends
+
+
+def unsettled(plan: SweepPlan, row: Mapping[str, float] | None) -> bool:
+    """Whether a finished job ended early before its own values had settled for ``settle_margin_s``
+    (step 3): it then runs again in full."""
+    if row is None:
+        return False
+    duration = float(row.get("duration_s", math.nan))
+    if math.isnan(duration) or duration >= full_duration_s(plan) - _EPS_S:
+        return False
+    settled = float(row.get("settled_s", math.nan))
+    return math.isnan(settled) or settled + plan.settle_margin_s > duration + _EPS_S
+
+
+def settled_round(plan: SweepPlan, wanted: list[Job], runs: Mapping[str, Mapping[str, float] | None]) -> list[Job]:
+    """The next jobs of a settled sweep at their ends: ``wanted`` (the round the grid or the search asks
+    for) and every finished job that ended early unsettled (step 3), in the plan's order."""
+    keys = {j.key for j in wanted} | {k for k, row in runs.items() if unsettled(plan, row)}
+    return ending_jobs(plan, [j for j in plan.jobs if j.key in keys], runs)
+
+
+def ending_jobs(plan: SweepPlan, jobs: list[Job], runs: Mapping[str, Mapping[str, float] | None]) -> list[Job]:
+    """``jobs`` at their ends: the first jobs and those that ran early without settling in full, the
+    others at their record's end; a job whose record has no end yet is left out (it runs later)."""
+    ends = record_ends(plan, runs)
+    first = first_jobs(plan)
+    full = full_duration_s(plan)
+    out = []
+    for job in jobs:
+        if job.key in first or unsettled(plan, runs.get(job.key)):
+            out.append(job)
+        elif job.record.label in ends:
+            end = ends[job.record.label]
+            out.append(job if end >= full else job.ending(end))
+    return out
+
+
+def batches_by_end(jobs: list[Job], batch_size: int) -> list[list[Job]]:
+    """Batches of up to ``batch_size`` jobs of one batch signature (their end aside), by their ends, each
+    job run to the latest end of its batch."""
+    groups: dict[str, list[Job]] = {}
+    for job in jobs:
+        groups.setdefault(batch_signature(job.scenario, duration=False), []).append(job)
+    out: list[list[Job]] = []
+    for group in groups.values():
+        group = sorted(group, key=lambda j: j.scenario.simulation.duration_s)  # stable: the plan's order
+        for i in range(0, len(group), batch_size):
+            batch = group[i:i + batch_size]
+            end = max(j.scenario.simulation.duration_s for j in batch)
+            out.append([j if j.scenario.simulation.duration_s == end else j.ending(end) for j in batch])
+    return out
+
+
+def durations_attribute(plan: SweepPlan, runs: Mapping[str, Mapping[str, float] | None]) -> str:
+    """The sweep file's ``durations`` attribute (JSON): the mode and, with "settled", the margin, the full
+    duration, the tolerance and each record's end."""
+    if plan.durations != "settled":
+        return json.dumps({"mode": "full"})
+    return json.dumps({"mode": "settled", "margin_s": plan.settle_margin_s, "full_s": full_duration_s(plan),
+                       "tolerance": SETTLE_TOLERANCE, "ends_s": record_ends(plan, runs)})
