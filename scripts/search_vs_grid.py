@@ -9,7 +9,8 @@ batches of 8 and the batch times two workers would take (each round's batches sp
 the fewest jobs any search would need (each chain's crossings known); and, for each running-safety
 limit, how many first crossings (ttbsim.ida.first_crossing) differ from the grid's and by how much in
 g. With BRACKET.h5, a sweep of the same plan run with amplitude_search = "bracket", it compares that
-file's jobs and crossings with the grid's instead of a replay.
+file's jobs and crossings with the grid's instead of a replay; any two sweeps of the same chains compare so
+(one run with durations = "settled" against one run in full, ttbsim.sweep.durations).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import h5py
 import numpy as np
 
 from ttbsim.ida import first_crossing
-from ttbsim.sweep.file import BASELINE, read_summary
+from ttbsim.sweep.file import BASELINE, SUMMARY_PEAKS, read_summary
 from ttbsim.sweep.search import exceeds, next_amplitudes, search_limits
 
 
@@ -33,7 +34,7 @@ def chains(path: Path) -> tuple[dict[tuple, dict[float, dict | None]], list[floa
     with h5py.File(path, "r") as f:
         cols = read_summary(f)
     out: dict[tuple, dict[float, dict | None]] = defaultdict(dict)
-    numeric = [k for k, v in cols.items() if v.dtype.kind == "f"]
+    numeric = [k for k in SUMMARY_PEAKS if k in cols]  # the peaks (not the wall time, duration, settling)
     for i, record in enumerate(cols["record"]):
         if record == BASELINE:
             continue

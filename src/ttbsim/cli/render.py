@@ -29,6 +29,7 @@ from ttbsim.indicators.limits import (
     run_has_earthquake,
 )
 from ttbsim.result import Result
+from ttbsim.sweep.file import BASELINE
 from ttbsim.sweep.plan import SweepPlan, estimated_bytes
 from ttbsim.sweep.runner import Progress as SweepProgress
 from ttbsim.sweep.runner import SweepResult
@@ -332,6 +333,11 @@ class SweepView:
             console.print("amplitude search: each record and seed runs at the amplitudes that bracket its first "
                           "crossing of each running-safety limit (ttbsim.sweep.search); the plan's count is the "
                           "grid's, at most", highlight=False)
+        if plan.durations == "settled":
+            console.print(f"durations settled: each record's jobs end {plan.settle_margin_s:g} s after its highest "
+                          "amplitude's running-safety values settle, and a job not settled by its end runs again in "
+                          "full (ttbsim.sweep.durations); the jobs without earthquake and the highest amplitude run "
+                          "in full", highlight=False)
         for ref in plan.missing:
             console.print(f"[yellow]skipped[/] {ref.label}: not at '{ref.path}'", highlight=False)
         console.print(f"{plan.describe()} on {plan.base.bridge.model} {plan.base.bridge.n_spans} spans, "
@@ -355,8 +361,10 @@ class SweepView:
                       f"{plan.time_step.candidates_s[0]:g} s on the proof's jobs, lift-off events the same)",
                       highlight=False)
         if estimate_s is not None:
-            bound = ("at most " if plan.amplitude_search == "bracket" else "")
-            whole = (", for the whole grid: the amplitude search runs fewer" if bound else "")
+            bound = ("at most " if plan.amplitude_search == "bracket" or plan.durations == "settled" else "")
+            why = [*(["the amplitude search runs fewer jobs"] if plan.amplitude_search == "bracket" else []),
+                   *(["the settled jobs end early"] if plan.durations == "settled" else [])]
+            whole = f", for the whole grid in full: {' and '.join(why)}" if why else ""
             console.print(f"≈ {bound}{estimate_s / 60:.0f} min for the jobs not yet done on {self.jobs} worker"
                           f"{'s' if self.jobs > 1 else ''} (from the proof's batch at that step{whole}; a rough "
                           "guide)", highlight=False)
@@ -411,6 +419,13 @@ def sweep_summary(result: SweepResult) -> None:
         console.print(f"amplitude search: ran {len(rows)} of the grid's {len(plan.jobs)} jobs (the table counts the "
                       "jobs run; `ttbsim report` counts the others with the outcomes the search implies)",
                       highlight=False)
+    if plan.durations == "settled":
+        quakes = [r for r in rows if r.record != BASELINE and r.status == "done"]
+        full = plan.base.simulation.duration_s
+        early = sum(r.duration_s < full - 1e-9 for r in quakes)
+        share = sum(r.duration_s for r in quakes) / max(len(quakes) * full, 1e-12)
+        console.print(f"durations settled: {early} of {len(quakes)} jobs with earthquake ended before {full:g} s; they "
+                      f"ran {100 * share:.0f} % of a full run's steps", highlight=False)
     console.print(f"wrote {result.path} and {result.csv_path}", highlight=False)
     if failed:
         bad = Table(title=f"{len(failed)} job(s) did not finish", box=box.SIMPLE_HEAD)

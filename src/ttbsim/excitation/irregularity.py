@@ -146,11 +146,19 @@ def build_profile(spec: Irregularity, x_min_m: float, x_max_m: float) -> Profile
 
 
 @functools.lru_cache(maxsize=16)
+def _period(name: str, lmin: float, lmax: float, seed: int, points: int) -> tuple[float, np.ndarray]:
+    """:func:`random_period` of ``points`` points, kept for the process's next batches: one inverse FFT of
+    2^21 points (0.1-0.2 s), which every batch of a sweep would otherwise repeat for its seed, whatever
+    its runs' length (16 kept, 16 MB each)."""
+    dx = grid_step_m(lmin)
+    return random_period(SPECTRA[name], lmin, lmax, seed, points * dx * (1 - 1e-12))
+
+
+@functools.lru_cache(maxsize=16)
 def _random_profile(name: str, lmin: float, lmax: float, seed: int, x_min_m: float, x_max_m: float) -> Profile:
-    """A random profile, kept for the process's next batches: its period is one inverse FFT of
-    2^21 points (0.16 s), which every job of a sweep would otherwise repeat for its seed; the values
+    """A random profile, kept for the process's next batches (its period: :func:`_period`); the values
     are read-only, as the runs share them (16 kept, about 3 MB each for a 45-s run at 300 km/h)."""
-    dx, period = random_period(SPECTRA[name], lmin, lmax, seed, x_max_m - x_min_m)
+    dx, period = _period(name, lmin, lmax, seed, period_points(grid_step_m(lmin), x_max_m - x_min_m))
     first = int(np.floor(x_min_m / dx))
     n = int(np.ceil(x_max_m / dx)) - first + 2
     values = period[np.mod(first + np.arange(n), len(period))]

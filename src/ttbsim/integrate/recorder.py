@@ -97,6 +97,7 @@ class Recorder:
         # after each chunk in the window: (its last step, (B, len(SETTLE_PEAKS) + 1) the train's running
         # values of SETTLE_PEAKS, the largest over the wheelsets, and 1 once a wheel has left the rail)
         self.envelope: list[tuple[int, np.ndarray]] = []
+        self._evaluated: tuple | None = None  # evaluated_channels' last (key, result)
 
     def add(self, first_step: int, values: np.ndarray, ground: np.ndarray, refine: int = 1) -> None:
         """The steps first_step .. first_step + k - 1: values (k, B, n_picks), ground (k, B).
@@ -264,7 +265,14 @@ class Recorder:
 
     def evaluated_channels(self, n_rows: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Block-centre times (s) and the filtered block means of every evaluated channel,
-        (n_blocks, B, width); the last block, if not full, is left out (the series stays uniform)."""
+        (n_blocks, B, width); the last block, if not full, is left out (the series stays uniform).
+        Kept for the same rows after the same steps (:meth:`finish` and :meth:`settled_s` both need them)."""
+        key = (n_rows, self.steps)
+        if self._evaluated is None or self._evaluated[0] != key:
+            self._evaluated = (key, self._filtered(n_rows))
+        return self._evaluated[1]
+
+    def _filtered(self, n_rows: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         full = int(np.sum(self.block_counts[:n_rows] == self.output_every))
         rate = 1.0 / (self.output_every * self.dt)
         times = (np.arange(full) * self.output_every + (self.output_every - 1) / 2) * self.dt

@@ -350,6 +350,39 @@ def search_text(rp: Report) -> str:
     return text
 
 
+def durations_text(data: SweepData) -> str:
+    """How long a settled sweep's jobs ran and what that leaves unseen ("" for a sweep whose jobs all ran
+    in full, ttbsim.sweep.durations)."""
+    rule = data.durations
+    if rule.get("mode") != "settled":
+        return ""
+    full, margin = float(rule["full_s"]), float(rule["margin_s"])
+    quakes = [r for r in data.rows if r["record"] != BASELINE and r["status"] == "done"]
+    ran = np.array([float(r.get("duration_s", math.nan)) for r in quakes])
+    early = ran < full - 1e-9
+    text = (f"The jobs ended early (durations = \"settled\", ttbsim.sweep.durations). Each record's jobs end "
+            f"{margin:g} s "
+            f"after the latest time from which none of its highest amplitude's running-safety values (the raw and "
+            f"evaluated LRR, contact loss, the lift height) grew by more than {100 * float(rule['tolerance']):g} %; a "
+            f"batch runs to the latest end of its jobs, and a job whose own values had not settled {margin:g} s before "
+            f"its end ran again in full. {int(early.sum())} of the {len(quakes)} finished jobs with earthquake ended "
+            f"before the scenario's {full:g} s")
+    if early.any():
+        text += f", at {np.min(ran[early]):.1f}–{np.max(ran[early]):.1f} s"
+    text += (f"; the jobs with earthquake ran {100 * np.nansum(ran) / (len(quakes) * full):.0f} % of a full run's "
+             "steps. A value that would have grown again after a job's end is not seen: the irregularity goes on.")
+    base = [r for r in data.baselines() if r["status"] == "done"]
+    if base:
+        worst = {key: max(float(r.get(key, math.nan)) for r in base)
+                 for key in ("load_reduction_ratio_max", "load_reduction_ratio_max_evaluated", "wheel_lift_max_m")}
+        text += (f" What it does alone, the jobs without earthquake show over the whole {full:g} s: at most a raw LRR "
+                 f"of {worst['load_reduction_ratio_max']:.2f}, an evaluated LRR of "
+                 f"{worst['load_reduction_ratio_max_evaluated']:.2f} and a lift of "
+                 f"{1e3 * worst['wheel_lift_max_m']:.1f} mm.")
+    return text + (" The other peaks of a job that ended early (comfort, the deck, the suspension strokes) are over "
+                   "its shorter run.")
+
+
 def _ida_markdown(rp: Report) -> list[str]:
     lines = ["", "## IDA: each record's intensity at first exceedance", "", ida_report.METHOD, ""]
     lines += [search_text(rp), ""] if rp.data.searched else []
@@ -399,6 +432,9 @@ def report_markdown(rp: Report) -> str:
                   + ("time, its batches summed" if batched(time_step_proof(data)) else "wall time") + " |",
                   "|---|---|---|---|---|"]
         lines += ["| " + " | ".join(row) + " |" for row in proof_rows]
+    durations = durations_text(data)
+    if durations:
+        lines += ["", "## Durations", "", durations]
     lines += ["", "## Conclusions (running safety under earthquake)", ""]
     lines += [f"- {c}" for c in rp.conclusions()]
     information = _information_lines(data)

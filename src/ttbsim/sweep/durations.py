@@ -8,11 +8,12 @@ runs it (ttbsim.sweep.runner):
 1. The jobs without earthquake and the highest amplitude of each record (every seed and speed) run
    in full. Each run says from when none of its running-safety values grew by more than the
    time-step proof's 0.5 % (``settled_s``, ttbsim.integrate.recorder.Recorder.settled_s).
-2. Each record's other jobs end ``settle_margin_s`` after the latest ``settled_s`` of its highest
-   amplitude's jobs (:func:`record_ends`), rounded up to a whole ``ROUND_S``, at most the full
-   duration. A record whose highest amplitude did not finish everywhere runs in full.
+2. Each record's other jobs end ``SLACK_S`` + ``settle_margin_s`` after the latest ``settled_s`` of
+   its highest amplitude's jobs (:func:`record_ends`), rounded up to a whole ``ROUND_S``, at most the
+   full duration. A record whose highest amplitude did not finish everywhere runs in full.
 3. Every job that ended early must show the same of itself: its own ``settled_s`` at least
-   ``settle_margin_s`` before its end. One that does not runs again in full (:func:`unsettled`).
+   ``settle_margin_s`` before its end (:func:`unsettled`). One that does not runs again, to its own
+   ``settled_s`` + ``settle_margin_s`` (at most in full), until it does.
 
 So every job in the output either ran in full or ran at least ``settle_margin_s`` past the time its
 running-safety values last grew. What the rule cannot see is a value that grows again after the end:
@@ -40,6 +41,11 @@ from ttbsim.sweep.plan import Job, SweepPlan
 DURATION_MODES = ("full", "settled")
 #: The ends are rounded up to a whole number of these, s.
 ROUND_S = 0.1
+#: Room for the other amplitudes' own settling, which may come later than the highest's (s): a record's
+#: end is its highest amplitude's settling + SLACK_S + the margin. Two of the recorder's chunks at 5e-4 s
+#: (its settling times' resolution); on the far-field study 411 of the 444 jobs below the highest
+#: amplitude settled within 1 s of it (docs/explanation/durations.md).
+SLACK_S = 1.0
 #: Slack in comparing times that went through a file (s).
 _EPS_S = 1e-9
 
@@ -73,11 +79,8 @@ def record_ends(plan: SweepPlan, runs: Mapping[str, Mapping[str, float] | None])
         if not all(j.key in runs for j in jobs):
             continue
         settled = [float((runs[j.key] or {}).get("settled_s", math.nan)) for j in jobs]
-        if any(math.isnan(s) for s in settled):  # failed, or a value the run did not know
-            ends[label] = full
-            continue
-        end = math.ceil((max(settled) + plan.settle_margin_s) / ROUND_S - 1e-9) * ROUND_S
-        ends[label] = min(end, full)
+        # failed, or a value the run did not know: in full
+        ends[label] = full if any(math.isnan(s) for s in settled) else _end(plan, max(settled) + SLACK_S)
     return ends
 
 
@@ -100,18 +103,27 @@ def settled_round(plan: SweepPlan, wanted: list[Job], runs: Mapping[str, Mapping
     return ending_jobs(plan, [j for j in plan.jobs if j.key in keys], runs)
 
 
+def _end(plan: SweepPlan, settled_s: float) -> float:
+    """``settled_s`` + the margin, rounded up to a whole ROUND_S, at most the full duration (NaN: full)."""
+    full = full_duration_s(plan)
+    if math.isnan(settled_s):
+        return full
+    return min(math.ceil((settled_s + plan.settle_margin_s) / ROUND_S - 1e-9) * ROUND_S, full)
+
+
 def ending_jobs(plan: SweepPlan, jobs: list[Job], runs: Mapping[str, Mapping[str, float] | None]) -> list[Job]:
-    """``jobs`` at their ends: the first jobs and those that ran early without settling in full, the
-    others at their record's end; a job whose record has no end yet is left out (it runs later)."""
+    """``jobs`` at their ends: the first jobs in full, a job that ended early unsettled again to its own
+    ``settled_s`` + the margin, the others at their record's end; a job whose record has no end yet is
+    left out (it runs later)."""
     ends = record_ends(plan, runs)
     first = first_jobs(plan)
     full = full_duration_s(plan)
     out = []
     for job in jobs:
-        if job.key in first or unsettled(plan, runs.get(job.key)):
-            out.append(job)
-        elif job.record.label in ends:
-            end = ends[job.record.label]
+        row = runs.get(job.key)
+        end = (full if job.key in first else _end(plan, float(row.get("settled_s", math.nan))) if unsettled(plan, row)
+               else ends.get(job.record.label))
+        if end is not None:
             out.append(job if end >= full else job.ending(end))
     return out
 

@@ -308,6 +308,11 @@ class SweepData:
         return str(self.attrs.get("amplitude_search", "grid")) == "bracket"
 
     @property
+    def durations(self) -> dict:
+        """How long the jobs ran (ttbsim.sweep.durations): {"mode": "full"} or the settled rule and its ends."""
+        return json.loads(str(self.attrs.get("durations", "") or '{"mode": "full"}'))
+
+    @property
     def search_limits(self) -> list[str]:
         """The limits a searched sweep bracketed, as ttbsim.sweep.search.limit_label names them ([] for a grid)."""
         return json.loads(str(self.attrs.get("search_limits", "[]") or "[]"))

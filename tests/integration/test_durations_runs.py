@@ -1,0 +1,143 @@
+"""``durations = "settled"`` on real runs: a run's ``settled_s`` (ttbsim.integrate.recorder.Recorder.settled_s)
+is what it says, and a settled sweep finds the full sweep's crossings with fewer steps
+(ttbsim.sweep.durations)."""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from pathlib import Path
+
+import h5py
+import pytest
+
+from tests.integration.conftest import write_case
+from tests.integration.test_sweep_axes import BASE
+from ttbsim.convergence.rules import relative_change
+from ttbsim.ida import first_crossing
+from ttbsim.indicators.limits import FLANGE_HEIGHT_M
+from ttbsim.pipeline import TtbsimWarning, run_batch
+from ttbsim.report.markdown import durations_text
+from ttbsim.sweep import durations
+from ttbsim.sweep.file import read_summary, read_sweep_file
+from ttbsim.sweep.plan import plan_sweep
+from ttbsim.sweep.runner import Progress, run_sweep
+from ttbsim.sweep.search import search_limits
+from ttbsim.sweep.spec import load_sweep_spec
+from ttbsim.sweep.store import SweepStore
+
+FULL_S = 3.0
+MARGIN_S = 0.5
+SLACK_S = 0.2  # the room for the lower amplitudes' settling, scaled to the case's 3-s runs
+#: The running-safety values a settled job must keep, with the scale a change of each is judged against
+#: (ttbsim.convergence.rules: the LRR against itself, the lift against the flange height).
+JUDGED = {"load_reduction_ratio_max": 0.0, "load_reduction_ratio_max_evaluated": 0.0,
+          "wheel_lift_max_m": FLANGE_HEIGHT_M}
+
+
+@pytest.fixture(scope="module")
+def case(tmp_path_factory) -> Path:
+    # records A and B, seeds 1 and 2, up to 3 g (the short case's LRR, contact loss and lift cross), 3-s runs
+    folder = tmp_path_factory.mktemp("durations")
+    sweep = write_case(folder, BASE.replace("duration_s = 0.8", f"duration_s = {FULL_S}"), "seeds = [1, 2]\n")
+    sweep.write_text(sweep.read_text().replace('"0.2:0.6:0.2"', '"0.3:3.0:0.3"').replace('"full"', '"none"'))
+    return sweep
+
+
+def _values(result) -> dict[str, float]:
+    from ttbsim.channels import summary_values
+
+    row = summary_values(result.peaks)
+    return {**{k: row[k] for k in JUDGED}, "contact_lost": float(row["wheel_lift_off_count"] > 0)}
+
+
+def test_a_run_ended_a_margin_after_it_settled_keeps_its_running_safety_values(case: Path) -> None:
+    plan = plan_sweep(load_sweep_spec(case, seeds=[1], amplitudes_g=[0.6, 1.8, 3.0]), case)
+    jobs = [j for j in plan.jobs if j.record.label == "B" or j.key == "baseline_0g_seed1"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TtbsimWarning)
+        full = run_batch([j.scenario for j in jobs])
+        ends = [min(math.ceil((r.info.settled_s + MARGIN_S) / 0.1) * 0.1, FULL_S) for r in full]
+        short = [run_batch([j.ending(end).scenario])[0] for j, end in zip(jobs, ends)]
+    assert any(end < FULL_S for end in ends)  # the case ends early somewhere
+    late = 0.0
+    for job, f, s in zip(jobs, full, short):
+        assert f.window_start_s <= f.info.settled_s <= FULL_S
+        late = max(late, f.info.settled_s - f.window_start_s)
+        a, b = _values(f), _values(s)
+        assert a["contact_lost"] == b["contact_lost"], job.key
+        for key, scale in JUDGED.items():
+            if not (math.isnan(a[key]) and math.isnan(b[key])):  # an evaluated LRR after contact loss: none
+                assert relative_change(b[key], a[key], scale) <= 0.005, (job.key, key, a[key], b[key])
+    assert late > 0.5  # the values do grow after the window opens: the check above is one
+
+
+def _sweep(case: Path, out: Path, seen: list[Progress] | None = None, **kw):
+    plan = plan_sweep(load_sweep_spec(case, amplitude_search="bracket", **kw), case)
+    with SweepStore(out) as store:
+        return run_sweep(plan, store, n_jobs=2, on_progress=(seen.append if seen is not None else None))
+
+
+@pytest.fixture(scope="module")
+def both(case: Path):
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(durations, "SLACK_S", SLACK_S)
+        return (_sweep(case, case.parent / "full.h5"),
+                _sweep(case, case.parent / "settled.h5", durations="settled", settle_margin_s=MARGIN_S))
+
+
+def _crossings(rows, limit):
+    out = {}
+    for chain in {(r.record, r.seed) for r in rows if r.record != "baseline"}:
+        done = [r for r in rows if (r.record, r.seed) == chain and r.status == "done"]
+        out[chain] = first_crossing([r.amplitude_g for r in done], [limit.value_in(r.peaks) for r in done],
+                                    limit.value, count=limit.indicator.reduction == "lift_off_count")
+    return out
+
+
+def test_a_settled_sweep_finds_the_full_sweeps_crossings_in_fewer_steps(both) -> None:
+    full, settled = both
+    assert all(r.status == "done" for r in full + settled)
+    for lim in search_limits():
+        a, b = _crossings(full, lim), _crossings(settled, lim)
+        assert a.keys() == b.keys()
+        for chain in a:  # the same kind; an interpolated one within 0.1 % in ln a (the evaluated peaks of a
+            # shorter run move by the filter's ends, far below the tolerance's 0.5 %)
+            assert a[chain].kind == b[chain].kind, (lim.key, chain)
+            assert b[chain].low == pytest.approx(a[chain].low, abs=1e-3, nan_ok=True), (lim.key, chain)
+            assert b[chain].high == pytest.approx(a[chain].high, abs=1e-3, nan_ok=True), (lim.key, chain)
+    early = [r for r in settled if r.duration_s < FULL_S]
+    assert early and sum(r.duration_s for r in settled) < 0.9 * FULL_S * len(settled)
+    for r in early:  # each ran on for the margin after its own running-safety values settled
+        assert r.settled_s + MARGIN_S <= r.duration_s + 1e-9, r.key
+    assert all(r.duration_s == FULL_S for r in full)
+    # the jobs without earthquake and the highest amplitude run in full
+    assert all(r.duration_s == FULL_S for r in settled if r.record == "baseline" or r.amplitude_g == 3.0)
+
+
+def test_the_file_and_the_report_say_how_long_the_jobs_ran(both, case: Path) -> None:
+    _, settled = both
+    path = case.parent / "settled.h5"
+    with h5py.File(path) as f:
+        rule = json.loads(f.attrs["durations"])
+        summary = read_summary(f)
+        solvers = [json.loads(f["jobs"][k].attrs["solver"]) for k in summary["job"]]
+    assert all(s["settled_s"] == pytest.approx(t) for s, t in zip(solvers, summary["settled_s"]))
+    assert rule["mode"] == "settled" and rule["margin_s"] == MARGIN_S and rule["full_s"] == FULL_S
+    assert set(rule["ends_s"]) == {"A", "B"} and all(0 < e <= FULL_S for e in rule["ends_s"].values())
+    assert sorted(summary["duration_s"]) == sorted(r.duration_s for r in settled)
+    with h5py.File(case.parent / "full.h5") as f:
+        assert json.loads(f.attrs["durations"]) == {"mode": "full"}
+    text = durations_text(read_sweep_file(path))
+    n_early = sum(r.duration_s < FULL_S for r in settled if r.record != "baseline")
+    assert f"{n_early} of the {sum(r.record != 'baseline' for r in settled)} finished jobs" in text
+    assert "not seen" in text and "jobs without earthquake" in text
+
+
+def test_a_settled_sweep_resumes_without_running_a_job(both, case: Path) -> None:
+    seen: list[Progress] = []
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(durations, "SLACK_S", SLACK_S)
+        rows = _sweep(case, case.parent / "settled.h5", seen, durations="settled", settle_margin_s=MARGIN_S)
+    assert len(rows) == len(both[1]) and seen[-1].skipped == len(rows) and seen[-1].done == len(rows)
