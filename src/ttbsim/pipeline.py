@@ -33,6 +33,7 @@ from ttbsim.excitation.ground_motion import (
     scaled_acceleration,
     synthetic_record,
 )
+from ttbsim.excitation.intensity import significant_end_s
 from ttbsim.excitation.irregularity import Profile, build_profile
 from ttbsim.excitation.spectra import SPECTRA
 from ttbsim.indicators.evaluation import evaluations
@@ -578,6 +579,7 @@ def _result(sc: Scenario, p: Prepared, it: Integration, col: int, nb: int, histo
         fine_time_step_s=sim.fine_time_step_s if sprung else None,  # moving forces: no contact to refine
         refined_steps=getattr(eng, "refined_steps", None),
         settled_s=None if failure is not None or math.isnan(settled_s) else float(settled_s),
+        shaking_end_s=None if record is None else significant_end_s(ground[2], sim.time_step_s),
     )
     status, message = ("done", "") if failure is None else ("failed", str(failure))
     # the batch's shared warnings, with the first job's earthquake checks replaced by this job's own

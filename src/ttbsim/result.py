@@ -52,13 +52,16 @@ class RunInfo:
     refined_steps: int | None = None       # ... the steps (at time_step_s) integrated at it, the batch's
     settled_s: float | None = None         # from when no running-safety value grew by more than 0.5 %
                                            # (ttbsim.integrate.recorder.Recorder.settled_s); None: not known
+    shaking_end_s: float | None = None     # when 95 % of the run's ground motion's Arias intensity has
+                                           # arrived (ttbsim.excitation.intensity.significant_end_s); None: none
 
     def to_dict(self, window_start_s: float, window_end_s: float) -> dict[str, Any]:
         """The ``solver`` attribute's dict: every field, the window after ``entry_time_s``, ``histories``
         only where a sweep set it."""
         out: dict[str, Any] = {}
         for key, value in asdict(self).items():
-            if key in ("histories", "fine_time_step_s", "refined_steps", "settled_s") and value is None:
+            optional = ("histories", "fine_time_step_s", "refined_steps", "settled_s", "shaking_end_s")
+            if key in optional and value is None:
                 continue
             out[key] = value
             if key == "entry_time_s":

@@ -141,3 +141,21 @@ def test_a_settled_sweep_resumes_without_running_a_job(both, case: Path) -> None
         mp.setattr(durations, "SLACK_S", SLACK_S)
         rows = _sweep(case, case.parent / "settled.h5", seen, durations="settled", settle_margin_s=MARGIN_S)
     assert len(rows) == len(both[1]) and seen[-1].skipped == len(rows) and seen[-1].done == len(rows)
+
+
+def test_a_grid_ends_early_and_runs_again_a_job_not_settled_by_its_end(case: Path, tmp_path: Path) -> None:
+    # no room for the lower amplitudes' settling, and less: their own values settle after their ends
+    seen: list[Progress] = []
+    plan = plan_sweep(load_sweep_spec(case, seeds=[1], amplitudes_g=[1.0, 2.0, 3.0], durations="settled",
+                                      settle_margin_s=MARGIN_S), case)
+    with pytest.MonkeyPatch.context() as mp, SweepStore(tmp_path / "grid.h5") as store:
+        mp.setattr(durations, "SLACK_S", -0.45)
+        rows = run_sweep(plan, store, n_jobs=2, on_progress=seen.append)
+    assert len(rows) == 7 and all(r.status == "done" for r in rows)
+    assert seen[-1].total > len(rows) and seen[-1].done == seen[-1].total  # some ran twice, each counted
+    for r in rows:
+        if r.record == "baseline" or r.amplitude_g == 3.0:
+            assert r.duration_s == FULL_S  # the first jobs, in full
+        else:  # ran again until it ran the margin past its own settling (or in full)
+            assert r.duration_s == FULL_S or r.settled_s + MARGIN_S <= r.duration_s + 1e-9, r.key
+    assert any(r.duration_s < FULL_S for r in rows)

@@ -97,6 +97,18 @@ def test_a_later_batch_takes_the_shared_steps_of_a_seed_from_the_cache() -> None
         assert_bitwise(got, run_batch([sc], share_steps=False)[0])
 
 
+def test_a_batch_of_another_duration_takes_the_shared_steps_of_a_seed_from_the_cache() -> None:
+    # the steps before the earthquake do not depend on the run's end (durations = "settled" batches by end)
+    run_batch([job(1, 0.2), job(2, 0.6)])
+    PREFIXES.hits = PREFIXES.misses = 0
+    shorter = [job(2, 0.9, simulation={"duration_s": 0.15}), job(1, 0.4, simulation={"duration_s": 0.15})]
+    together = run_batch(shorter)
+    assert (PREFIXES.hits, PREFIXES.misses) == (2, 0) and len(PREFIXES) == 2
+    for got, sc in zip(together, shorter):
+        assert got.info.shared_steps == SHARED
+        assert_bitwise(got, run_batch([sc], share_steps=False)[0])
+
+
 def test_a_failure_within_the_shared_steps_fails_each_column_as_alone() -> None:
     # one Newton iteration cannot converge: every column stops at step 1, within the shared steps
     jobs = [job(1, 0.2, contact={"max_iterations": 1}), job(2, 0.6, contact={"max_iterations": 1})]

@@ -30,8 +30,8 @@ def plan(tmp_path_factory) -> SweepPlan:
     return plan_sweep(load_sweep_spec(sweep, durations="settled", settle_margin_s=MARGIN_S), sweep)
 
 
-def row(settled_s: float, duration_s: float = FULL_S) -> dict[str, float]:
-    return {"settled_s": settled_s, "duration_s": duration_s}
+def row(settled_s: float, duration_s: float = FULL_S, shaking_end_s: float = 0.4) -> dict[str, float]:
+    return {"settled_s": settled_s, "duration_s": duration_s, "shaking_end_s": shaking_end_s}
 
 
 def test_the_tolerance_is_the_time_step_proofs() -> None:
@@ -57,6 +57,9 @@ def test_a_records_end_is_its_latest_seeds_settling_plus_the_slack_and_margin_ro
     # a record whose highest amplitude failed somewhere, or did not say when it settled, runs in full
     assert record_ends(plan, {**runs, "A_0.6g_seed2": None})["A"] == FULL_S
     assert record_ends(plan, {**runs, "A_0.6g_seed1": row(math.nan)})["A"] == FULL_S
+    # not before the record's significant duration has ended in the run (its latest over the seeds)
+    assert record_ends(plan, {**runs, "A_0.6g_seed2": row(1.11, shaking_end_s=2.34)})["A"] == pytest.approx(2.4)
+    assert record_ends(plan, {**runs, "A_0.6g_seed2": row(1.11, shaking_end_s=math.nan)})["A"] == FULL_S
     # ... and one whose highest amplitude has not run everywhere has no end yet
     assert "B" not in record_ends(plan, {k: v for k, v in runs.items() if k != "B_0.6g_seed2"})
 

@@ -89,3 +89,14 @@ def test_the_model_periods_are_the_same_at_every_call() -> None:
     sc = load_scenario(None)
     first = model_periods_s(sc)
     assert all(model_periods_s(sc) == first for _ in range(3))
+
+
+def test_the_significant_duration_ends_when_95_percent_of_the_arias_intensity_has_arrived() -> None:
+    from ttbsim.excitation.intensity import significant_end_s
+
+    dt = 0.01
+    steady = np.ones(1001)  # a^2 constant over 10 s: the trapezoidal integral grows linearly, 95 % at 9.5 s
+    assert significant_end_s(steady, dt) == pytest.approx(9.5, abs=dt)
+    burst = np.r_[np.zeros(200), 3.0 * np.ones(101), np.zeros(700)]  # all the motion in 2-3 s
+    assert 2.9 <= significant_end_s(burst, dt) <= 3.0
+    assert significant_end_s(np.zeros(100), dt) is None

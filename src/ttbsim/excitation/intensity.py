@@ -20,6 +20,9 @@ scaled: a measure of the record scaled by s is s times it (PGA, PGV, Sa, SI, CAV
   an argument, 5 % by default), by the trapezoidal rule on 241 periods (0.01 s apart).
 - Arias intensity I_a = π / (2 g) ∫ a² dt (m/s), and the cumulative absolute velocity
   CAV = ∫ |a| dt (m/s), both by the trapezoidal rule on the samples.
+- The end of the significant duration: the time by which 95 % of the Arias intensity has arrived (the
+  D5–95 duration's end, Trifunac & Brady 1975: background knowledge, to be checked), of a series as
+  given (:func:`significant_end_s`, a run's ground acceleration over the run).
 """
 
 from __future__ import annotations
@@ -61,6 +64,15 @@ def spectral_acceleration_m_s2(acceleration_m_s2: np.ndarray, time_step_s: float
     """Sa(T, ζ) = ω² max |u|, m/s² (see the module docstring)."""
     u = oscillator_displacement_m(acceleration_m_s2, time_step_s, period_s, damping_ratio)
     return float((2 * math.pi / period_s) ** 2 * np.max(np.abs(u)))
+
+
+def significant_end_s(acceleration_m_s2: np.ndarray, time_step_s: float, fraction: float = 0.95) -> float | None:
+    """The time, from the series' first sample, by which ``fraction`` of its Arias intensity (the
+    trapezoidal integral of a²) has arrived; None for a series without motion."""
+    cumulative = integrate.cumulative_trapezoid(np.square(acceleration_m_s2), dx=time_step_s, initial=0.0)
+    if len(cumulative) == 0 or cumulative[-1] <= 0.0:
+        return None
+    return float(np.argmax(cumulative >= fraction * cumulative[-1]) * time_step_s)
 
 
 def spectrum_intensity_m(acceleration_m_s2: np.ndarray, time_step_s: float,

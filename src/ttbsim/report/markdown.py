@@ -356,17 +356,18 @@ def durations_text(data: SweepData) -> str:
     rule = data.durations
     if rule.get("mode") != "settled":
         return ""
-    full, margin = float(rule["full_s"]), float(rule["margin_s"])
+    full, margin, slack = float(rule["full_s"]), float(rule["margin_s"]), float(rule.get("slack_s", 0.0))
     quakes = [r for r in data.rows if r["record"] != BASELINE and r["status"] == "done"]
     ran = np.array([float(r.get("duration_s", math.nan)) for r in quakes])
     early = ran < full - 1e-9
     text = (f"The jobs ended early (durations = \"settled\", ttbsim.sweep.durations). Each record's jobs end "
-            f"{margin:g} s "
-            f"after the latest time from which none of its highest amplitude's running-safety values (the raw and "
-            f"evaluated LRR, contact loss, the lift height) grew by more than {100 * float(rule['tolerance']):g} %; a "
-            f"batch runs to the latest end of its jobs, and a job whose own values had not settled {margin:g} s before "
-            f"its end ran again in full. {int(early.sum())} of the {len(quakes)} finished jobs with earthquake ended "
-            f"before the scenario's {full:g} s")
+            f"{margin + slack:g} s ({slack:g} s of room for their own settling and a margin of {margin:g} s) after the "
+            "latest time from which none of its highest amplitude's running-safety values (the raw and evaluated "
+            f"LRR, contact loss, the lift height) grew by more than {100 * float(rule['tolerance']):g} %. A batch runs "
+            f"to the latest end of its jobs, and a job whose own values had not settled {margin:g} s before its end "
+            f"ran again, to {margin:g} s after its own settling (at most in full): every job ran in full or at least "
+            f"{margin:g} s past its own settling. {int(early.sum())} of the {len(quakes)} finished jobs with "
+            f"earthquake ended before the scenario's {full:g} s")
     if early.any():
         text += f", at {np.min(ran[early]):.1f}–{np.max(ran[early]):.1f} s"
     text += (f"; the jobs with earthquake ran {100 * np.nansum(ran) / (len(quakes) * full):.0f} % of a full run's "

@@ -1,4 +1,5 @@
-"""``durations = "settled"``: each record's jobs end where its response has settled, not at the scenario's end.
+"""``durations = "settled"``: each record's jobs end once the record has ended and its response has settled, not
+at the scenario's end.
 
 A job's running-safety values (the raw and evaluated LRR, contact loss, the lift height) are what a
 fragility's crossings rest on (ttbsim.sweep.search.search_limits). After the record's strong motion
@@ -9,8 +10,10 @@ runs it (ttbsim.sweep.runner):
    in full. Each run says from when none of its running-safety values grew by more than the
    time-step proof's 0.5 % (``settled_s``, ttbsim.integrate.recorder.Recorder.settled_s).
 2. Each record's other jobs end ``SLACK_S`` + ``settle_margin_s`` after the latest ``settled_s`` of
-   its highest amplitude's jobs (:func:`record_ends`), rounded up to a whole ``ROUND_S``, at most the
-   full duration. A record whose highest amplitude did not finish everywhere runs in full.
+   its highest amplitude's jobs, and not before the record's significant duration has ended in the run
+   (``shaking_end_s``: 95 % of its Arias intensity arrived, ttbsim.excitation.intensity.significant_end_s),
+   rounded up to a whole ``ROUND_S``, at most the full duration (:func:`record_ends`). A record whose
+   highest amplitude did not finish everywhere runs in full.
 3. Every job that ended early must show the same of itself: its own ``settled_s`` at least
    ``settle_margin_s`` before its end (:func:`unsettled`). One that does not runs again, to its own
    ``settled_s`` + ``settle_margin_s`` (at most in full), until it does.
@@ -37,8 +40,6 @@ from ttbsim.pipeline import batch_signature
 from ttbsim.sweep.file import BASELINE
 from ttbsim.sweep.plan import Job, SweepPlan
 
-#: The values of a sweep's ``durations``.
-DURATION_MODES = ("full", "settled")
 #: The ends are rounded up to a whole number of these, s.
 ROUND_S = 0.1
 #: Room for the other amplitudes' own settling, which may come later than the highest's (s): a record's
@@ -78,9 +79,17 @@ def record_ends(plan: SweepPlan, runs: Mapping[str, Mapping[str, float] | None])
     for label, jobs in top_amplitude_jobs(plan).items():
         if not all(j.key in runs for j in jobs):
             continue
-        settled = [float((runs[j.key] or {}).get("settled_s", math.nan)) for j in jobs]
-        # failed, or a value the run did not know: in full
-        ends[label] = full if any(math.isnan(s) for s in settled) else _end(plan, max(settled) + SLACK_S)
+        rows = [runs[j.key] or {} for j in jobs]
+        settled = [float(r.get("settled_s", math.nan)) for r in rows]
+        if any(math.isnan(s) for s in settled):  # failed, or a value the run did not know: in full
+            ends[label] = full
+            continue
+        shaking = [float(r.get("shaking_end_s", math.nan)) for r in rows]
+        if any(math.isnan(s) for s in shaking):  # the record's significant duration not known: in full
+            ends[label] = full
+            continue
+        ends[label] = max(_end(plan, max(settled) + SLACK_S), min(math.ceil(max(shaking) / ROUND_S - 1e-9) * ROUND_S,
+                                                                   full))
     return ends
 
 
@@ -145,9 +154,10 @@ def batches_by_end(jobs: list[Job], batch_size: int) -> list[list[Job]]:
 
 
 def durations_attribute(plan: SweepPlan, runs: Mapping[str, Mapping[str, float] | None]) -> str:
-    """The sweep file's ``durations`` attribute (JSON): the mode and, with "settled", the margin, the full
-    duration, the tolerance and each record's end."""
+    """The sweep file's ``durations`` attribute (JSON): the mode and, with "settled", the margin, the room
+    (SLACK_S), the full duration, the tolerance and each record's end."""
     if plan.durations != "settled":
         return json.dumps({"mode": "full"})
-    return json.dumps({"mode": "settled", "margin_s": plan.settle_margin_s, "full_s": full_duration_s(plan),
-                       "tolerance": SETTLE_TOLERANCE, "ends_s": record_ends(plan, runs)})
+    return json.dumps({"mode": "settled", "margin_s": plan.settle_margin_s, "slack_s": SLACK_S,
+                       "full_s": full_duration_s(plan), "tolerance": SETTLE_TOLERANCE,
+                       "ends_s": record_ends(plan, runs)})

@@ -97,10 +97,12 @@ class JobRow:
 
 def job_values(result: Result) -> dict[str, float]:
     """What a sweep's rounds read of a finished job (ttbsim.sweep.search, ttbsim.sweep.durations): its
-    summary values, its duration and when its running-safety values settled (NaN: not known)."""
-    settled = result.info.settled_s
+    summary values, its duration, when its running-safety values settled and when its ground motion's
+    significant duration ended (NaN: not known)."""
+    settled, shaking = result.info.settled_s, result.info.shaking_end_s
     return {**summary_values(result.peaks), "duration_s": float(result.scenario.simulation.duration_s),
-            "settled_s": math.nan if settled is None else float(settled)}
+            "settled_s": math.nan if settled is None else float(settled),
+            "shaking_end_s": math.nan if shaking is None else float(shaking)}
 
 
 def summary_columns() -> list[str]:

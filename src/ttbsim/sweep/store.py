@@ -19,6 +19,7 @@ import dataclasses
 import fcntl
 import glob
 import json
+import math
 import os
 import shutil
 from pathlib import Path
@@ -175,7 +176,7 @@ class SweepStore:
         return read_proof(self.output)
 
     def summary_rows(self, keys: set[str]) -> dict[str, dict[str, float] | None]:
-        """The summary row (ttbsim.channels.summary_values, with the job's duration_s and settled_s) of each
+        """The summary row (ttbsim.sweep.file.job_values: the peaks, duration_s, settled_s, shaking_end_s) of each
         finished job of ``keys``, None for one that failed on the way: from the jobs folder, else from the
         assembled file."""
         out: dict[str, dict[str, float] | None] = {}
@@ -189,11 +190,14 @@ class SweepStore:
         if left and self.output.is_file():
             with h5py.File(self.output, "r") as f:
                 columns = read_summary(f)
-            for i, key in enumerate(columns["job"]):
-                if key in left:
-                    done = columns["status"][i] == "done"
-                    out[key] = ({name: float(v[i]) for name, v in columns.items() if v.dtype.kind == "f"}
-                                if done else None)
+                for i, key in enumerate(columns["job"]):
+                    if key in left:
+                        done = columns["status"][i] == "done"
+                        row = {name: float(v[i]) for name, v in columns.items() if v.dtype.kind == "f"}
+                        if done:  # what job_values reads of the run's solver attribute besides the summary
+                            shaking = json.loads(str(f["jobs"][key].attrs.get("solver", "{}"))).get("shaking_end_s")
+                            row["shaking_end_s"] = math.nan if shaking is None else float(shaking)
+                        out[key] = row if done else None
         return out
 
     def save(self, key: str, result: Result) -> None:
