@@ -39,6 +39,8 @@ from ttbsim.excitation.ground_motion import GroundMotion
 #: Housner's band of periods, s, and the default damping ratio of the spectral measures.
 SI_PERIODS_S = (0.1, 2.5)
 DAMPING_RATIO = 0.05
+#: The share of the Arias intensity by which the significant duration (D5-95) has ended.
+SIGNIFICANT_FRACTION = 0.95
 
 
 def oscillator_displacement_m(acceleration_m_s2: np.ndarray, time_step_s: float, period_s: float,
@@ -66,7 +68,8 @@ def spectral_acceleration_m_s2(acceleration_m_s2: np.ndarray, time_step_s: float
     return float((2 * math.pi / period_s) ** 2 * np.max(np.abs(u)))
 
 
-def significant_end_s(acceleration_m_s2: np.ndarray, time_step_s: float, fraction: float = 0.95) -> float | None:
+def significant_end_s(acceleration_m_s2: np.ndarray, time_step_s: float,
+                      fraction: float = SIGNIFICANT_FRACTION) -> float | None:
     """The time, from the series' first sample, by which ``fraction`` of its Arias intensity (the
     trapezoidal integral of a²) has arrived; None for a series without motion."""
     cumulative = integrate.cumulative_trapezoid(np.square(acceleration_m_s2), dx=time_step_s, initial=0.0)

@@ -357,13 +357,16 @@ def durations_text(data: SweepData) -> str:
     if rule.get("mode") != "settled":
         return ""
     full, margin, slack = float(rule["full_s"]), float(rule["margin_s"]), float(rule.get("slack_s", 0.0))
+    share = float(rule.get("significant_fraction", 0.0))
     quakes = [r for r in data.rows if r["record"] != BASELINE and r["status"] == "done"]
     ran = np.array([float(r.get("duration_s", math.nan)) for r in quakes])
     early = ran < full - 1e-9
     text = (f"The jobs ended early (durations = \"settled\", ttbsim.sweep.durations). Each record's jobs end "
             f"{margin + slack:g} s ({slack:g} s of room for their own settling and a margin of {margin:g} s) after the "
             "latest time from which none of its highest amplitude's running-safety values (the raw and evaluated "
-            f"LRR, contact loss, the lift height) grew by more than {100 * float(rule['tolerance']):g} %. A batch runs "
+            f"LRR, contact loss, the lift height) grew by more than {100 * float(rule['tolerance']):g} %"
+            + (f", and not before the record's significant duration has ended in the run ({100 * share:g} % of its "
+               "Arias intensity)" if share else "") + ". A batch runs "
             f"to the latest end of its jobs, and a job whose own values had not settled {margin:g} s before its end "
             f"ran again, to {margin:g} s after its own settling (at most in full): every job ran in full or at least "
             f"{margin:g} s past its own settling. {int(early.sum())} of the {len(quakes)} finished jobs with "
@@ -371,12 +374,14 @@ def durations_text(data: SweepData) -> str:
     if early.any():
         text += f", at {np.min(ran[early]):.1f}–{np.max(ran[early]):.1f} s"
     text += (f"; the jobs with earthquake ran {100 * np.nansum(ran) / (len(quakes) * full):.0f} % of a full run's "
-             "steps. A value that would have grown again after a job's end is not seen: the irregularity goes on.")
+             "steps. A value that would have grown again after a job's end is not seen: the record's last shaking "
+             "and the irregularity go on.")
     base = [r for r in data.baselines() if r["status"] == "done"]
     if base:
         worst = {key: max(float(r.get(key, math.nan)) for r in base)
                  for key in ("load_reduction_ratio_max", "load_reduction_ratio_max_evaluated", "wheel_lift_max_m")}
-        text += (f" What it does alone, the jobs without earthquake show over the whole {full:g} s: at most a raw LRR "
+        text += (f" What the irregularity does alone, the jobs without earthquake show over the whole {full:g} s: at "
+                 "most a raw LRR "
                  f"of {worst['load_reduction_ratio_max']:.2f}, an evaluated LRR of "
                  f"{worst['load_reduction_ratio_max_evaluated']:.2f} and a lift of "
                  f"{1e3 * worst['wheel_lift_max_m']:.1f} mm.")

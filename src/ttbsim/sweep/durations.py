@@ -35,6 +35,7 @@ import json
 import math
 from collections.abc import Mapping
 
+from ttbsim.excitation.intensity import SIGNIFICANT_FRACTION
 from ttbsim.integrate.recorder import SETTLE_TOLERANCE
 from ttbsim.pipeline import batch_signature
 from ttbsim.sweep.file import BASELINE
@@ -155,9 +156,10 @@ def batches_by_end(jobs: list[Job], batch_size: int) -> list[list[Job]]:
 
 def durations_attribute(plan: SweepPlan, runs: Mapping[str, Mapping[str, float] | None]) -> str:
     """The sweep file's ``durations`` attribute (JSON): the mode and, with "settled", the margin, the room
-    (SLACK_S), the full duration, the tolerance and each record's end."""
+    (SLACK_S), the full duration, the tolerance, the share of the Arias intensity that ends the record's
+    significant duration and each record's end."""
     if plan.durations != "settled":
         return json.dumps({"mode": "full"})
     return json.dumps({"mode": "settled", "margin_s": plan.settle_margin_s, "slack_s": SLACK_S,
                        "full_s": full_duration_s(plan), "tolerance": SETTLE_TOLERANCE,
-                       "ends_s": record_ends(plan, runs)})
+                       "significant_fraction": SIGNIFICANT_FRACTION, "ends_s": record_ends(plan, runs)})
