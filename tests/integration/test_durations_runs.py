@@ -25,7 +25,7 @@ from ttbsim.sweep.plan import plan_sweep
 from ttbsim.sweep.runner import Progress, run_sweep
 from ttbsim.sweep.search import search_limits
 from ttbsim.sweep.spec import load_sweep_spec
-from ttbsim.sweep.store import SweepStore
+from ttbsim.sweep.store import SweepStore, trim
 
 FULL_S = 3.0
 MARGIN_S = 0.5
@@ -159,3 +159,29 @@ def test_a_grid_ends_early_and_runs_again_a_job_not_settled_by_its_end(case: Pat
         else:  # ran again until it ran the margin past its own settling (or in full)
             assert r.duration_s == FULL_S or r.settled_s + MARGIN_S <= r.duration_s + 1e-9, r.key
     assert any(r.duration_s < FULL_S for r in rows)
+
+
+def test_a_resumed_sweep_runs_again_a_job_left_unsettled_and_counts_it(case: Path, tmp_path: Path) -> None:
+    plan = plan_sweep(load_sweep_spec(case, seeds=[1], amplitudes_g=[1.0, 2.0, 3.0], durations="settled",
+                                      settle_margin_s=MARGIN_S), case)
+    out = tmp_path / "resume.h5"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(durations, "SLACK_S", SLACK_S)
+        with SweepStore(out) as store:
+            first = run_sweep(plan, store, n_jobs=1)
+        # what a sweep killed before it ran a job again leaves: that job's early, unsettled result
+        job = next(j for j in plan.jobs if j.key == "A_1g_seed1")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", TtbsimWarning)
+            short = run_batch([job.ending(0.6).scenario])[0]
+        assert short.info.settled_s + MARGIN_S > 0.6  # ended before it settled for the margin
+        seen: list[Progress] = []
+        with SweepStore(out) as store:
+            store.save(job.key, trim(short, plan.histories))
+            rows = run_sweep(plan, store, n_jobs=1, on_progress=seen.append)
+    assert len(rows) == len(first) == 7
+    # the six kept; the one run again, as often as it took (each time to its own settling + the margin), counted
+    assert seen[-1].skipped == 6 and seen[-1].done == seen[-1].total >= 8
+    again = next(r for r in rows if r.key == job.key)
+    assert again.duration_s == FULL_S or again.settled_s + MARGIN_S <= again.duration_s + 1e-9
+    assert again.duration_s > 0.6

@@ -49,6 +49,8 @@ def assert_bitwise(got, alone) -> None:
     assert got.status == alone.status and got.message == alone.message
     assert got.info.newton_iterations_total == alone.info.newton_iterations_total
     assert got.info.newton_iterations_max == alone.info.newton_iterations_max
+    # the running-safety values' settling, from the recorder's envelope carried through the prefix
+    assert got.info.settled_s == alone.info.settled_s and got.info.shaking_end_s == alone.info.shaking_end_s
     assert got.histories.keys() == alone.histories.keys() and got.peaks.keys() == alone.peaks.keys()
     for name, values in alone.histories.items():
         assert np.array_equal(got.histories[name], values), name

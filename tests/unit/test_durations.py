@@ -11,10 +11,11 @@ import pytest
 from tests.integration.conftest import write_case
 from tests.integration.test_sweep_axes import BASE
 from ttbsim.convergence.rules import DEFAULT_TOLERANCE
+from ttbsim.errors import TtbsimError
 from ttbsim.integrate.recorder import SETTLE_TOLERANCE
 from ttbsim.pipeline import batch_signature
 from ttbsim.sweep import durations
-from ttbsim.sweep.durations import batches_by_end, first_jobs, record_ends, settled_round, unsettled
+from ttbsim.sweep.durations import batches_by_end, check_settled, first_jobs, record_ends, settled_round, unsettled
 from ttbsim.sweep.plan import SweepPlan, plan_fingerprint, plan_sweep
 from ttbsim.sweep.spec import load_sweep_spec
 
@@ -104,3 +105,19 @@ def test_a_settled_sweep_names_its_rule_in_its_fingerprint(plan) -> None:
     full = dataclasses.replace(plan, durations="full")
     assert len({plan_fingerprint(plan), plan_fingerprint(full),
                 plan_fingerprint(dataclasses.replace(plan, settle_margin_s=5.0))}) == 3
+
+
+def test_a_first_job_that_did_not_run_in_full_runs_again_in_full(plan) -> None:
+    # e.g. the plan's highest amplitude changed: its new highest ran early before
+    runs = {"A_0.6g_seed1": row(1.0, 1.8), "A_0.6g_seed2": row(1.1)}
+    assert [(j.key, j.scenario.simulation.duration_s) for j in settled_round(plan, [], runs)] == [
+        ("A_0.6g_seed1", FULL_S)]
+
+
+def test_runs_whose_random_profile_would_change_with_their_end_are_refused(tmp_path) -> None:
+    # 300 s at 300 km/h covers 25 km of track: the profile's period (20.97 km) would grow with the full run
+    sweep = write_case(tmp_path, BASE.replace("duration_s = 0.8", "duration_s = 300.0"), "")
+    long = plan_sweep(load_sweep_spec(sweep, durations="settled"), sweep)
+    with pytest.raises(TtbsimError, match="at most 239 s at 300 km/h, not 300 s"):
+        check_settled(long)
+    check_settled(dataclasses.replace(long, base=long.jobs[0].ending(45.0).scenario))  # 45 s: the same period

@@ -145,13 +145,15 @@ def build_profile(spec: Irregularity, x_min_m: float, x_max_m: float) -> Profile
     return _random_profile(spec.spectrum, spec.min_wavelength_m, spec.max_wavelength_m, spec.seed, x_min_m, x_max_m)
 
 
-@functools.lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=8)
 def _period(name: str, lmin: float, lmax: float, seed: int, points: int) -> tuple[float, np.ndarray]:
     """:func:`random_period` of ``points`` points, kept for the process's next batches: one inverse FFT of
     2^21 points (0.1-0.2 s), which every batch of a sweep would otherwise repeat for its seed, whatever
-    its runs' length (16 kept, 16 MB each)."""
+    its runs' length up to PERIOD_M of track (8 kept, 16 MB each; read-only, as the profiles share it)."""
     dx = grid_step_m(lmin)
-    return random_period(SPECTRA[name], lmin, lmax, seed, points * dx * (1 - 1e-12))
+    dx, period = random_period(SPECTRA[name], lmin, lmax, seed, points * dx * (1 - 1e-12))
+    period.flags.writeable = False
+    return dx, period
 
 
 @functools.lru_cache(maxsize=16)

@@ -13,7 +13,7 @@ block of ``output_every`` steps of the channels that have an evaluation; at the 
 those block means over the whole run and takes the peaks of the filtered series in the window,
 refined between the block centres (ttbsim.indicators.peaks.reduce_sampled).
 
-For a duration proof (ttbsim.sweep.durations) it also keeps, after each chunk, the train's running
+For a settled sweep (ttbsim.sweep.durations) it also keeps, after each chunk, the train's
 running-safety values so far (:data:`SETTLE_PEAKS`, the largest over the wheelsets, and whether a
 wheel has left the rail): :meth:`Recorder.settled_s` finds from them when they stopped growing.
 """
@@ -35,9 +35,10 @@ from ttbsim.integrate.system import PickTable
 LIFT_OFF = ("lift_off_count", "lift_off_time")
 #: The peaks reduced from the recorded history at the end, by their functions (ttbsim.indicators.ride).
 HISTORY_REDUCTIONS = {"sperling": sperling_index, "mtvv": mtvv, "vdv": vdv}
-#: The running-safety peaks whose settling :meth:`Recorder.settled_s` finds, each with the scale a change
+#: The raw running-safety peaks whose settling :meth:`Recorder.settled_s` finds, each with the scale a change
 #: of it is judged against (ttbsim.convergence.rules.relative_change: the LRR against its own value, the
-#: lift against the flange height, ttbsim.indicators.limits.FLANGE_HEIGHT_M), and the evaluated LRR.
+#: lift against the flange height, ttbsim.indicators.limits.FLANGE_HEIGHT_M); it takes the evaluated LRR
+#: (CHANNEL_OF_EVALUATED) and the first lift-off besides.
 SETTLE_PEAKS = {"load_reduction_ratio_max": 0.0, "wheel_lift_max": FLANGE_HEIGHT_M}
 CHANNEL_OF_EVALUATED = "train/load_reduction_ratio"
 #: How much a value may still grow after it has settled: the time-step proof's tolerance
@@ -142,7 +143,7 @@ class Recorder:
             self._envelope()
 
     def _envelope(self) -> None:
-        """The train's running running-safety values after the chunk just added (``self.envelope``)."""
+        """The train's running-safety values so far, after the chunk just added (``self.envelope``)."""
         if not all(name in self.peaks for name in SETTLE_PEAKS):
             return  # a model without them (moving forces: no lift)
         values = [self.peaks[name].reshape(len(self.peaks[name]), -1).max(axis=1) for name in SETTLE_PEAKS]
@@ -298,7 +299,8 @@ class Recorder:
         ttbsim.convergence.rules.relative_change judges a change), the evaluated LRR (its filtered
         series), and contact loss (the first lift-off). The raw values are kept after each chunk, so a
         time is the end of the chunk in which a value came within the tolerance of its final one (at
-        most ``CHUNK_STEPS`` steps late). NaN where the window never opened."""
+        most ``CHUNK_STEPS`` steps late). NaN where the window never opened, or for a model with none of
+        these values (moving forces), or where a final value is not a number."""
         nb = next(iter(self.histories.values())).shape[1]
         out = np.full(nb, np.nan)
         if self.envelope:
@@ -306,6 +308,7 @@ class Recorder:
             values = np.stack([v for _, v in self.envelope])  # (chunks, B, quantities)
             scales = np.array([*SETTLE_PEAKS.values(), 1.0])
             out = np.max(times[_first_within(values, scales, tolerance)], axis=-1)
+            out[np.isnan(values[-1]).any(axis=-1)] = np.nan  # a value not known at the end: not shown settled
         t, filtered = self.evaluated_channels(self.steps // self.output_every + 1 if self.steps >= 0 else 0)
         lrr = filtered.get(CHANNEL_OF_EVALUATED)
         if lrr is not None and len(t):
@@ -315,7 +318,8 @@ class Recorder:
             if np.any(valid):
                 running = np.maximum.accumulate(lrr[valid].reshape(int(valid.sum()), nb, -1).max(axis=2), axis=0)
                 late = t[valid][_first_within(running[:, :, None], np.zeros(1), tolerance)[:, 0]]
-                out = np.fmax(out, late)
+                late[np.isnan(running[-1])] = np.nan
+                out = np.where(np.isnan(late), np.nan, np.fmax(out, late))
         return out
 
     def _evaluated_peaks(self, n_rows: int) -> dict[str, np.ndarray]:
@@ -341,7 +345,7 @@ def _first_within(running: np.ndarray, scales: np.ndarray, tolerance: float) -> 
     final = running[-1]
     size = np.maximum(np.abs(final), scales)
     close = np.abs(final - running) <= tolerance * size
-    return np.argmax(close, axis=0)
+    return np.argmax(close, axis=0)  # a series whose last value is NaN is never close: row 0, see settled_s
 
 
 def _centred_means(x: np.ndarray, at_steps: np.ndarray, r: int) -> np.ndarray:

@@ -359,6 +359,9 @@ def durations_text(data: SweepData) -> str:
     full, margin, slack = float(rule["full_s"]), float(rule["margin_s"]), float(rule.get("slack_s", 0.0))
     share = float(rule.get("significant_fraction", 0.0))
     quakes = [r for r in data.rows if r["record"] != BASELINE and r["status"] == "done"]
+    if not quakes:
+        return ("The sweep's rule was to end its jobs early (durations = \"settled\"), but no job with earthquake "
+                "finished.")
     ran = np.array([float(r.get("duration_s", math.nan)) for r in quakes])
     early = ran < full - 1e-9
     text = (f"The jobs ended early (durations = \"settled\", ttbsim.sweep.durations). Each record's jobs end "

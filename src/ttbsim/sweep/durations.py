@@ -35,11 +35,13 @@ import json
 import math
 from collections.abc import Mapping
 
+from ttbsim.errors import TtbsimError
 from ttbsim.excitation.intensity import SIGNIFICANT_FRACTION
+from ttbsim.excitation.irregularity import grid_step_m, period_points
 from ttbsim.integrate.recorder import SETTLE_TOLERANCE
 from ttbsim.pipeline import batch_signature
 from ttbsim.sweep.file import BASELINE
-from ttbsim.sweep.plan import Job, SweepPlan
+from ttbsim.sweep.plan import SEEDLESS_SPECTRA, Job, SweepPlan
 
 #: The ends are rounded up to a whole number of these, s.
 ROUND_S = 0.1
@@ -48,8 +50,29 @@ ROUND_S = 0.1
 #: (its settling times' resolution); on the far-field study 411 of the 444 jobs below the highest
 #: amplitude settled within 1 s of it (docs/explanation/durations.md).
 SLACK_S = 1.0
+#: More than any train's length (m): the track a run covers beyond its speed x duration.
+TRAIN_LENGTH_BOUND_M = 1000.0
 #: Slack in comparing times that went through a file (s).
 _EPS_S = 1e-9
+
+
+def check_settled(plan: SweepPlan) -> None:
+    """One sentence where a settled sweep's early ends would change its jobs' track: a random profile's
+    period grows with a run that covers more than ttbsim.excitation.irregularity.PERIOD_M of track, and an
+    early-ended job would then meet another profile than the full runs of its seed."""
+    sc = plan.base
+    if sc.irregularity.spectrum in SEEDLESS_SPECTRA:
+        return
+    dx = grid_step_m(sc.irregularity.min_wavelength_m)
+    span_m = sc.speed_m_s * sc.simulation.duration_s + TRAIN_LENGTH_BOUND_M
+    if period_points(dx, span_m) != period_points(dx):
+        period_m = period_points(dx) * dx
+        longest_s = (period_m - TRAIN_LENGTH_BOUND_M) / sc.speed_m_s
+        raise TtbsimError(f"durations = \"settled\" needs runs of at most {math.floor(longest_s):.0f} s at "
+                          f"{sc.train.speed_kmh:g} km/h, not {sc.simulation.duration_s:g} s (the track they cover must "
+                          f"lie within one period of their random profile, {period_m / 1e3:.2f} km, or a job ended "
+                          "early would meet another profile than one run in full); shorten simulation.duration_s or "
+                          "use durations = \"full\"")
 
 
 def full_duration_s(plan: SweepPlan) -> float:
@@ -96,7 +119,7 @@ def record_ends(plan: SweepPlan, runs: Mapping[str, Mapping[str, float] | None])
 
 def unsettled(plan: SweepPlan, row: Mapping[str, float] | None) -> bool:
     """Whether a finished job ended early before its own values had settled for ``settle_margin_s``
-    (step 3): it then runs again in full."""
+    (step 3): it then runs again, to its own settling + the margin (at most in full)."""
     if row is None:
         return False
     duration = float(row.get("duration_s", math.nan))
@@ -108,8 +131,11 @@ def unsettled(plan: SweepPlan, row: Mapping[str, float] | None) -> bool:
 
 def settled_round(plan: SweepPlan, wanted: list[Job], runs: Mapping[str, Mapping[str, float] | None]) -> list[Job]:
     """The next jobs of a settled sweep at their ends: ``wanted`` (the round the grid or the search asks
-    for) and every finished job that ended early unsettled (step 3), in the plan's order."""
-    keys = {j.key for j in wanted} | {k for k, row in runs.items() if unsettled(plan, row)}
+    for), every finished job that ended early unsettled (step 3), and a first job that did not run in
+    full (one that became the highest amplitude when the plan changed), in the plan's order."""
+    full = full_duration_s(plan)
+    short_first = {k for k in first_jobs(plan) if runs.get(k) and runs[k].get("duration_s", full) < full - _EPS_S}
+    keys = {j.key for j in wanted} | {k for k, row in runs.items() if unsettled(plan, row)} | short_first
     return ending_jobs(plan, [j for j in plan.jobs if j.key in keys], runs)
 
 

@@ -21,7 +21,7 @@ from ttbsim.io.atomic import check_output
 from ttbsim.pipeline import TtbsimWarning, batch_signature, prepare, run_batch
 from ttbsim.result import Result
 from ttbsim.scenario.schema import Scenario
-from ttbsim.sweep.durations import batches_by_end, durations_attribute, settled_round
+from ttbsim.sweep.durations import batches_by_end, check_settled, durations_attribute, settled_round
 from ttbsim.sweep.file import BASELINE, JobRow, job_values, sweep_attributes
 from ttbsim.sweep.plan import (
     DEFAULT_BATCH_SIZE,
@@ -130,6 +130,8 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     check_backend(backend)
     if plan.time_step is not None and plan.time_step_proof is None:
         raise TtbsimError("the sweep's time step is 'auto' but was not resolved; call resolve_time_step first")
+    if plan.durations == "settled":
+        check_settled(plan)
     plan = keep_or_drop(plan, store, drop_unplanned)
     search = plan.amplitude_search == "bracket"
     settled = plan.durations == "settled"
@@ -139,9 +141,9 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     runs = store.summary_rows(done & {j.key for j in plan.jobs}) if search or settled else {}
     todo = _next_round(plan, runs, done, search)
     resumed = len(done & {j.key for j in plan.jobs})
-    again = sum(1 for j in todo if j.key in done)  # settled: jobs that ended early unsettled, run again in full
-    progress = Progress(total=resumed + len(todo) if search else len(plan.jobs) + again, skipped=resumed,
-                        done=resumed - again)
+    again = sum(1 for j in todo if j.key in done)  # settled: jobs that ended early unsettled, to run again longer
+    progress = Progress(total=resumed + len(todo) if search else len(plan.jobs) + again, skipped=resumed - again,
+                        done=resumed)
     if todo:  # the base scenario's checks at each speed, on the jobs without a record: a bad record fails its
         # own jobs only
         for sc in {batch_signature(j.scenario): j.scenario for j in plan.jobs if j.record.label == BASELINE}.values():
@@ -187,7 +189,7 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
 
 def _next_round(plan: SweepPlan, runs: dict[str, dict | None], done: set[str], search: bool) -> list:
     """The jobs to run next: the search's next round (ttbsim.sweep.search) or the grid's jobs not done; with
-    ``durations = "settled"`` at their ends, with the jobs that must run again in full
+    ``durations = "settled"`` at their ends, with the jobs that must run again for longer
     (ttbsim.sweep.durations)."""
     wanted = next_jobs(plan, runs) if search else [j for j in plan.jobs if j.key not in done]
     return settled_round(plan, wanted, runs) if plan.durations == "settled" else wanted

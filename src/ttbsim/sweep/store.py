@@ -207,7 +207,9 @@ class SweepStore:
         write_result(self._job_file(key), result=result)
 
     def save_failure(self, key: str, message: str) -> None:
-        """Record a job that produced no result (retried by the next run)."""
+        """Record a job that produced no result (retried by the next run); a result an earlier run of it
+        left (a job run again for longer, ttbsim.sweep.durations) goes, so that it is not taken for this one."""
+        self._job_file(key).unlink(missing_ok=True)
         write_text(self._failed_file(key), json.dumps({"key": key, "message": message}))
 
     def failure(self, key: str) -> str | None:
@@ -232,6 +234,8 @@ class SweepStore:
                         if source.is_file():
                             with h5py.File(source, "r") as src:
                                 result: Result | str | None = read_group(src)
+                        elif self._failed_file(key).is_file():  # this run's attempt failed (an earlier result
+                            result = self.failure(key)           # of it, run again for longer, is not this)
                         elif old is not None and key in previous:
                             result = read_group(old["jobs"][key])
                         else:
