@@ -103,8 +103,12 @@ def test_batches_are_sorted_by_end_and_run_to_their_latest(plan) -> None:
 def test_a_settled_sweep_names_its_rule_in_its_fingerprint(plan) -> None:
     # a resume of a full sweep's output as a settled one (or another margin) is another plan
     full = dataclasses.replace(plan, durations="full")
-    assert len({plan_fingerprint(plan), plan_fingerprint(full),
-                plan_fingerprint(dataclasses.replace(plan, settle_margin_s=5.0))}) == 3
+    prints = {plan_fingerprint(plan), plan_fingerprint(full),
+              plan_fingerprint(dataclasses.replace(plan, settle_margin_s=5.0))}
+    with pytest.MonkeyPatch.context() as mp:  # another room is another rule
+        mp.setattr(durations, "SLACK_S", 0.4)
+        prints.add(plan_fingerprint(plan))
+    assert len(prints) == 4
 
 
 def test_a_first_job_that_did_not_run_in_full_runs_again_in_full(plan) -> None:

@@ -388,8 +388,9 @@ def durations_text(data: SweepData) -> str:
                  f"of {worst['load_reduction_ratio_max']:.2f}, an evaluated LRR of "
                  f"{worst['load_reduction_ratio_max_evaluated']:.2f} and a lift of "
                  f"{1e3 * worst['wheel_lift_max_m']:.1f} mm.")
-    return text + (" The other peaks of a job that ended early (comfort, the deck, the suspension strokes) are over "
-                   "its shorter run.")
+    return text + (" The other values of a job that ended early are over its shorter run: the first wheelset's and "
+                   "car's peaks, which the rule does not watch, the comfort indices (the Sperling index, an average "
+                   "over the window, comes out higher), the deck's peaks and the suspension strokes.")
 
 
 def _ida_markdown(rp: Report) -> list[str]:

@@ -56,6 +56,12 @@ TRAIN_LENGTH_BOUND_M = 1000.0
 _EPS_S = 1e-9
 
 
+def rule_text() -> str:
+    """What of the rule a sweep's fingerprint names besides its margin (ttbsim.sweep.plan.plan_fingerprint):
+    an output made with another room, floor or tolerance is another plan."""
+    return f"room={SLACK_S:g},floor={SIGNIFICANT_FRACTION:g},tolerance={SETTLE_TOLERANCE:g},again=own"
+
+
 def check_settled(plan: SweepPlan) -> None:
     """One sentence where a settled sweep's early ends would change its jobs' track: a random profile's
     period grows with a run that covers more than ttbsim.excitation.irregularity.PERIOD_M of track, and an

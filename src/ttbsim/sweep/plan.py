@@ -282,8 +282,10 @@ def plan_fingerprint(plan: SweepPlan) -> str:
     if plan.speeds_kmh is not None:
         data["train"].pop("speed_kmh", None)  # each job's key names its speed
     text = json.dumps(data, sort_keys=True) + "|histories=" + plan.histories + f"|results={RESULTS_VERSION}"
-    if plan.durations != "full":  # the jobs' ends (a full sweep's fingerprint as before)
-        text += f"|durations={plan.durations},{plan.settle_margin_s:g}"
+    if plan.durations != "full":  # the jobs' ends by the rule (a full sweep's fingerprint as before)
+        from ttbsim.sweep import durations  # it plans on this module
+
+        text += f"|durations={plan.durations},{plan.settle_margin_s:g},{durations.rule_text()}"
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
