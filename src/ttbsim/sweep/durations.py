@@ -102,8 +102,8 @@ def first_jobs(plan: SweepPlan) -> set[str]:
 
 
 def record_ends(plan: SweepPlan, runs: Mapping[str, Mapping[str, float] | None]) -> dict[str, float]:
-    """Per record, when its jobs end (step 2 of the module docstring); a record none of whose
-    highest-amplitude jobs has run yet is left out (its jobs wait for them)."""
+    """Per record, when its jobs end (step 2 of the module docstring); a record whose highest-amplitude
+    jobs have not all run yet is left out (its jobs wait for them)."""
     full = full_duration_s(plan)
     ends: dict[str, float] = {}
     for label, jobs in top_amplitude_jobs(plan).items():
