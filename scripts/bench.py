@@ -348,14 +348,15 @@ def fragility_case(jobs: int, out_dir: Path | None, config: str = "fragility") -
                         "--at", "0.2,0.3,0.4", "-j", str(jobs)], check=True, stdout=subprocess.DEVNULL)
         report_s = time.perf_counter() - t1
         with h5py.File(out, "r") as f:
-            status = list(read_summary(f)["status"])
+            summary = read_summary(f)
+            status = list(summary["status"])
             proof = json.loads(f.attrs["time_step_proof"]) if f.attrs.get("time_step_proof") else {}
             batches = batch_medians(f)
             refined = refined_share(f)
             search = str(f.attrs.get("amplitude_search", "grid"))
             grid_jobs = int(f.attrs.get("grid_jobs", -1))
             durations = json.loads(str(f.attrs.get("durations", "") or '{"mode": "full"}'))
-            ran_s = read_summary(f).get("duration_s")
+            ran_s = summary.get("duration_s")
             full_s = json.loads(f.attrs["scenario"])["simulation"]["duration_s"]
         issue = "issue 17" if config == "fragility" else "issue 31"
         return [{"case": f"{issue}: configs/{config}.toml end to end (sweep + report), {jobs} workers",

@@ -14,8 +14,8 @@ import pytest
 
 from tests.integration.conftest import write_case
 from tests.integration.test_sweep_axes import BASE
+from tests.integration.test_sweep_search import _crossings
 from ttbsim.convergence.rules import relative_change
-from ttbsim.ida import first_crossing
 from ttbsim.indicators.limits import FLANGE_HEIGHT_M
 from ttbsim.pipeline import TtbsimWarning, run_batch
 from ttbsim.report.markdown import durations_text
@@ -85,15 +85,6 @@ def both(case: Path):
         mp.setattr(durations, "SLACK_S", SLACK_S)
         return (_sweep(case, case.parent / "full.h5"),
                 _sweep(case, case.parent / "settled.h5", durations="settled", settle_margin_s=MARGIN_S))
-
-
-def _crossings(rows, limit):
-    out = {}
-    for chain in {(r.record, r.seed) for r in rows if r.record != "baseline"}:
-        done = [r for r in rows if (r.record, r.seed) == chain and r.status == "done"]
-        out[chain] = first_crossing([r.amplitude_g for r in done], [limit.value_in(r.peaks) for r in done],
-                                    limit.value, count=limit.indicator.reduction == "lift_off_count")
-    return out
 
 
 def test_a_settled_sweep_finds_the_full_sweeps_crossings_in_fewer_steps(both) -> None:

@@ -163,8 +163,12 @@ def ending_jobs(plan: SweepPlan, jobs: list[Job], runs: Mapping[str, Mapping[str
     out = []
     for job in jobs:
         row = runs.get(job.key)
-        end = (full if job.key in first else _end(plan, float(row.get("settled_s", math.nan))) if unsettled(plan, row)
-               else ends.get(job.record.label))
+        if job.key in first:
+            end = full
+        elif unsettled(plan, row):
+            end = _end(plan, float(row.get("settled_s", math.nan)))
+        else:
+            end = ends.get(job.record.label)  # None: its record's highest amplitude has not run everywhere
         if end is not None:
             out.append(job if end >= full else job.ending(end))
     return out

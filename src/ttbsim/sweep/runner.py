@@ -331,6 +331,8 @@ def sweep(spec: SweepSpec, *, output: str | Path | None = None, source: str | Pa
     with warnings.catch_warnings():  # the scenario's checks, memory among them, before the store is made
         warnings.simplefilter("ignore", TtbsimWarning)  # the run of the plan warns them
         prepare(plan.jobs[0].scenario)
+    if plan.durations == "settled":  # before a time-step proof runs
+        check_settled(plan)
     if on_plan:
         on_plan(plan, out)
     with SweepStore(out) as store:
