@@ -306,7 +306,8 @@ def integrate(p: Prepared, ground_m_s2: np.ndarray, engine: str = "compiled",
               on_status: Callable[[str], None] | None = None,
               compliance_memory_bytes: float = 512e6, profiles: list[Profile] | None = None,
               start: Sequence[Prefix] | None = None, stop_step: int | None = None,
-              fine_ground_m_s2: np.ndarray | None = None) -> Integration:
+              fine_ground_m_s2: np.ndarray | None = None,
+              until: Callable[[Recorder, int], bool] | None = None) -> Integration:
     """Integrate a prepared scenario under the ground accelerations (n_steps + 1, B), one column a job,
     on the prepared irregularity profile or on ``profiles`` (one per column).
 
@@ -314,7 +315,8 @@ def integrate(p: Prepared, ground_m_s2: np.ndarray, engine: str = "compiled",
     step (ttbsim.integrate.adaptive), under ``fine_ground_m_s2`` (n_steps r + 1, B; zeros if None).
 
     ``start`` (one Prefix a column, all of the same steps) goes on from those steps instead of the
-    static state (ttbsim.integrate.prefix); ``stop_step`` stops after that step instead of n_steps.
+    static state (ttbsim.integrate.prefix); ``stop_step`` stops after that step instead of n_steps, and
+    ``until(recorder, step)``, asked after each chunk, after the first chunk at which it says True.
     ``on_status(text)`` hears of the phases a user waits through (the kernel's first compile).
     ``compliance_memory_bytes`` bounds the rail-compliance cache (tests shrink it to make it evict).
     """
@@ -352,7 +354,7 @@ def integrate(p: Prepared, ground_m_s2: np.ndarray, engine: str = "compiled",
         on_status("integrating")
     t1 = time.perf_counter()
     failure = simulate(eng, recorder, p.n_steps, progress, first_step=0 if start is None else start[0].steps,
-                       last_step=stop_step)
+                       last_step=stop_step, until=None if until is None else (lambda step: until(recorder, step)))
     return Integration(system, eng, recorder, failure, setup_s, compile_s, time.perf_counter() - t1,
                        0 if start is None else start[0].steps)
 
@@ -408,9 +410,22 @@ def as_scenario(sc: object, what: str) -> Scenario:
                       "ttbsim.load_scenario(None) gives the built-in quickstart")
 
 
+@dataclass(frozen=True)
+class Settling:
+    """When a run may end before its scenario does (a settled sweep, ttbsim.sweep.durations): after the
+    first of the recorder's chunks at whose end its raw running-safety values (the raw LRR, the lift
+    height, contact loss: ttbsim.integrate.recorder.Recorder.raw_settled_s) have grown by no more than
+    SETTLE_TOLERANCE for ``margin_s``, and no earlier than its record's significant duration has ended in
+    the run (``RunInfo.shaking_end_s``, over the scenario's whole duration) nor than ``not_before_s``.
+    A run without a record does not end early."""
+
+    margin_s: float
+    not_before_s: float = 0.0
+
+
 def run_batch(scenarios: list[Scenario], *, engine: str = "compiled",
               progress: Callable[[int, int], None] | None = None, on_status: Callable[[str], None] | None = None,
-              share_steps: bool = True) -> list[Result]:
+              share_steps: bool = True, settling: Sequence[Settling | None] | None = None) -> list[Result]:
     """Simulate scenarios that differ only in the earthquake's record and amplitude and the irregularity's
     seed (``BATCH_FIELDS``), together.
 
@@ -431,6 +446,12 @@ def run_batch(scenarios: list[Scenario], *, engine: str = "compiled",
     share_steps
         Integrate the steps before the earthquakes once per seed and process (False: every batch from
         the start).
+    settling
+        One :class:`Settling` (or None: to the scenario's end) a scenario: the batch ends after the first
+        chunk at which every one of its runs may end, and each Result is the run of that duration (its
+        ``simulation.duration_s``), as the scenario cut there would give it. Runs ended so are bitwise
+        those of the shorter scenario but for ``RunInfo.shaking_end_s``, which stays over the whole
+        duration.
 
     Returns
     -------
@@ -446,7 +467,8 @@ def run_batch(scenarios: list[Scenario], *, engine: str = "compiled",
         return []
     scenarios = [as_scenario(sc, "run_batch") for sc in scenarios]
     with threadpool_limits(limits=BLAS_THREADS, user_api="blas"):
-        return _run_batch(scenarios, engine, progress, on_status, share_steps)
+        return _run_batch(scenarios, engine, progress, on_status, share_steps,
+                          list(settling) if settling is not None else [None] * len(scenarios))
 
 
 #: Each step of a run is a chain of small dense and banded operations (32 x 32 solves, 80 x 80
@@ -458,7 +480,8 @@ def run_batch(scenarios: list[Scenario], *, engine: str = "compiled",
 BLAS_THREADS = 1
 
 
-def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status, share_steps: bool) -> list[Result]:
+def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status, share_steps: bool,
+               settling: list[Settling | None]) -> list[Result]:
     start = time.perf_counter()
     first = scenarios[0]
     signature = batch_signature(first)
@@ -469,6 +492,8 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status, shar
     p = prepare(first)
     if len(scenarios) > 1:
         check_memory(first, p.n_steps, p.train.length_m, len(scenarios))
+    if len(settling) != len(scenarios):
+        raise TtbsimError(f"run_batch: {len(settling)} settling rules for {len(scenarios)} scenarios; give one each")
     grounds = [(p.record, p.earthquake_start_s, p.ground_m_s2)]
     grounds += [ground_motion(sc, p.entry_time_s, p.n_steps) for sc in scenarios[1:]]
     fines = [fine_ground_motion(sc, g[0], g[1], p.n_steps) for sc, g in zip(scenarios, grounds)]
@@ -486,8 +511,9 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status, shar
         shared, before = (_shared_start(p, ground, engine, [scenarios[j] for j in todo], [profiles[j] for j in todo],
                                         batch_signature(first, duration=False), progress, on_status, fine)
                           if share_steps else (None, None))
+        until = _settled_by([settling[j] for j in todo], [grounds[j] for j in todo], first.simulation.time_step_s)
         it = integrate(p, ground, engine, progress, on_status, profiles=[profiles[j] for j in todo], start=shared,
-                       fine_ground_m_s2=fine)
+                       fine_ground_m_s2=fine, until=until)
         if before is not None:  # the shared steps integrated here: their set-up and compile count too
             it.setup_s += before.setup_s
             it.compile_s += before.compile_s
@@ -495,14 +521,51 @@ def _run_batch(scenarios: list[Scenario], engine: str, progress, on_status, shar
         outcomes = it.recorder.finish()
         settled = it.recorder.settled_s(SETTLE_TOLERANCE)
         wall = time.perf_counter() - start
+        ended = _ended(p, it)
         for col, j in enumerate(todo):
             if it.failure is None or col in failed:
                 histories, peaks = outcomes[col]
-                results[j] = _result(scenarios[j], p, it, col, len(todo), histories, peaks, grounds[j], wall,
+                sc = scenarios[j] if ended is p else _cut(scenarios[j], ended.n_steps)
+                results[j] = _result(sc, ended, it, col, len(todo), histories, peaks, grounds[j], wall,
                                      None if it.failure is None else it.failure, profiles[j], settled[col])
         todo = [] if it.failure is None else [j for col, j in enumerate(todo) if col not in failed]
         on_status = None
     return [r for r in results if r is not None]
+
+
+def _settled_by(rules: list[Settling | None], grounds: list[tuple],
+                dt: float) -> Callable[[Recorder, int], bool] | None:
+    """The ``until`` of :func:`integrate` for a batch's columns under their Settling rules (None: none
+    of them may end early, or one must run to its end)."""
+    if not rules or any(r is None for r in rules) or any(g[0] is None for g in grounds):
+        return None
+    floors = [max(significant_end_s(g[2], dt) or 0.0, r.not_before_s) for r, g in zip(rules, grounds)]
+    not_before = max(floors)
+    margins = np.array([r.margin_s for r in rules])  # type: ignore[union-attr]
+
+    def until(recorder: Recorder, step: int) -> bool:
+        t = step * dt
+        if t < not_before - 1e-9:
+            return False
+        raw = recorder.raw_settled_s(SETTLE_TOLERANCE)
+        return bool(np.all(t - raw >= margins - 1e-9))  # NaN (not known): not settled
+
+    return until
+
+
+def _ended(p: Prepared, it: Integration) -> Prepared:
+    """``p`` as the prepared run of the duration the integration ended at (``p`` itself at its end)."""
+    last = it.recorder.steps
+    if it.failure is not None or last >= p.n_steps:
+        return p
+    return replace(p, n_steps=last, window_end_s=min(p.window_end_s, last * p.scenario.simulation.time_step_s))
+
+
+def _cut(sc: Scenario, n_steps: int) -> Scenario:
+    """``sc`` ending after ``n_steps`` of its steps (a shorter duration alone; nothing else to check)."""
+    sim = sc.simulation
+    return sc.model_copy(update={"simulation": sim.model_copy(update={"duration_s": round(n_steps * sim.time_step_s,
+                                                                                          9)})})
 
 
 def _irregularity_key(sc: Scenario) -> str:

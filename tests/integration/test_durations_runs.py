@@ -1,6 +1,6 @@
 """``durations = "settled"`` on real runs: a run's ``settled_s`` (ttbsim.integrate.recorder.Recorder.settled_s)
-is what it says, and a settled sweep finds the full sweep's crossings with fewer steps
-(ttbsim.sweep.durations)."""
+is what it says, a run that ends once settled (ttbsim.pipeline.Settling) is the first part of its full run, and a
+settled sweep finds the full sweep's crossings with fewer steps (ttbsim.sweep.durations)."""
 
 from __future__ import annotations
 
@@ -17,9 +17,10 @@ from tests.integration.test_sweep_axes import BASE
 from tests.integration.test_sweep_search import _crossings
 from ttbsim.convergence.rules import relative_change
 from ttbsim.indicators.limits import FLANGE_HEIGHT_M
-from ttbsim.pipeline import TtbsimWarning, run_batch
+from ttbsim.integrate.system import CHUNK_STEPS
+from ttbsim.pipeline import Settling, TtbsimWarning, run_batch
 from ttbsim.report.markdown import durations_text
-from ttbsim.sweep import durations
+from ttbsim.sweep import runner
 from ttbsim.sweep.file import read_summary, read_sweep_file
 from ttbsim.sweep.plan import plan_sweep
 from ttbsim.sweep.runner import Progress, run_sweep
@@ -29,7 +30,6 @@ from ttbsim.sweep.store import SweepStore, trim
 
 FULL_S = 3.0
 MARGIN_S = 0.5
-SLACK_S = 0.2  # the room for the lower amplitudes' settling, scaled to the case's 3-s runs
 #: The running-safety values a settled job must keep, with the scale a change of each is judged against
 #: (ttbsim.convergence.rules: the LRR against itself, the lift against the flange height).
 JUDGED = {"load_reduction_ratio_max": 0.0, "load_reduction_ratio_max_evaluated": 0.0,
@@ -73,6 +73,38 @@ def test_a_run_ended_a_margin_after_it_settled_keeps_its_running_safety_values(c
     assert late > 0.5  # the values do grow after the window opens: the check above is one
 
 
+def test_a_run_that_ends_once_settled_is_the_first_part_of_its_full_run(case: Path) -> None:
+    plan = plan_sweep(load_sweep_spec(case, seeds=[1, 2], amplitudes_g=[0.6, 1.8]), case)
+    jobs = [j for j in plan.jobs if j.record.label != "baseline"]
+    chunk_s = CHUNK_STEPS * jobs[0].scenario.simulation.time_step_s
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TtbsimWarning)
+        stopped = run_batch([j.scenario for j in jobs], settling=[Settling(MARGIN_S)] * len(jobs))
+        end = stopped[0].scenario.simulation.duration_s
+        cut = run_batch([j.ending(end).scenario for j in jobs])
+        later = run_batch([j.scenario for j in jobs[:2]], settling=[Settling(MARGIN_S, 2.5), Settling(MARGIN_S)])
+        with_full = run_batch([j.scenario for j in jobs[:2]], settling=[Settling(MARGIN_S), None])
+    assert {r.scenario.simulation.duration_s for r in stopped} == {end} and end < FULL_S
+    # the batch ended at the first chunk's end at which every job had run the margin past its raw values'
+    # settling (settled_s adds the evaluated LRR, which settles with them here) and its record's significant
+    # duration
+    latest = max(max(r.info.settled_s + MARGIN_S, r.info.shaking_end_s) for r in stopped)
+    assert latest <= end < latest + chunk_s
+    for a, b in zip(stopped, cut):  # to the bit, as the scenario cut there, but the floor over the full run
+        assert a.status == b.status == "done" and a.info.steps == b.info.steps == round(end / 4e-4)
+        assert a.info.settled_s == b.info.settled_s and a.window_end_s == b.window_end_s == end
+        assert a.peaks.keys() == b.peaks.keys()
+        for key in a.peaks:
+            assert a.peaks[key].tobytes() == b.peaks[key].tobytes(), key
+        assert a.histories.keys() == b.histories.keys()
+        for key in a.histories:
+            assert a.histories[key].tobytes() == b.histories[key].tobytes(), key
+    assert stopped[0].info.shaking_end_s >= cut[0].info.shaking_end_s  # 95 % of more of the record
+    # not before a job's own floor, nor before a job without one may end (None: in full)
+    assert {r.scenario.simulation.duration_s for r in later} == {math.ceil(2.5 / chunk_s) * chunk_s}
+    assert {r.scenario.simulation.duration_s for r in with_full} == {FULL_S}
+
+
 def _sweep(case: Path, out: Path, seen: list[Progress] | None = None, **kw):
     plan = plan_sweep(load_sweep_spec(case, amplitude_search="bracket", **kw), case)
     with SweepStore(out) as store:
@@ -81,10 +113,8 @@ def _sweep(case: Path, out: Path, seen: list[Progress] | None = None, **kw):
 
 @pytest.fixture(scope="module")
 def both(case: Path):
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(durations, "SLACK_S", SLACK_S)
-        return (_sweep(case, case.parent / "full.h5"),
-                _sweep(case, case.parent / "settled.h5", durations="settled", settle_margin_s=MARGIN_S))
+    return (_sweep(case, case.parent / "full.h5"),
+            _sweep(case, case.parent / "settled.h5", durations="settled", settle_margin_s=MARGIN_S))
 
 
 def test_a_settled_sweep_finds_the_full_sweeps_crossings_in_fewer_steps(both) -> None:
@@ -103,8 +133,9 @@ def test_a_settled_sweep_finds_the_full_sweeps_crossings_in_fewer_steps(both) ->
     for r in early:  # each ran on for the margin after its own running-safety values settled
         assert r.settled_s + MARGIN_S <= r.duration_s + 1e-9, r.key
     assert all(r.duration_s == FULL_S for r in full)
-    # the jobs without earthquake and the highest amplitude run in full
-    assert all(r.duration_s == FULL_S for r in settled if r.record == "baseline" or r.amplitude_g == 3.0)
+    # the jobs without earthquake run in full; the highest amplitude ends early as the others do
+    assert all(r.duration_s == FULL_S for r in settled if r.record == "baseline")
+    assert any(r.duration_s < FULL_S for r in settled if r.amplitude_g == 3.0)
 
 
 def test_the_file_and_the_report_say_how_long_the_jobs_ran(both, case: Path) -> None:
@@ -116,7 +147,7 @@ def test_the_file_and_the_report_say_how_long_the_jobs_ran(both, case: Path) -> 
         solvers = [json.loads(f["jobs"][k].attrs["solver"]) for k in summary["job"]]
     assert all(s["settled_s"] == pytest.approx(t) for s, t in zip(solvers, summary["settled_s"]))
     assert rule["mode"] == "settled" and rule["margin_s"] == MARGIN_S and rule["full_s"] == FULL_S
-    assert set(rule["ends_s"]) == {"A", "B"} and all(0 < e <= FULL_S for e in rule["ends_s"].values())
+    assert rule["rule"] == "own" and rule["check_every_steps"] == CHUNK_STEPS
     assert sorted(summary["duration_s"]) == sorted(r.duration_s for r in settled)
     with h5py.File(case.parent / "full.h5") as f:
         assert json.loads(f.attrs["durations"]) == {"mode": "full"}
@@ -128,25 +159,30 @@ def test_the_file_and_the_report_say_how_long_the_jobs_ran(both, case: Path) -> 
 
 def test_a_settled_sweep_resumes_without_running_a_job(both, case: Path) -> None:
     seen: list[Progress] = []
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(durations, "SLACK_S", SLACK_S)
-        rows = _sweep(case, case.parent / "settled.h5", seen, durations="settled", settle_margin_s=MARGIN_S)
+    rows = _sweep(case, case.parent / "settled.h5", seen, durations="settled", settle_margin_s=MARGIN_S)
     assert len(rows) == len(both[1]) and seen[-1].skipped == len(rows) and seen[-1].done == len(rows)
 
 
 def test_a_grid_ends_early_and_runs_again_a_job_not_settled_by_its_end(case: Path, tmp_path: Path) -> None:
-    # no room for the lower amplitudes' settling, and less: their own values settle after their ends
+    # runs that end too early: they stop 0.05 s after their raw values settle, so that the check after the run
+    # (their settled_s against the sweep's margin) finds them short and runs them again, not before it
     seen: list[Progress] = []
     plan = plan_sweep(load_sweep_spec(case, seeds=[1], amplitudes_g=[1.0, 2.0, 3.0], durations="settled",
                                       settle_margin_s=MARGIN_S), case)
+    own = runner.settling
+
+    def early(plan, job, runs):
+        rule = own(plan, job, runs)
+        return rule if rule is None else Settling(rule.margin_s - 0.45, rule.not_before_s)
+
     with pytest.MonkeyPatch.context() as mp, SweepStore(tmp_path / "grid.h5") as store:
-        mp.setattr(durations, "SLACK_S", -0.45)
-        rows = run_sweep(plan, store, n_jobs=2, on_progress=seen.append)
+        mp.setattr(runner, "settling", early)
+        rows = run_sweep(plan, store, n_jobs=1, on_progress=seen.append)
     assert len(rows) == 7 and all(r.status == "done" for r in rows)
     assert seen[-1].total > len(rows) and seen[-1].done == seen[-1].total  # some ran twice, each counted
     for r in rows:
-        if r.record == "baseline" or r.amplitude_g == 3.0:
-            assert r.duration_s == FULL_S  # the first jobs, in full
+        if r.record == "baseline":
+            assert r.duration_s == FULL_S  # in full
         else:  # ran again until it ran the margin past its own settling (or in full)
             assert r.duration_s == FULL_S or r.settled_s + MARGIN_S <= r.duration_s + 1e-9, r.key
     assert any(r.duration_s < FULL_S for r in rows)
@@ -156,20 +192,18 @@ def test_a_resumed_sweep_runs_again_a_job_left_unsettled_and_counts_it(case: Pat
     plan = plan_sweep(load_sweep_spec(case, seeds=[1], amplitudes_g=[1.0, 2.0, 3.0], durations="settled",
                                       settle_margin_s=MARGIN_S), case)
     out = tmp_path / "resume.h5"
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(durations, "SLACK_S", SLACK_S)
-        with SweepStore(out) as store:
-            first = run_sweep(plan, store, n_jobs=1)
-        # what a sweep killed before it ran a job again leaves: that job's early, unsettled result
-        job = next(j for j in plan.jobs if j.key == "A_1g_seed1")
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", TtbsimWarning)
-            short = run_batch([job.ending(0.6).scenario])[0]
-        assert short.info.settled_s + MARGIN_S > 0.6  # ended before it settled for the margin
-        seen: list[Progress] = []
-        with SweepStore(out) as store:
-            store.save(job.key, trim(short, plan.histories))
-            rows = run_sweep(plan, store, n_jobs=1, on_progress=seen.append)
+    with SweepStore(out) as store:
+        first = run_sweep(plan, store, n_jobs=1)
+    # what a sweep killed before it ran a job again leaves: that job's early, unsettled result
+    job = next(j for j in plan.jobs if j.key == "A_1g_seed1")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", TtbsimWarning)
+        short = run_batch([job.ending(0.6).scenario])[0]
+    assert short.info.settled_s + MARGIN_S > 0.6  # ended before it settled for the margin
+    seen: list[Progress] = []
+    with SweepStore(out) as store:
+        store.save(job.key, trim(short, plan.histories))
+        rows = run_sweep(plan, store, n_jobs=1, on_progress=seen.append)
     assert len(rows) == len(first) == 7
     # the six kept; the one run again, as often as it took (each time to its own settling + the margin), counted
     assert seen[-1].skipped == 6 and seen[-1].done == seen[-1].total >= 8

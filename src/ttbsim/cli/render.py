@@ -334,11 +334,10 @@ class SweepView:
                           "crossing of each running-safety limit (ttbsim.sweep.search); the plan's count is the "
                           "grid's, at most", highlight=False)
         if plan.durations == "settled":
-            console.print(f"durations settled: each record's jobs end {plan.settle_margin_s:g} s (and 1 s) after its "
-                          "highest amplitude's running-safety values settle, not before the record's significant "
-                          "duration has ended, and a job not settled by its end runs again for longer "
-                          "(ttbsim.sweep.durations); the jobs without earthquake and the highest amplitude run in full",
-                          highlight=False)
+            console.print(f"durations settled: each job with earthquake ends once its record's significant duration "
+                          f"has ended and its own running-safety values have not grown for {plan.settle_margin_s:g} s, "
+                          "and a job whose evaluated LRR had not settled by then runs again for longer "
+                          "(ttbsim.sweep.durations); the jobs without earthquake run in full", highlight=False)
         for ref in plan.missing:
             console.print(f"[yellow]skipped[/] {ref.label}: not at '{ref.path}'", highlight=False)
         console.print(f"{plan.describe()} on {plan.base.bridge.model} {plan.base.bridge.n_spans} spans, "

@@ -48,10 +48,10 @@ def sweep_command(
                                          "seed at the amplitudes that bracket its first crossing of each "
                                          "running-safety limit)."),
     durations: Optional[str] = typer.Option(None, "--durations", help="full (every job to the scenario's end) or "
-                                            "settled (each record's jobs end once the record's significant duration "
-                                            "is over and settle_margin_s, 10 s, after its highest amplitude's "
-                                            "running-safety values settled; a job not settled by its end runs "
-                                            "again for longer)."),
+                                            "settled (each job with earthquake ends once its record's significant "
+                                            "duration is over and its own running-safety values have not grown for "
+                                            "settle_margin_s, 10 s; a job whose evaluated LRR had not settled by "
+                                            "then runs again for longer)."),
     drop_unplanned: bool = typer.Option(False, "--drop-unplanned", help="Drop the finished jobs (and a time-step "
                                         "proof) an existing output holds that this sweep does not plan."),
 ) -> None:

@@ -17,11 +17,16 @@ from ttbsim.integrate.system import CHUNK_STEPS
 
 def simulate(engine: Engine, recorder: Recorder, n_steps: int,
              progress: Callable[[int, int], None] | None = None, progress_every: int = 2000,
-             first_step: int = 0, last_step: int | None = None) -> SimulationError | None:
+             first_step: int = 0, last_step: int | None = None,
+             until: Callable[[int], bool] | None = None) -> SimulationError | None:
     """Integrate the steps first_step + 1 .. last_step (default: 1 .. n_steps, from the static state);
     returns None, or the failure that stopped it. A run that goes on from a step (``first_step``,
     the engine and recorder holding that step) must start at a whole number of chunks, so that its
     chunks are those of the run from the start.
+
+    ``until(step)``, asked after each chunk is recorded with the chunk's last step, ends the run there
+    when it says True (the recorder then holds the steps up to it, as a run that ended there would:
+    its chunks are the same).
 
     ``progress(done, total)`` is called about every ``progress_every`` steps (the CLI draws a bar).
     """
@@ -37,6 +42,10 @@ def simulate(engine: Engine, recorder: Recorder, n_steps: int,
             recorder.add(piece.first_step, piece.values, piece.ground, piece.refine)
         if chunk.failure is not None:
             return chunk.failure
+        if until is not None and n0 + k < last and until(n0 + k):
+            if progress is not None:
+                progress(n_steps, n_steps)
+            return None
         if progress is not None and (n0 + k) // progress_every > n0 // progress_every:
             progress(n0 + k, n_steps)
     if progress is not None and last == n_steps:

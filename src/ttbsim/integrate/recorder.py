@@ -302,13 +302,7 @@ class Recorder:
         most ``CHUNK_STEPS`` steps late). NaN where the window never opened, or for a model with none of
         these values (moving forces), or where a final value is not a number."""
         nb = next(iter(self.histories.values())).shape[1]
-        out = np.full(nb, np.nan)
-        if self.envelope:
-            times = np.array([step for step, _ in self.envelope]) * self.dt
-            values = np.stack([v for _, v in self.envelope])  # (chunks, B, quantities)
-            scales = np.array([*SETTLE_PEAKS.values(), 1.0])
-            out = np.max(times[_first_within(values, scales, tolerance)], axis=-1)
-            out[np.isnan(values[-1]).any(axis=-1)] = np.nan  # a value not known at the end: not shown settled
+        out = self.raw_settled_s(tolerance)
         t, filtered = self.evaluated_channels(self.steps // self.output_every + 1 if self.steps >= 0 else 0)
         lrr = filtered.get(CHANNEL_OF_EVALUATED)
         if lrr is not None and len(t):
@@ -320,6 +314,21 @@ class Recorder:
                 late = t[valid][_first_within(running[:, :, None], np.zeros(1), tolerance)[:, 0]]
                 late[np.isnan(running[-1])] = np.nan
                 out = np.where(np.isnan(late), np.nan, np.fmax(out, late))
+        return out
+
+    def raw_settled_s(self, tolerance: float) -> np.ndarray:
+        """:meth:`settled_s` of the raw values alone (the raw LRR, the lift and contact loss), from the
+        values kept after each chunk: what a run can know of its settling while it goes on (the evaluated
+        LRR's filter needs the whole series). NaN where the window has not opened, for a model without
+        these values, or where a value so far is not a number."""
+        nb = next(iter(self.histories.values())).shape[1]
+        if not self.envelope:
+            return np.full(nb, np.nan)
+        times = np.array([step for step, _ in self.envelope]) * self.dt
+        values = np.stack([v for _, v in self.envelope])  # (chunks, B, quantities)
+        scales = np.array([*SETTLE_PEAKS.values(), 1.0])
+        out = np.max(times[_first_within(values, scales, tolerance)], axis=-1)
+        out[np.isnan(values[-1]).any(axis=-1)] = np.nan  # a value not known at the end: not shown settled
         return out
 
     def _evaluated_peaks(self, n_rows: int) -> dict[str, np.ndarray]:

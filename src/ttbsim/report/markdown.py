@@ -356,7 +356,7 @@ def durations_text(data: SweepData) -> str:
     rule = data.durations
     if rule.get("mode") != "settled":
         return ""
-    full, margin, slack = float(rule["full_s"]), float(rule["margin_s"]), float(rule.get("slack_s", 0.0))
+    full, margin = float(rule["full_s"]), float(rule["margin_s"])
     share = float(rule.get("significant_fraction", 0.0))
     quakes = [r for r in data.rows if r["record"] != BASELINE and r["status"] == "done"]
     if not quakes:
@@ -364,16 +364,22 @@ def durations_text(data: SweepData) -> str:
                 "finished.")
     ran = np.array([float(r.get("duration_s", math.nan)) for r in quakes])
     early = ran < full - 1e-9
-    text = (f"The jobs ended early (durations = \"settled\", ttbsim.sweep.durations). Each record's jobs end "
-            f"{margin + slack:g} s ({slack:g} s of room for their own settling and a margin of {margin:g} s) after the "
-            "latest time from which none of its highest amplitude's running-safety values (the raw and evaluated "
-            f"LRR, contact loss, the lift height) grew by more than {100 * float(rule['tolerance']):g} %"
-            + (f", and not before the record's significant duration has ended in the run ({100 * share:g} % of its "
-               "Arias intensity)" if share else "") + ". A batch runs "
-            f"to the latest end of its jobs, and a job whose own values had not settled {margin:g} s before its end "
-            f"ran again, to {margin:g} s after its own settling (at most in full): every job ran in full or at least "
-            f"{margin:g} s past its own settling. {int(early.sum())} of the {len(quakes)} finished jobs with "
-            f"earthquake ended before the scenario's {full:g} s")
+    if rule.get("rule") == "own":
+        how = (f"Each job with earthquake ended once its own raw running-safety values (the raw LRR, contact loss, "
+               f"the lift height) had grown by no more than {100 * float(rule['tolerance']):g} % for {margin:g} s"
+               + (f" and its record's significant duration had ended in the run ({100 * share:g} % of its Arias "
+                  "intensity)" if share else "")
+               + ", checked as it ran; a batch ran until each of its jobs could end, and a job whose evaluated LRR "
+               f"had not settled {margin:g} s before its end ran again for longer")
+    else:  # a file of the unreleased first rule: the highest amplitude's settling set each record's end
+        slack = float(rule.get("slack_s", 0.0))
+        how = (f"Each record's jobs ended {margin + slack:g} s after the latest time from which none of its highest "
+               "amplitude's running-safety values grew by more than "
+               f"{100 * float(rule['tolerance']):g} %, and a job whose own values had not settled {margin:g} s before "
+               "its end ran again for longer")
+    text = (f"The jobs ended early (durations = \"settled\", ttbsim.sweep.durations). {how}: every job ran in "
+            f"full or at least {margin:g} s past its own settling. {int(early.sum())} of the {len(quakes)} finished "
+            f"jobs with earthquake ended before the scenario's {full:g} s")
     if early.any():
         text += f", at {np.min(ran[early]):.1f}–{np.max(ran[early]):.1f} s"
     text += (f"; the jobs with earthquake ran {100 * np.nansum(ran) / (len(quakes) * full):.0f} % of a full run's "

@@ -18,10 +18,10 @@ from pathlib import Path
 
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import check_output
-from ttbsim.pipeline import TtbsimWarning, batch_signature, prepare, run_batch
+from ttbsim.pipeline import Settling, TtbsimWarning, batch_signature, prepare, run_batch
 from ttbsim.result import Result
 from ttbsim.scenario.schema import Scenario
-from ttbsim.sweep.durations import batches_by_end, check_settled, durations_attribute, settled_round
+from ttbsim.sweep.durations import batches_by_end, durations_attribute, expected_end_s, settled_round, settling
 from ttbsim.sweep.file import BASELINE, JobRow, job_values, sweep_attributes
 from ttbsim.sweep.plan import (
     DEFAULT_BATCH_SIZE,
@@ -45,18 +45,19 @@ from ttbsim.sweep.time_step import carried_proof, resolve_time_step, time_estima
 from ttbsim.workers import IDLE_WORKER_TIMEOUT_S, die_with
 
 
-def execute_batch(batch: list[tuple[str, Scenario]], histories: str = "full",
+def execute_batch(batch: list[tuple[str, Scenario, Settling | None]], histories: str = "full",
                   started_dir: str | None = None, parent_pid: int | None = None) -> list[tuple[str, str, Result | str]]:
-    """Run one batch (in a worker); every job comes back as (key, "result", Result) — done, or failed
-    on the way with its histories up to the failure — or (key, "error", message) when it produced
-    no result (bad input found only here, an unexpected exception).
+    """Run one batch (in a worker) of (key, scenario, how it may end early: ttbsim.pipeline.Settling, None:
+    in full) jobs; every job comes back as (key, "result", Result) — done, or failed on the way with its
+    histories up to the failure — or (key, "error", message) when it produced no result (bad input found
+    only here, an unexpected exception).
 
     The results are trimmed to the histories the sweep keeps here, in the worker, so that only what
     is written travels back to the main process. With ``started_dir`` it first leaves a marker
     KEY.started there for each job, so that when a worker dies the main process can tell the jobs
     it held from those that never started.
     """
-    keys = [k for k, _ in batch]
+    keys = [k for k, _, _ in batch]
     if parent_pid is not None:
         die_with(parent_pid)
     if started_dir is not None:
@@ -65,7 +66,7 @@ def execute_batch(batch: list[tuple[str, Scenario]], histories: str = "full",
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TtbsimWarning)  # kept in each Result.warnings
         try:
-            outcomes = run_batch([sc for _, sc in batch])
+            outcomes = run_batch([sc for _, sc, _ in batch], settling=[rule for _, _, rule in batch])
         except TtbsimError as exc:
             if len(batch) == 1:
                 return [(keys[0], "error", str(exc))]
@@ -130,8 +131,6 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     check_backend(backend)
     if plan.time_step is not None and plan.time_step_proof is None:
         raise TtbsimError("the sweep's time step is 'auto' but was not resolved; call resolve_time_step first")
-    if plan.durations == "settled":
-        check_settled(plan)
     plan = keep_or_drop(plan, store, drop_unplanned)
     search = plan.amplitude_search == "bracket"
     settled = plan.durations == "settled"
@@ -180,7 +179,7 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
                              speeds_kmh=list(plan.speeds_kmh) if plan.speeds_kmh is not None else None, records=meta,
                              amplitude_search="bracket" if searched else "grid", grid_jobs=len(plan.jobs),
                              search_limits=[limit_label(lim) for lim in search_limits()] if searched else [],
-                             amplitudes_g=plan.amplitudes_g, durations=durations_attribute(plan, runs))
+                             amplitudes_g=plan.amplitudes_g, durations=durations_attribute(plan))
     events = {label: r["event"] for label, r in meta["records"].items()}
     rows = store.assemble([(j.key, j.record.label, j.amplitude_g, j.seed, j.speed_kmh) for j in assembled], attrs,
                           events)
@@ -189,8 +188,7 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
 
 def _next_round(plan: SweepPlan, runs: dict[str, dict | None], done: set[str], search: bool) -> list:
     """The jobs to run next: the search's next round (ttbsim.sweep.search) or the grid's jobs not done; with
-    ``durations = "settled"`` at their ends, with the jobs that must run again for longer
-    (ttbsim.sweep.durations)."""
+    ``durations = "settled"`` with the jobs that must run again for longer (ttbsim.sweep.durations)."""
     wanted = next_jobs(plan, runs) if search else [j for j in plan.jobs if j.key not in done]
     return settled_round(plan, wanted, runs) if plan.durations == "settled" else wanted
 
@@ -208,7 +206,10 @@ def _run_jobs(todo: list, plan: SweepPlan, store: SweepStore, n_jobs: int, backe
     todo = [j for j in todo if j.key not in unreadable]  # earlier failures are retried
     if on_progress:
         on_progress(progress)
-    batches = batches_by_end(todo, batch_size) if plan.durations == "settled" else make_batches(todo, batch_size)
+    settled = plan.durations == "settled"
+    rules = {j.key: settling(plan, j, runs) if settled else None for j in todo}
+    batches = (batches_by_end(todo, batch_size, {j.key: expected_end_s(plan, j, runs) for j in todo}) if settled
+               else make_batches(todo, batch_size))
     run_one = functools.partial(execute_batch, histories=plan.histories, started_dir=str(store.jobs_dir),
                                 parent_pid=os.getpid() if backend == "loky" else None)
     pending = {j.key for j in todo}
@@ -217,7 +218,7 @@ def _run_jobs(todo: list, plan: SweepPlan, store: SweepStore, n_jobs: int, backe
         # a worker that dies (out of memory, a signal) fails the jobs it held; the jobs that had not
         # started go back to the queue, in a new pool (at most MAX_POOL_RESTARTS times)
         attempts += 1
-        payloads = [[(j.key, j.scenario) for j in b] for b in batches]
+        payloads = [[(j.key, j.scenario, rules[j.key]) for j in b] for b in batches]
         try:
             for outcomes in _map(run_one, payloads, n_jobs, backend, scheduler, joblib):
                 for key, kind, value in outcomes:
@@ -331,8 +332,6 @@ def sweep(spec: SweepSpec, *, output: str | Path | None = None, source: str | Pa
     with warnings.catch_warnings():  # the scenario's checks, memory among them, before the store is made
         warnings.simplefilter("ignore", TtbsimWarning)  # the run of the plan warns them
         prepare(plan.jobs[0].scenario)
-    if plan.durations == "settled":  # before a time-step proof runs
-        check_settled(plan)
     if on_plan:
         on_plan(plan, out)
     with SweepStore(out) as store:

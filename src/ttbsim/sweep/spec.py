@@ -176,10 +176,10 @@ class SweepSpec(BaseModel):
         "that bracket its first crossing of each running-safety limit between two neighbouring amplitudes "
         "(ttbsim.sweep.search)."))
     durations: Literal["full", "settled"] = Field("full", description=(
-        "'full': every job runs simulation.duration_s; 'settled': each record's jobs end settle_margin_s (and 1 s) "
-        "after its highest amplitude's running-safety values settled, not before the record's significant duration "
-        "has ended, and a job whose own values had not settled settle_margin_s before its end runs again for "
-        "longer (ttbsim.sweep.durations)."))
+        "'full': every job runs simulation.duration_s; 'settled': each job with earthquake ends once its record's "
+        "significant duration has ended and its own raw running-safety values have not grown for settle_margin_s, "
+        "and one whose evaluated LRR had not settled settle_margin_s before its end runs again for longer "
+        "(ttbsim.sweep.durations)."))
     settle_margin_s: float = Field(10.0, gt=0.0, description=(
         "With durations = 'settled': how long a job runs on after its running-safety values settled, s."))
 
