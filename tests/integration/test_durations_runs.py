@@ -210,3 +210,32 @@ def test_a_resumed_sweep_runs_again_a_job_left_unsettled_and_counts_it(case: Pat
     again = next(r for r in rows if r.key == job.key)
     assert again.duration_s == FULL_S or again.settled_s + MARGIN_S <= again.duration_s + 1e-9
     assert again.duration_s > 0.6
+
+
+def test_a_settled_sweeps_proof_runs_every_candidate_to_its_jobs_ends_and_keeps_them(case: Path,
+                                                                                      tmp_path: Path) -> None:
+    from ttbsim.sweep.time_step import resolve_time_step
+
+    spec = load_sweep_spec(case, seeds=[1], amplitudes_g=[1.0, 3.0], durations="settled", settle_margin_s=MARGIN_S,
+                           time_step_s="auto", convergence_time_steps_s=[2e-4, 4e-4], convergence_tolerance=0.05,
+                           convergence_refine=True)
+    plan = plan_sweep(spec, case)
+    with SweepStore(tmp_path / "proof.h5") as store:
+        proven = resolve_time_step(plan, store, n_jobs=2)
+        kept = store.completed()
+        rows = run_sweep(proven, store, n_jobs=2)
+    proof = proven.time_step_proof
+    assert proof["labels"] == ["A_3g_seed1", "B_3g_seed1"]
+    assert proof["recommended_s"] == 4e-4 and proof["fine_time_step_s"] == 2e-4  # the coarsest, refined
+    ends = proof["ends_s"]
+    assert set(ends) == set(proof["labels"]) and len(set(ends.values())) == 1  # one batch: one end
+    end = next(iter(ends.values()))
+    assert end < FULL_S  # they ended once settled, and every candidate ran to that end
+    assert proof["steps"] == [round(end / 2e-4), round(end / 4e-4)]
+    # the coarsest candidate's runs are the sweep's jobs: kept, not run again, and ended by the sweep's rule
+    assert kept == set(proof["labels"])
+    by_key = {r.key: r for r in rows}
+    for key in kept:
+        assert by_key[key].duration_s == end and by_key[key].settled_s + MARGIN_S <= end + 1e-9
+        values = {k.partition("/")[2]: v[1] for k, v in proof["values"].items() if k.startswith(f"{key}/")}
+        assert values["load_reduction_ratio_max"] == by_key[key].peaks["load_reduction_ratio_max"]

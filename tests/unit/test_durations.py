@@ -12,10 +12,11 @@ import pytest
 from tests.integration.conftest import write_case
 from tests.integration.test_sweep_axes import BASE
 from ttbsim.convergence.rules import DEFAULT_TOLERANCE
+from ttbsim.excitation.intensity import significant_end_s
 from ttbsim.integrate.recorder import SETTLE_TOLERANCE
-from ttbsim.pipeline import Settling, batch_signature
+from ttbsim.pipeline import Settling, batch_signature, ground_motion, prepare
 from ttbsim.sweep import durations
-from ttbsim.sweep.durations import batches_by_end, expected_end_s, settled_round, settling, unsettled
+from ttbsim.sweep.durations import batches_by_end, expected_end_s, record_floors, settled_round, settling, unsettled
 from ttbsim.sweep.plan import SweepPlan, plan_fingerprint, plan_sweep
 from ttbsim.sweep.spec import load_sweep_spec
 
@@ -29,6 +30,11 @@ def plan(tmp_path_factory) -> SweepPlan:
     folder = tmp_path_factory.mktemp("durations")
     sweep = write_case(folder, BASE.replace("duration_s = 0.8", f"duration_s = {FULL_S}"), "seeds = [1, 2]\n")
     return plan_sweep(load_sweep_spec(sweep, durations="settled", settle_margin_s=MARGIN_S), sweep)
+
+
+def _entry(plan: SweepPlan) -> tuple[float, int]:
+    p = prepare(plan.jobs[0].scenario)
+    return p.entry_time_s, p.n_steps
 
 
 def row(settled_s: float, duration_s: float = FULL_S) -> dict[str, float]:
@@ -79,14 +85,21 @@ def test_batches_hold_jobs_expected_to_end_about_the_same_time_and_those_without
             "A_0.2g_seed1": row(1.51, 1.8)}  # to run again, not before 2.1 s
     todo = [jobs[k] for k in ("baseline_0g_seed1", "A_0.2g_seed1", "A_0.2g_seed2", "A_0.4g_seed1",
                               "B_0.2g_seed1", "B_0.4g_seed2")]
-    ends = {j.key: expected_end_s(plan, j, runs) for j in todo}
-    # a record's latest end so far; a job run again, its floor; a job without earthquake, the full duration
-    assert ends == {"baseline_0g_seed1": FULL_S, "A_0.2g_seed1": pytest.approx(2.1), "A_0.2g_seed2": 1.8,
-                    "A_0.4g_seed1": 1.8, "B_0.2g_seed1": 1.2, "B_0.4g_seed2": 1.2}
-    assert expected_end_s(plan, jobs["A_0.2g_seed2"], {}) == FULL_S  # nothing of its record run yet
+    floors = {("A", 300.0): 0.9, ("B", 300.0): 1.3}
+    ends = {j.key: expected_end_s(plan, j, runs, floors) for j in todo}
+    # the latest end its record's jobs run so far would have had alone (settled + margin, or their own floor),
+    # not before its record's floor; a job run again, its floor; a job without earthquake, the full duration
+    # (A: 1.51 + 0.5 s, its job that runs again; B: 0.6 + 0.5 s, below its floor)
+    assert ends == {"baseline_0g_seed1": FULL_S, "A_0.2g_seed1": pytest.approx(2.1), "A_0.2g_seed2": 2.01,
+                    "A_0.4g_seed1": 2.01, "B_0.2g_seed1": 1.3, "B_0.4g_seed2": 1.3}
+    assert expected_end_s(plan, jobs["A_0.2g_seed2"], {}, floors) == 0.9  # nothing of its record run yet: its floor
+    shaking = {**runs, "A_0.6g_seed2": {**row(1.1, 2.2), "shaking_end_s": 2.2}}  # a job's own floor, later
+    assert expected_end_s(plan, jobs["A_0.2g_seed2"], shaking, floors) == 2.2
     batches = batches_by_end(todo, 2, ends)
     assert [[j.key for j in b] for b in batches] == [["baseline_0g_seed1"], ["B_0.2g_seed1", "B_0.4g_seed2"],
                                                      ["A_0.2g_seed2", "A_0.4g_seed1"], ["A_0.2g_seed1"]]
+    assert record_floors(plan) == {(r, 300.0): pytest.approx(significant_end_s(ground_motion(
+        next(j for j in plan.jobs if j.record.label == r).scenario, *_entry(plan))[2], 4e-4)) for r in "AB"}
     # the jobs of a batch differ in the batch's fields only (ttbsim.pipeline.run_batch takes them)
     assert all(len({batch_signature(j.scenario) for j in b}) == 1 for b in batches)
 

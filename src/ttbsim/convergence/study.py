@@ -240,8 +240,8 @@ def _merged(parts: list[CandidateRun]) -> CandidateRun:
 def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] = DEFAULT_TIME_STEPS_S,
              tolerance: float = DEFAULT_TOLERANCE, jobs: int = 2, duration_s: float | None = None,
              labels: Sequence[str] = (), refine: bool = False,
-             on_plan: Callable[[Scenario, tuple[float, ...], float | None, int, bool], None] | None = None
-             ) -> Convergence:
+             on_plan: Callable[[Scenario, tuple[float, ...], float | None, int, bool], None] | None = None,
+             given: dict[int, CandidateRun] | None = None) -> Convergence:
     """Run a scenario at every candidate time step and recommend the largest whose indicators agree.
 
     ``sc`` may be several scenarios that differ only in their earthquake (a sweep's proof jobs, named
@@ -269,6 +269,11 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
     on_plan
         Called with the (first) scenario, the candidates, ``duration_s``, ``jobs`` and ``refine`` once the
         input is checked, before any run.
+    given
+        Candidates already run, by their index in ``time_steps`` (not the finest): their runs as
+        :func:`run_candidate` would give them, on these very scenarios (a settled sweep's proof runs its
+        coarsest candidate as the sweep's jobs: ttbsim.sweep.time_step). Scenarios of other durations then
+        come in batches of PROOF_BATCH of one duration each, as those runs had them.
 
     Returns
     -------
@@ -293,6 +298,9 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
     labels = tuple(labels)
     time_steps = tuple(float(t) for t in time_steps)
     check_candidates(time_steps, tolerance)
+    given = dict(given or {})
+    if 0 in given or any(not 0 <= k < len(time_steps) for k in given):
+        raise TtbsimError("converge: a given run must be of a candidate coarser than the finest")
     if refine:
         check_refinable(time_steps)
     fines = [None] + [time_steps[0] if refine else None] * (len(time_steps) - 1)
@@ -313,7 +321,8 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
     # together, the finest (the costliest) first: the workers share the reference instead of one of them
     # running it alone while the other waits (docs/explanation/kernel.md, the far-field sweep)
     chunks = [list(range(i, min(i + PROOF_BATCH, len(scenarios)))) for i in range(0, len(scenarios), PROOF_BATCH)]
-    tasks = [(c, dt, fine, chunk) for c, (dt, fine) in enumerate(zip(time_steps, fines)) for chunk in chunks]
+    tasks = [(c, dt, fine, chunk) for c, (dt, fine) in enumerate(zip(time_steps, fines)) for chunk in chunks
+             if c not in given]
     with warnings.catch_warnings():
         # a worker done with its last batch exits after IDLE_WORKER_TIMEOUT_S while the other still runs one
         # (ttbsim.workers asks that of it); loky warns of it as if it were lost work
@@ -322,7 +331,8 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
             delayed(run_candidate)([scenarios[i] for i in chunk], [labels[i] for i in chunk] if labels else labels,
                                    dt, duration_s, os.getpid(), fine)
             for _, dt, fine, chunk in tasks)
-    runs = [_merged([r for (c, *_), r in zip(tasks, parts) if c == k]) for k in range(len(time_steps))]
+    runs = [given[k] if k in given else _merged([r for (c, *_), r in zip(tasks, parts) if c == k])
+            for k in range(len(time_steps))]
     if runs[0].status != "done" and all(math.isnan(x) for x in runs[0].values.values()):
         raise TtbsimError(f"the run at the finest time step, {time_steps[0]:g} s, stopped ({runs[0].message}); "
                           "there is nothing to compare the others with")
@@ -332,7 +342,7 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
     values = {k: [r.values.get(k, math.nan) for r in runs] for k in keys}
     changes, agrees = agreement(time_steps, values, tolerance, force_scale)
     best = recommend(time_steps, values, tolerance, force_scale)
-    duration = scenarios[0].simulation.duration_s if duration_s is None else duration_s
+    duration = max(s.simulation.duration_s for s in scenarios) if duration_s is None else duration_s
     return Convergence(tuple(runs), tolerance, changes, agrees, best, duration,
                        duration_s is not None and duration_s < scenarios[0].simulation.duration_s,
                        scenarios[0].model_dump_json(), labels, force_scale)

@@ -35,8 +35,10 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from collections.abc import Mapping
 
+from ttbsim.errors import TtbsimError
 from ttbsim.excitation.intensity import SIGNIFICANT_FRACTION
 from ttbsim.integrate.recorder import SETTLE_TOLERANCE
 from ttbsim.integrate.system import CHUNK_STEPS
@@ -98,18 +100,55 @@ def settling(plan: SweepPlan, job: Job, runs: Mapping[str, Mapping[str, float] |
                                               full_duration_s(plan)))
 
 
-def expected_end_s(plan: SweepPlan, job: Job, runs: Mapping[str, Mapping[str, float] | None]) -> float:
-    """When ``job`` is expected to end, to batch it with jobs that end about then: the latest end of the jobs
-    of its record (and speed) run so far, raised to the floor of a job run again; the full duration for a
-    job without earthquake or a record none of whose jobs has run."""
+def record_floors(plan: SweepPlan) -> dict[tuple[str, float], float]:
+    """Per record and speed, when the record's significant duration ends in a run (the floor of step 2,
+    ``RunInfo.shaking_end_s``), from the records before any job runs: what a round's jobs are batched by
+    before any job of their record has run. A record that does not read is left out (its jobs fail on
+    their own)."""
+    from ttbsim.excitation.intensity import significant_end_s
+    from ttbsim.pipeline import ground_motion, prepare
+
+    out: dict[tuple[str, float], float] = {}
+    entries: dict[float, tuple[float, int]] = {}
+    for job in plan.jobs:
+        key = (job.record.label, job.speed_kmh)
+        if job.record.label == BASELINE or key in out:
+            continue
+        sc = job.scenario
+        try:
+            if job.speed_kmh not in entries:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    p = prepare(sc)
+                entries[job.speed_kmh] = (p.entry_time_s, p.n_steps)
+            _, _, ground = ground_motion(sc, *entries[job.speed_kmh])
+        except TtbsimError:
+            continue
+        end = significant_end_s(ground, sc.simulation.time_step_s)
+        if end is not None:
+            out[key] = end
+    return out
+
+
+def expected_end_s(plan: SweepPlan, job: Job, runs: Mapping[str, Mapping[str, float] | None],
+                   floors: Mapping[tuple[str, float], float]) -> float:
+    """When ``job`` is expected to end, to batch it with jobs that end about then: the latest of the ends the
+    jobs of its record (and speed) run so far would have had alone (their significant duration's end, or
+    their settling + the margin), and not before its record's floor (``floors``, :func:`record_floors`) nor,
+    for a job run again, its own; the full duration for a job without earthquake."""
     full = full_duration_s(plan)
     rule = settling(plan, job, runs)
     if rule is None:
         return full
-    ends = [float(row.get("duration_s", math.nan)) for j in plan.jobs
-            if j.record.label == job.record.label and j.speed_kmh == job.speed_kmh and (row := runs.get(j.key))]
-    ends = [e for e in ends if not math.isnan(e)]
-    return max(max(ends) if ends else full, rule.not_before_s)
+    own = []
+    for j in plan.jobs:
+        row = runs.get(j.key)
+        if row and j.record.label == job.record.label and j.speed_kmh == job.speed_kmh:
+            settled, shaking = float(row.get("settled_s", math.nan)), float(row.get("shaking_end_s", math.nan))
+            own.append(full if math.isnan(settled) else min(max(settled + plan.settle_margin_s,
+                                                                0.0 if math.isnan(shaking) else shaking), full))
+    floor = floors.get((job.record.label, job.speed_kmh), 0.0)
+    return max(max(own, default=floor), floor, rule.not_before_s)
 
 
 def batches_by_end(jobs: list[Job], batch_size: int, ends_s: Mapping[str, float]) -> list[list[Job]]:

@@ -21,7 +21,14 @@ from ttbsim.io.atomic import check_output
 from ttbsim.pipeline import Settling, TtbsimWarning, batch_signature, prepare, run_batch
 from ttbsim.result import Result
 from ttbsim.scenario.schema import Scenario
-from ttbsim.sweep.durations import batches_by_end, durations_attribute, expected_end_s, settled_round, settling
+from ttbsim.sweep.durations import (
+    batches_by_end,
+    durations_attribute,
+    expected_end_s,
+    record_floors,
+    settled_round,
+    settling,
+)
 from ttbsim.sweep.file import BASELINE, JobRow, job_values, sweep_attributes
 from ttbsim.sweep.plan import (
     DEFAULT_BATCH_SIZE,
@@ -152,10 +159,11 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     # a search's rounds share one local dask cluster (each would otherwise start its own, whose workers
     # load the compiled loop again)
     cluster = _local_cluster(n_jobs) if search and todo and backend == "dask" and scheduler is None else None
+    floors = record_floors(plan) if settled and todo else None  # the records' floors, to batch by end
     try:
         while todo:
             _run_jobs(todo, plan, store, n_jobs, backend, cluster.scheduler_address if cluster else scheduler,
-                      batch_size, progress, on_progress, runs, joblib)
+                      batch_size, progress, on_progress, runs, joblib, floors)
             if not (search or settled):
                 break
             todo = _next_round(plan, runs, set(runs), search)
@@ -195,9 +203,10 @@ def _next_round(plan: SweepPlan, runs: dict[str, dict | None], done: set[str], s
 
 def _run_jobs(todo: list, plan: SweepPlan, store: SweepStore, n_jobs: int, backend: str, scheduler: str | None,
               batch_size: int, progress: Progress, on_progress: Callable[[Progress], None] | None,
-              runs: dict[str, dict | None], joblib) -> None:
+              runs: dict[str, dict | None], joblib, floors: dict | None = None) -> None:
     """Run ``todo`` in batches on the workers, save each outcome as it comes back; ``runs`` gains each
-    job's summary row (None: it failed)."""
+    job's summary row (None: it failed). ``floors``: a settled sweep's record_floors (ttbsim.sweep.durations),
+    computed here if not given."""
     unreadable = check_records(todo)
     for key, message in unreadable.items():
         store.save_failure(key, message)
@@ -208,8 +217,12 @@ def _run_jobs(todo: list, plan: SweepPlan, store: SweepStore, n_jobs: int, backe
         on_progress(progress)
     settled = plan.durations == "settled"
     rules = {j.key: settling(plan, j, runs) if settled else None for j in todo}
-    batches = (batches_by_end(todo, batch_size, {j.key: expected_end_s(plan, j, runs) for j in todo}) if settled
-               else make_batches(todo, batch_size))
+    if settled:
+        if floors is None:
+            floors = record_floors(plan)
+        batches = batches_by_end(todo, batch_size, {j.key: expected_end_s(plan, j, runs, floors) for j in todo})
+    else:
+        batches = make_batches(todo, batch_size)
     run_one = functools.partial(execute_batch, histories=plan.histories, started_dir=str(store.jobs_dir),
                                 parent_pid=os.getpid() if backend == "loky" else None)
     pending = {j.key for j in todo}

@@ -3,6 +3,11 @@
 The proof runs the highest amplitude of each record at every candidate time step (:func:`proof_jobs`),
 keeps its result in the output's jobs folder so that a resumed sweep does not repeat it, and returns
 the plan at the recommended step with the proof attached (:func:`resolve_time_step`).
+
+A settled sweep (``durations = "settled"``, ttbsim.sweep.durations) proves the step over the runs its jobs
+make: the coarsest candidate runs first, as the sweep's own jobs (ending once settled, by the sweep's rule),
+and the others then run to the same ends. When that candidate is the one proven, those runs are the sweep's
+jobs and are kept as such (:func:`settled_proof`).
 """
 
 from __future__ import annotations
@@ -11,12 +16,14 @@ import dataclasses
 import hashlib
 import json
 import math
+import warnings
 from collections.abc import Callable
 
 from ttbsim.convergence import at_time_step, converge
 from ttbsim.convergence.rules import RULES_VERSION
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import write_text
+from ttbsim.result import Result
 from ttbsim.sweep.file import BASELINE
 from ttbsim.sweep.plan import Job, SweepPlan, check_records, make_batches, plan_fingerprint, record_hashes
 from ttbsim.sweep.store import SweepStore
@@ -76,10 +83,17 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
     if proof is None:
         if on_status:
             on_status(f"proving the time step on {len(jobs)} job(s) at {len(rule.candidates_s)} candidates")
-        conv = converge([j.scenario for j in jobs], time_steps=rule.candidates_s, tolerance=rule.tolerance, jobs=n_jobs,
-                        labels=[j.key for j in jobs], refine=rule.refine)
-        proof = conv.to_json()
+        if plan.durations == "settled":
+            proof, kept = settled_proof(plan, jobs, n_jobs)
+        else:
+            proof, kept = converge([j.scenario for j in jobs], time_steps=rule.candidates_s, tolerance=rule.tolerance,
+                                   jobs=n_jobs, labels=[j.key for j in jobs], refine=rule.refine).to_json(), {}
         write_text(saved, json.dumps({"key": key, "proof": proof}))
+        for job_key, result in kept.items():  # after the proof: a job kept is one at the proven step
+            store.save(job_key, result)
+        if kept and on_status:
+            on_status(f"the proof's {len(kept)} run(s) at the proven step are kept as their jobs (they count as "
+                      "resumed)")
     if proof.get("recommended_s") is None:
         raise TtbsimError("--time-step auto: the proof computed no indicator at the finest candidate; give "
                           "--time-step in seconds")
@@ -87,6 +101,75 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
     fine = proof.get("fine_time_step_s")  # a proof with --refine: the pair
     return dataclasses.replace(plan, jobs=[j.retimed(dt, fine) for j in plan.jobs],
                                base=at_time_step(plan.base, dt, fine_s=fine)[0], time_step_proof={**proof, "key": key})
+
+
+def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2) -> tuple[dict, dict]:
+    """A settled sweep's proof (module docstring) on ``jobs``: the proof (Convergence.to_json, with each job's
+    end in ``ends_s``) and, when the coarsest candidate is the one proven, its runs as the sweep's jobs (key ->
+    Result, trimmed to the sweep's histories; none otherwise).
+
+    The coarsest candidate's runs are the sweep's jobs at that step (ttbsim.sweep.runner.execute_batch with the
+    sweep's ttbsim.pipeline.Settling), in batches of PROOF_BATCH of records whose significant durations end
+    about the same time (ttbsim.sweep.durations.record_floors); each batch ends as the sweep's batches do. The
+    finer candidates then run each batch to its end (ttbsim.convergence.converge with that run given), so every
+    candidate covers the same window: the one the jobs run."""
+    import joblib
+
+    from ttbsim.channels import summary_values
+    from ttbsim.convergence.study import PROOF_BATCH, CandidateRun
+    from ttbsim.pipeline import Settling
+    from ttbsim.sweep.durations import record_floors
+    from ttbsim.sweep.runner import execute_batch
+    from ttbsim.workers import IDLE_WORKER_TIMEOUT_S
+
+    rule = plan.time_step
+    assert rule is not None
+    coarse = rule.candidates_s[-1]
+    fine = rule.candidates_s[0] if rule.refine else None
+    floors = record_floors(plan)
+    ordered = sorted(jobs, key=lambda j: floors.get((j.record.label, j.speed_kmh), math.inf))
+    groups = [[j.retimed(coarse, fine) for j in ordered[i:i + PROOF_BATCH]] for i in range(0, len(ordered),
+                                                                                            PROOF_BATCH)]
+    settle = Settling(plan.settle_margin_s)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="A worker stopped while some jobs were given", category=UserWarning)
+        outcomes = joblib.Parallel(n_jobs=min(n_jobs, len(groups)), backend="loky",
+                                   idle_worker_timeout=IDLE_WORKER_TIMEOUT_S)(
+            joblib.delayed(execute_batch)([(j.key, j.scenario, settle) for j in g], plan.histories) for g in groups)
+    results: dict[str, Result] = {}
+    messages: list[str] = []
+    wall = 0.0
+    cut: list[Job] = []
+    for group, out in zip(groups, outcomes):
+        done = [value for _, kind, value in out if kind == "result"]
+        for job_key, kind, value in out:
+            if kind == "result":
+                results[job_key] = value  # type: ignore[assignment]
+                if not value.success:  # type: ignore[union-attr]
+                    messages.append(f"{job_key}: {value.message}")  # type: ignore[union-attr]
+            else:
+                messages.append(f"{job_key}: {value}")
+        ends = [r.scenario.simulation.duration_s for r in done if r.success]
+        end = max(ends) if ends else full_duration(plan)
+        if done:
+            wall += float(done[0].info.batch_wall_time_s or 0.0) - float(done[0].info.compile_s)
+        cut += [j if end >= full_duration(plan) else j.ending(end) for j in group]
+    values = {f"{j.key}/{column}": (x if j.key in results and results[j.key].success else math.nan)
+              for j in cut for column, x in (summary_values(results[j.key].peaks) if j.key in results else {}).items()}
+    runs = list(results.values())
+    given = CandidateRun(coarse, cut[0].scenario.simulation.output_every, "failed" if messages else "done",
+                         "; ".join(messages), values, wall, max((int(r.info.steps_done) for r in runs), default=0),
+                         sorted({w for r in runs for w in r.warnings}), fine,
+                         max((int(r.info.refined_steps or 0) for r in runs), default=0))
+    conv = converge([j.scenario for j in cut], time_steps=rule.candidates_s, tolerance=rule.tolerance, jobs=n_jobs,
+                    labels=[j.key for j in cut], refine=rule.refine, given={len(rule.candidates_s) - 1: given})
+    proof = {**conv.to_json(), "ends_s": {j.key: j.scenario.simulation.duration_s for j in cut}}
+    proven = conv.recommended_s == coarse and conv.recommended_fine_s == fine
+    return proof, (results if proven else {})
+
+
+def full_duration(plan: SweepPlan) -> float:
+    return float(plan.base.simulation.duration_s)
 
 
 def carried_proof(plan: SweepPlan, store: SweepStore) -> tuple[dict | None, bool]:
