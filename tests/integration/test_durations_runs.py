@@ -239,3 +239,15 @@ def test_a_settled_sweeps_proof_runs_every_candidate_to_its_jobs_ends_and_keeps_
         assert by_key[key].duration_s == end and by_key[key].settled_s + MARGIN_S <= end + 1e-9
         values = {k.partition("/")[2]: v[1] for k, v in proof["values"].items() if k.startswith(f"{key}/")}
         assert values["load_reduction_ratio_max"] == by_key[key].peaks["load_reduction_ratio_max"]
+
+
+def test_a_settled_sweeps_proof_keeps_no_job_when_the_coarsest_candidate_fails(case: Path, tmp_path: Path) -> None:
+    from ttbsim.sweep.time_step import resolve_time_step
+
+    spec = load_sweep_spec(case, seeds=[1], amplitudes_g=[3.0], durations="settled", settle_margin_s=MARGIN_S,
+                           time_step_s="auto", convergence_time_steps_s=[2e-4, 4e-4], convergence_tolerance=1e-9,
+                           convergence_refine=True)
+    with SweepStore(tmp_path / "strict.h5") as store:
+        proven = resolve_time_step(plan_sweep(spec, case), store, n_jobs=1)
+        assert proven.time_step_proof["recommended_s"] == 2e-4  # no candidate but the reference agrees to 1e-9
+        assert not store.completed()  # the coarsest's runs are not the jobs: none kept

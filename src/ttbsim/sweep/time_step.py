@@ -110,9 +110,12 @@ def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2) -> tuple[di
 
     The coarsest candidate's runs are the sweep's jobs at that step (ttbsim.sweep.runner.execute_batch with the
     sweep's ttbsim.pipeline.Settling), in batches of PROOF_BATCH of records whose significant durations end
-    about the same time (ttbsim.sweep.durations.record_floors); each batch ends as the sweep's batches do. The
-    finer candidates then run each batch to its end (ttbsim.convergence.converge with that run given), so every
-    candidate covers the same window: the one the jobs run."""
+    about the same time (ttbsim.sweep.durations.record_floors), the latest first; each batch ends as the
+    sweep's batches do. The finer candidates then run each batch to its end (ttbsim.convergence.converge with
+    that run given), so every candidate covers the same window: the one the jobs run when the coarsest is
+    proven. When a finer one is
+    proven instead (of three or more candidates), its jobs end by their own settling at that step, which the
+    proof's windows need not reach; with two candidates the finer is the reference itself."""
     import joblib
 
     from ttbsim.channels import summary_values
@@ -127,7 +130,8 @@ def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2) -> tuple[di
     coarse = rule.candidates_s[-1]
     fine = rule.candidates_s[0] if rule.refine else None
     floors = record_floors(plan)
-    ordered = sorted(jobs, key=lambda j: floors.get((j.record.label, j.speed_kmh), math.inf))
+    # the latest floors first: the longest batches start first, and the last on two workers are the shortest
+    ordered = sorted(jobs, key=lambda j: -floors.get((j.record.label, j.speed_kmh), math.inf))
     groups = [[j.retimed(coarse, fine) for j in ordered[i:i + PROOF_BATCH]] for i in range(0, len(ordered),
                                                                                             PROOF_BATCH)]
     settle = Settling(plan.settle_margin_s)
