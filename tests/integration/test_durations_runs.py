@@ -225,7 +225,7 @@ def test_a_settled_sweeps_proof_runs_every_candidate_to_its_jobs_ends_and_keeps_
         kept = store.completed()
         rows = run_sweep(proven, store, n_jobs=2)
     proof = proven.time_step_proof
-    assert proof["labels"] == ["A_3g_seed1", "B_3g_seed1"]
+    assert sorted(proof["labels"]) == ["A_3g_seed1", "B_3g_seed1"]  # the records of the latest floors first
     assert proof["recommended_s"] == 4e-4 and proof["fine_time_step_s"] == 2e-4  # the coarsest, refined
     ends = proof["ends_s"]
     assert set(ends) == set(proof["labels"]) and len(set(ends.values())) == 1  # one batch: one end
