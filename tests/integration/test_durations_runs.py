@@ -241,7 +241,8 @@ def test_a_settled_sweeps_proof_runs_every_candidate_to_its_jobs_ends_and_keeps_
         assert values["load_reduction_ratio_max"] == by_key[key].peaks["load_reduction_ratio_max"]
 
 
-def test_a_settled_sweeps_proof_keeps_no_job_when_the_coarsest_candidate_fails(case: Path, tmp_path: Path) -> None:
+def test_a_settled_sweeps_proof_keeps_no_job_when_the_coarsest_candidate_is_not_proven(case: Path,
+                                                                                       tmp_path: Path) -> None:
     from ttbsim.sweep.time_step import resolve_time_step
 
     spec = load_sweep_spec(case, seeds=[1], amplitudes_g=[3.0], durations="settled", settle_margin_s=MARGIN_S,
@@ -251,3 +252,38 @@ def test_a_settled_sweeps_proof_keeps_no_job_when_the_coarsest_candidate_fails(c
         proven = resolve_time_step(plan_sweep(spec, case), store, n_jobs=1)
         assert proven.time_step_proof["recommended_s"] == 2e-4  # no candidate but the reference agrees to 1e-9
         assert not store.completed()  # the coarsest's runs are not the jobs: none kept
+
+
+def test_a_settled_proofs_batches_end_each_at_its_own_time_the_latest_floors_first(case: Path, tmp_path: Path,
+                                                                                    monkeypatch) -> None:
+    from ttbsim.convergence import study
+    from ttbsim.sweep.durations import record_floors
+    from ttbsim.sweep.time_step import resolve_time_step
+
+    monkeypatch.setattr(study, "PROOF_BATCH", 1)  # a batch a job: each ends by its own settling
+    spec = load_sweep_spec(case, seeds=[1], amplitudes_g=[0.6, 3.0], durations="settled", settle_margin_s=MARGIN_S,
+                           time_step_s="auto", convergence_time_steps_s=[2e-4, 4e-4], convergence_tolerance=0.05,
+                           convergence_refine=True)
+    plan = plan_sweep(spec, case)
+    with SweepStore(tmp_path / "own.h5") as store:
+        proof = resolve_time_step(plan, store, n_jobs=2).time_step_proof
+        kept = store.summary_rows(store.completed())
+    floors = record_floors(plan)
+    assert proof["labels"] == sorted(proof["labels"], key=lambda k: -floors[(k.split("_")[0], 300.0)])
+    assert len(set(floors.values())) == 2  # the order is one
+    assert kept.keys() == set(proof["labels"])
+    assert {k: row["duration_s"] for k, row in kept.items()} == proof["ends_s"]  # each batch to its job's end
+
+
+def test_a_settled_proofs_jobs_are_not_kept_in_an_output_of_another_plan(case: Path, tmp_path: Path) -> None:
+    from ttbsim.errors import TtbsimError
+    from ttbsim.sweep.time_step import resolve_time_step
+
+    spec = load_sweep_spec(case, seeds=[1], amplitudes_g=[3.0], durations="settled", settle_margin_s=MARGIN_S,
+                           time_step_s="auto", convergence_time_steps_s=[2e-4, 4e-4], convergence_tolerance=0.05,
+                           convergence_refine=True)
+    with SweepStore(tmp_path / "other.h5") as store:
+        store.claim("another plan's fingerprint")
+        with pytest.raises(TtbsimError, match="another scenario"):
+            resolve_time_step(plan_sweep(spec, case), store, n_jobs=1)
+        assert not store.completed()  # refused before a job was written

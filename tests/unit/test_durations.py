@@ -113,3 +113,18 @@ def test_a_settled_sweep_names_its_rule_in_its_fingerprint(plan) -> None:
         mp.setattr(durations, "SIGNIFICANT_FRACTION", 0.9)
         prints.add(plan_fingerprint(plan))
     assert len(prints) == 4
+
+
+def test_a_cut_run_keeps_its_profile_while_the_full_run_covers_less_than_a_period(tmp_path) -> None:
+    # the settled proof cuts its finer candidates' runs: beyond the profile's period (20.97 km, 239 s at
+    # 300 km/h) a cut run would meet another profile, so such a sweep proves over the whole duration
+    from ttbsim.sweep.durations import cuts_keep_profile
+
+    def base(duration_s: float) -> SweepPlan:
+        folder = tmp_path / f"d{duration_s:g}"
+        folder.mkdir()
+        sweep = write_case(folder, BASE.replace("duration_s = 0.8", f"duration_s = {duration_s}"), "")
+        return plan_sweep(load_sweep_spec(sweep, durations="settled"), sweep)
+
+    assert cuts_keep_profile(base(45.0)) and cuts_keep_profile(base(239.0))
+    assert not cuts_keep_profile(base(300.0))

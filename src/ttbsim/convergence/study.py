@@ -321,6 +321,9 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
     # together, the finest (the costliest) first: the workers share the reference instead of one of them
     # running it alone while the other waits (docs/explanation/kernel.md, the far-field sweep)
     chunks = [list(range(i, min(i + PROOF_BATCH, len(scenarios)))) for i in range(0, len(scenarios), PROOF_BATCH)]
+    if given and any(len({scenarios[i].simulation.duration_s for i in chunk}) > 1 for chunk in chunks):
+        raise TtbsimError(f"converge: with runs given, each batch of {PROOF_BATCH} scenarios must share one duration, "
+                          "as the given runs' batches did")
     tasks = [(c, dt, fine, chunk) for c, (dt, fine) in enumerate(zip(time_steps, fines)) for chunk in chunks
              if c not in given]
     with warnings.catch_warnings():

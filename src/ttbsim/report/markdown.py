@@ -84,6 +84,10 @@ def _time_step_text(data: SweepData) -> str:
     text = (f"proven by `ttbsim converge` on {', '.join(proof['labels'])} (the highest amplitude of each record): "
             f"the largest of {', '.join(f'{t:g}' for t in proof['time_steps_s'])} s whose indicators all stay "
             f"within {100 * proof['tolerance']:g} % of the finest, the lift-off events the same (table below)")
+    ends = proof.get("ends_s") or {}
+    if ends:
+        text += (f"; the candidates ran each job to the end the sweep's rule gave it at the coarsest "
+                 f"({min(ends.values()):g}–{max(ends.values()):g} s), the windows the jobs run")
     fine = proof.get("fine_time_step_s")
     if proof.get("refine"):
         margin = data.scenario.get("simulation", {}).get("refine_margin", 0.25)

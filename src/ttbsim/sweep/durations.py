@@ -40,14 +40,17 @@ from collections.abc import Mapping
 
 from ttbsim.errors import TtbsimError
 from ttbsim.excitation.intensity import SIGNIFICANT_FRACTION
+from ttbsim.excitation.irregularity import grid_step_m, period_points
 from ttbsim.integrate.recorder import SETTLE_TOLERANCE
 from ttbsim.integrate.system import CHUNK_STEPS
 from ttbsim.pipeline import Settling, batch_signature
 from ttbsim.sweep.file import BASELINE
-from ttbsim.sweep.plan import Job, SweepPlan
+from ttbsim.sweep.plan import SEEDLESS_SPECTRA, Job, SweepPlan
 
 #: The floor of a job run again (its own settling + the margin) is rounded up to a whole number of these, s.
 ROUND_S = 0.1
+#: More than any train's length (m): the track a run covers beyond its speed x duration.
+TRAIN_LENGTH_BOUND_M = 1000.0
 #: Slack in comparing times that went through a file (s).
 _EPS_S = 1e-9
 
@@ -56,6 +59,19 @@ def rule_text() -> str:
     """What of the rule a sweep's fingerprint names besides its margin (ttbsim.sweep.plan.plan_fingerprint):
     an output made under another rule, floor or tolerance is another plan."""
     return f"own,floor={SIGNIFICANT_FRACTION:g},tolerance={SETTLE_TOLERANCE:g},every={CHUNK_STEPS}"
+
+
+def cuts_keep_profile(plan: SweepPlan) -> bool:
+    """Whether the plan's runs, cut anywhere, meet the random profile of their full runs: the track a full run
+    covers lies within one period of its profile (a longer run has a longer period,
+    ttbsim.excitation.irregularity.period_points). A job that ends early is its full run's first part either
+    way; the settled time-step proof runs its finer candidates as scenarios cut at the jobs' ends, and needs
+    this (ttbsim.sweep.time_step.settled_proof)."""
+    sc = plan.base
+    if sc.irregularity.spectrum in SEEDLESS_SPECTRA:
+        return True
+    dx = grid_step_m(sc.irregularity.min_wavelength_m)
+    return period_points(dx, sc.speed_m_s * sc.simulation.duration_s + TRAIN_LENGTH_BOUND_M) == period_points(dx)
 
 
 def full_duration_s(plan: SweepPlan) -> float:

@@ -7,8 +7,8 @@ A sweep's output (``ttbsim sweep``) is one HDF5 file:
                   plan_fingerprint, record_hashes, time_step_s, time_step_proof (JSON, "" without a proof),
                   time_step_proof_key, seeds, speeds_kmh (JSON lists or null), records (the records'
                   events and measures, JSON: ttbsim.sweep.records), amplitude_search ("grid" | "bracket"),
-                  durations (JSON: {"mode": "full"}, or "settled" with margin_s, slack_s, full_s, tolerance,
-                  significant_fraction and each record's ends_s, ttbsim.sweep.durations; absent in files before it:
+                  durations (JSON: {"mode": "full"}, or "settled" with rule ("own"), margin_s, full_s, tolerance,
+                  significant_fraction and check_every_steps, ttbsim.sweep.durations; absent in files before it:
                   full), grid_jobs (the jobs
                   of the full grid; -1 in files before the search), search_limits (JSON, the
                   limits a bracketing sweep bracketed, "COLUMN > VALUE"), amplitudes_g (JSON, the plan's amplitudes;

@@ -16,6 +16,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 import warnings
 from collections.abc import Callable
 
@@ -24,6 +25,7 @@ from ttbsim.convergence.rules import RULES_VERSION
 from ttbsim.errors import TtbsimError
 from ttbsim.io.atomic import write_text
 from ttbsim.result import Result
+from ttbsim.sweep.durations import cuts_keep_profile
 from ttbsim.sweep.file import BASELINE
 from ttbsim.sweep.plan import Job, SweepPlan, check_records, make_batches, plan_fingerprint, record_hashes
 from ttbsim.sweep.store import SweepStore
@@ -83,11 +85,13 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
     if proof is None:
         if on_status:
             on_status(f"proving the time step on {len(jobs)} job(s) at {len(rule.candidates_s)} candidates")
-        if plan.durations == "settled":
+        if plan.durations == "settled" and cuts_keep_profile(plan):
             proof, kept = settled_proof(plan, jobs, n_jobs)
         else:
             proof, kept = converge([j.scenario for j in jobs], time_steps=rule.candidates_s, tolerance=rule.tolerance,
                                    jobs=n_jobs, labels=[j.key for j in jobs], refine=rule.refine).to_json(), {}
+        if kept:  # they are jobs of this plan: refused here, before they are written, if the output is another's
+            store.claim(plan_fingerprint(_at(plan, proof, key)), hashes, set())
         write_text(saved, json.dumps({"key": key, "proof": proof}))
         for job_key, result in kept.items():  # after the proof: a job kept is one at the proven step
             store.save(job_key, result)
@@ -97,8 +101,13 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
     if proof.get("recommended_s") is None:
         raise TtbsimError("--time-step auto: the proof computed no indicator at the finest candidate; give "
                           "--time-step in seconds")
+    return _at(plan, proof, key)
+
+
+def _at(plan: SweepPlan, proof: dict, key: str) -> SweepPlan:
+    """``plan`` at the step ``proof`` recommends (the pair, with --refine), the proof attached."""
     dt = float(proof["recommended_s"])
-    fine = proof.get("fine_time_step_s")  # a proof with --refine: the pair
+    fine = proof.get("fine_time_step_s")
     return dataclasses.replace(plan, jobs=[j.retimed(dt, fine) for j in plan.jobs],
                                base=at_time_step(plan.base, dt, fine_s=fine)[0], time_step_proof={**proof, "key": key})
 
@@ -132,18 +141,20 @@ def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2) -> tuple[di
     floors = record_floors(plan)
     # the latest floors first: the longest batches start first, and the last on two workers are the shortest
     ordered = sorted(jobs, key=lambda j: -floors.get((j.record.label, j.speed_kmh), math.inf))
-    groups = [[j.retimed(coarse, fine) for j in ordered[i:i + PROOF_BATCH]] for i in range(0, len(ordered),
-                                                                                            PROOF_BATCH)]
+    groups = [ordered[i:i + PROOF_BATCH] for i in range(0, len(ordered), PROOF_BATCH)]
     settle = Settling(plan.settle_margin_s)
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="A worker stopped while some jobs were given", category=UserWarning)
         outcomes = joblib.Parallel(n_jobs=min(n_jobs, len(groups)), backend="loky",
                                    idle_worker_timeout=IDLE_WORKER_TIMEOUT_S)(
-            joblib.delayed(execute_batch)([(j.key, j.scenario, settle) for j in g], plan.histories) for g in groups)
+            joblib.delayed(execute_batch)([(j.key, j.retimed(coarse, fine).scenario, settle) for j in g],
+                                          plan.histories, None, os.getpid()) for g in groups)
+    full = full_duration(plan)
     results: dict[str, Result] = {}
     messages: list[str] = []
     wall = 0.0
     cut: list[Job] = []
+    together = True  # every batch ran as one, to one end (a batch that meets an error runs its jobs one by one)
     for group, out in zip(groups, outcomes):
         done = [value for _, kind, value in out if kind == "result"]
         for job_key, kind, value in out:
@@ -153,22 +164,27 @@ def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2) -> tuple[di
                     messages.append(f"{job_key}: {value.message}")  # type: ignore[union-attr]
             else:
                 messages.append(f"{job_key}: {value}")
-        ends = [r.scenario.simulation.duration_s for r in done if r.success]
-        end = max(ends) if ends else full_duration(plan)
+        ends = {r.scenario.simulation.duration_s for r in done if r.success}
+        together &= len(done) == len(group) and len(ends) <= 1 and len({r.info.batch_wall_time_s for r in done}) == 1
+        end = max(ends) if ends else full
         if done:
             wall += float(done[0].info.batch_wall_time_s or 0.0) - float(done[0].info.compile_s)
-        cut += [j if end >= full_duration(plan) else j.ending(end) for j in group]
-    values = {f"{j.key}/{column}": (x if j.key in results and results[j.key].success else math.nan)
-              for j in cut for column, x in (summary_values(results[j.key].peaks) if j.key in results else {}).items()}
+        cut += [j if end >= full else j.ending(end) for j in group]  # the plan's own jobs: converge retimes them
+    values = {f"{j.key}/{column}": (x if results[j.key].success else math.nan)
+              for j in cut if j.key in results for column, x in summary_values(results[j.key].peaks).items()}
     runs = list(results.values())
-    given = CandidateRun(coarse, cut[0].scenario.simulation.output_every, "failed" if messages else "done",
-                         "; ".join(messages), values, wall, max((int(r.info.steps_done) for r in runs), default=0),
+    given = CandidateRun(coarse, cut[0].retimed(coarse, fine).scenario.simulation.output_every,
+                         "failed" if messages else "done", "; ".join(messages), values, wall,
+                         max((int(r.info.steps_done) for r in runs), default=0),
                          sorted({w for r in runs for w in r.warnings}), fine,
                          max((int(r.info.refined_steps or 0) for r in runs), default=0))
+    # a batch that did not run as one (its jobs one by one, to their own ends): the coarsest runs again in
+    # converge, to the batch's end as the others, and nothing is kept
     conv = converge([j.scenario for j in cut], time_steps=rule.candidates_s, tolerance=rule.tolerance, jobs=n_jobs,
-                    labels=[j.key for j in cut], refine=rule.refine, given={len(rule.candidates_s) - 1: given})
+                    labels=[j.key for j in cut], refine=rule.refine,
+                    given={len(rule.candidates_s) - 1: given} if together else None)
     proof = {**conv.to_json(), "ends_s": {j.key: j.scenario.simulation.duration_s for j in cut}}
-    proven = conv.recommended_s == coarse and conv.recommended_fine_s == fine
+    proven = together and conv.recommended_s == coarse and conv.recommended_fine_s == fine
     return proof, (results if proven else {})
 
 
