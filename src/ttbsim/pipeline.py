@@ -449,9 +449,9 @@ def run_batch(scenarios: list[Scenario], *, engine: str = "compiled",
     settling
         One :class:`Settling` (or None: to the scenario's end) a scenario: the batch ends after the first
         chunk at which every one of its runs may end, and each Result is the run of that duration (its
-        ``simulation.duration_s``), as the scenario cut there would give it. Runs ended so are bitwise
-        those of the shorter scenario but for ``RunInfo.shaking_end_s``, which stays over the whole
-        duration.
+        ``simulation.duration_s``): the first part of its full run. While the run covers less track than its
+        random profile's period (ttbsim.sweep.durations.cuts_keep_profile) that is, to the bit, the run of the
+        scenario cut there, but for ``RunInfo.shaking_end_s``, which stays over the whole duration.
 
     Returns
     -------

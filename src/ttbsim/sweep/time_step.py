@@ -122,15 +122,15 @@ def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2) -> tuple[di
     about the same time (ttbsim.sweep.durations.record_floors), the latest first; each batch ends as the
     sweep's batches do. The finer candidates then run each batch to its end (ttbsim.convergence.converge with
     that run given), so every candidate covers the same window: the one the jobs run when the coarsest is
-    proven. When a finer one is
-    proven instead (of three or more candidates), its jobs end by their own settling at that step, which the
-    proof's windows need not reach; with two candidates the finer is the reference itself."""
+    proven. When a finer one is proven instead (of three or more candidates), its jobs end by their own
+    settling at that step, which the proof's windows need not reach; with two candidates the finer is the
+    reference itself."""
     import joblib
 
     from ttbsim.channels import summary_values
     from ttbsim.convergence.study import PROOF_BATCH, CandidateRun
     from ttbsim.pipeline import Settling
-    from ttbsim.sweep.durations import record_floors
+    from ttbsim.sweep.durations import full_duration_s, record_floors
     from ttbsim.sweep.runner import execute_batch
     from ttbsim.workers import IDLE_WORKER_TIMEOUT_S
 
@@ -149,7 +149,7 @@ def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2) -> tuple[di
                                    idle_worker_timeout=IDLE_WORKER_TIMEOUT_S)(
             joblib.delayed(execute_batch)([(j.key, j.retimed(coarse, fine).scenario, settle) for j in g],
                                           plan.histories, None, os.getpid()) for g in groups)
-    full = full_duration(plan)
+    full = full_duration_s(plan)
     results: dict[str, Result] = {}
     messages: list[str] = []
     wall = 0.0
@@ -186,10 +186,6 @@ def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2) -> tuple[di
     proof = {**conv.to_json(), "ends_s": {j.key: j.scenario.simulation.duration_s for j in cut}}
     proven = together and conv.recommended_s == coarse and conv.recommended_fine_s == fine
     return proof, (results if proven else {})
-
-
-def full_duration(plan: SweepPlan) -> float:
-    return float(plan.base.simulation.duration_s)
 
 
 def carried_proof(plan: SweepPlan, store: SweepStore) -> tuple[dict | None, bool]:
