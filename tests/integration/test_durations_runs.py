@@ -239,6 +239,10 @@ def test_a_settled_sweeps_proof_runs_every_candidate_to_its_jobs_ends_and_keeps_
         assert by_key[key].duration_s == end and by_key[key].settled_s + MARGIN_S <= end + 1e-9
         values = {k.partition("/")[2]: v[1] for k, v in proof["values"].items() if k.startswith(f"{key}/")}
         assert values["load_reduction_ratio_max"] == by_key[key].peaks["load_reduction_ratio_max"]
+    from ttbsim.report.markdown import _time_step_text  # the report names the proof's windows
+
+    assert f"at the coarsest ({end:g}–{end:g} s), the windows the jobs run" in _time_step_text(
+        read_sweep_file(tmp_path / "proof.h5"))
 
 
 def test_a_settled_sweeps_proof_keeps_no_job_when_the_coarsest_candidate_is_not_proven(case: Path,

@@ -16,7 +16,7 @@ from ttbsim.excitation.intensity import significant_end_s
 from ttbsim.integrate.recorder import SETTLE_TOLERANCE
 from ttbsim.pipeline import Settling, batch_signature, ground_motion, prepare
 from ttbsim.sweep import durations
-from ttbsim.sweep.durations import batches_by_end, expected_end_s, record_floors, settled_round, settling, unsettled
+from ttbsim.sweep.durations import batches_by_end, expected_ends_s, record_floors, settled_round, settling, unsettled
 from ttbsim.sweep.plan import SweepPlan, plan_fingerprint, plan_sweep
 from ttbsim.sweep.spec import load_sweep_spec
 
@@ -86,15 +86,16 @@ def test_batches_hold_jobs_expected_to_end_about_the_same_time_and_those_without
     todo = [jobs[k] for k in ("baseline_0g_seed1", "A_0.2g_seed1", "A_0.2g_seed2", "A_0.4g_seed1",
                               "B_0.2g_seed1", "B_0.4g_seed2")]
     floors = {("A", 300.0): 0.9, ("B", 300.0): 1.3}
-    ends = {j.key: expected_end_s(plan, j, runs, floors) for j in todo}
+    ends = expected_ends_s(plan, todo, runs, floors)
     # the latest end its record's jobs run so far would have had alone (settled + margin, or their own floor),
     # not before its record's floor; a job run again, its floor; a job without earthquake, the full duration
     # (A: 1.51 + 0.5 s, its job that runs again; B: 0.6 + 0.5 s, below its floor)
     assert ends == {"baseline_0g_seed1": FULL_S, "A_0.2g_seed1": pytest.approx(2.1), "A_0.2g_seed2": 2.01,
                     "A_0.4g_seed1": 2.01, "B_0.2g_seed1": 1.3, "B_0.4g_seed2": 1.3}
-    assert expected_end_s(plan, jobs["A_0.2g_seed2"], {}, floors) == 0.9  # nothing of its record run yet: its floor
+    # nothing of its record run yet: its floor
+    assert expected_ends_s(plan, [jobs["A_0.2g_seed2"]], {}, floors)["A_0.2g_seed2"] == 0.9
     shaking = {**runs, "A_0.6g_seed2": {**row(1.1, 2.2), "shaking_end_s": 2.2}}  # a job's own floor, later
-    assert expected_end_s(plan, jobs["A_0.2g_seed2"], shaking, floors) == 2.2
+    assert expected_ends_s(plan, [jobs["A_0.2g_seed2"]], shaking, floors)["A_0.2g_seed2"] == 2.2
     batches = batches_by_end(todo, 2, ends)
     assert [[j.key for j in b] for b in batches] == [["baseline_0g_seed1"], ["B_0.2g_seed1", "B_0.4g_seed2"],
                                                      ["A_0.2g_seed2", "A_0.4g_seed1"], ["A_0.2g_seed1"]]

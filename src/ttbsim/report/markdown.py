@@ -86,8 +86,10 @@ def _time_step_text(data: SweepData) -> str:
             f"within {100 * proof['tolerance']:g} % of the finest, the lift-off events the same (table below)")
     ends = proof.get("ends_s") or {}
     if ends:
+        coarsest = proof["recommended_s"] == proof["time_steps_s"][-1]
         text += (f"; the candidates ran each job to the end the sweep's rule gave it at the coarsest "
-                 f"({min(ends.values()):g}–{max(ends.values()):g} s), the windows the jobs run")
+                 f"({min(ends.values()):g}–{max(ends.values()):g} s), "
+                 + ("the windows the jobs run" if coarsest else "which the jobs, at a finer step, may run past"))
     fine = proof.get("fine_time_step_s")
     if proof.get("refine"):
         margin = data.scenario.get("simulation", {}).get("refine_margin", 0.25)

@@ -146,30 +146,34 @@ def record_floors(plan: SweepPlan) -> dict[tuple[str, float], float]:
     return out
 
 
-def expected_end_s(plan: SweepPlan, job: Job, runs: Mapping[str, Mapping[str, float] | None],
-                   floors: Mapping[tuple[str, float], float]) -> float:
-    """When ``job`` is expected to end, to batch it with jobs that end about then: the latest of the ends the
-    jobs of its record (and speed) run so far would have had alone (their significant duration's end, or
-    their settling + the margin), and not before its record's floor (``floors``, :func:`record_floors`) nor,
-    for a job run again, its own; the full duration for a job without earthquake."""
+def expected_ends_s(plan: SweepPlan, jobs: list[Job], runs: Mapping[str, Mapping[str, float] | None],
+                    floors: Mapping[tuple[str, float], float]) -> dict[str, float]:
+    """When each of ``jobs`` is expected to end, to batch it with jobs that end about then: the latest of the
+    ends the jobs of its record (and speed) run so far would have had alone (their significant duration's
+    end, or their settling + the margin), and not before its record's floor (``floors``, :func:`record_floors`)
+    nor, for a job run again, its own; the full duration for a job without earthquake."""
     full = full_duration_s(plan)
-    rule = settling(plan, job, runs)
-    if rule is None:
-        return full
-    own = []
+    alone: dict[tuple[str, float], float] = {}  # per record and speed, over the jobs run so far
     for j in plan.jobs:
         row = runs.get(j.key)
-        if row and j.record.label == job.record.label and j.speed_kmh == job.speed_kmh:
+        if row:
             settled, shaking = float(row.get("settled_s", math.nan)), float(row.get("shaking_end_s", math.nan))
-            own.append(full if math.isnan(settled) else min(max(settled + plan.settle_margin_s,
-                                                                0.0 if math.isnan(shaking) else shaking), full))
-    floor = floors.get((job.record.label, job.speed_kmh), 0.0)
-    return max(max(own, default=floor), floor, rule.not_before_s)
+            end = full if math.isnan(settled) else min(max(settled + plan.settle_margin_s,
+                                                           0.0 if math.isnan(shaking) else shaking), full)
+            key = (j.record.label, j.speed_kmh)
+            alone[key] = max(alone.get(key, end), end)
+    out: dict[str, float] = {}
+    for job in jobs:
+        rule = settling(plan, job, runs)
+        key = (job.record.label, job.speed_kmh)
+        floor = floors.get(key, 0.0)
+        out[job.key] = full if rule is None else max(alone.get(key, floor), floor, rule.not_before_s)
+    return out
 
 
 def batches_by_end(jobs: list[Job], batch_size: int, ends_s: Mapping[str, float]) -> list[list[Job]]:
     """Batches of up to ``batch_size`` jobs of one batch signature, the jobs sorted by their expected ends
-    (``ends_s``, :func:`expected_end_s`; stable: the plan's order among equal ends), so that a batch, which
+    (``ends_s``, :func:`expected_ends_s`; stable: the plan's order among equal ends), so that a batch, which
     runs until its last job may end, holds jobs that end about the same time. The jobs without earthquake,
     which run in full, have batches of their own."""
     groups: dict[tuple[str, bool], list[Job]] = {}

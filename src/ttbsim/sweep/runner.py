@@ -24,7 +24,7 @@ from ttbsim.scenario.schema import Scenario
 from ttbsim.sweep.durations import (
     batches_by_end,
     durations_attribute,
-    expected_end_s,
+    expected_ends_s,
     record_floors,
     settled_round,
     settling,
@@ -159,7 +159,7 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     # a search's rounds share one local dask cluster (each would otherwise start its own, whose workers
     # load the compiled loop again)
     cluster = _local_cluster(n_jobs) if search and todo and backend == "dask" and scheduler is None else None
-    floors = record_floors(plan) if settled and todo else None  # the records' floors, to batch by end
+    floors = record_floors(plan) if settled and todo else {}  # the records' floors, to batch by end
     try:
         while todo:
             _run_jobs(todo, plan, store, n_jobs, backend, cluster.scheduler_address if cluster else scheduler,
@@ -203,10 +203,9 @@ def _next_round(plan: SweepPlan, runs: dict[str, dict | None], done: set[str], s
 
 def _run_jobs(todo: list, plan: SweepPlan, store: SweepStore, n_jobs: int, backend: str, scheduler: str | None,
               batch_size: int, progress: Progress, on_progress: Callable[[Progress], None] | None,
-              runs: dict[str, dict | None], joblib, floors: dict | None = None) -> None:
+              runs: dict[str, dict | None], joblib, floors: dict) -> None:
     """Run ``todo`` in batches on the workers, save each outcome as it comes back; ``runs`` gains each
-    job's summary row (None: it failed). ``floors``: a settled sweep's record_floors (ttbsim.sweep.durations),
-    computed here if not given."""
+    job's summary row (None: it failed). ``floors``: a settled sweep's record_floors (ttbsim.sweep.durations)."""
     unreadable = check_records(todo)
     for key, message in unreadable.items():
         store.save_failure(key, message)
@@ -218,9 +217,7 @@ def _run_jobs(todo: list, plan: SweepPlan, store: SweepStore, n_jobs: int, backe
     settled = plan.durations == "settled"
     rules = {j.key: settling(plan, j, runs) if settled else None for j in todo}
     if settled:
-        if floors is None:
-            floors = record_floors(plan)
-        batches = batches_by_end(todo, batch_size, {j.key: expected_end_s(plan, j, runs, floors) for j in todo})
+        batches = batches_by_end(todo, batch_size, expected_ends_s(plan, todo, runs, floors))
     else:
         batches = make_batches(todo, batch_size)
     run_one = functools.partial(execute_batch, histories=plan.histories, started_dir=str(store.jobs_dir),
