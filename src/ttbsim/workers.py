@@ -4,8 +4,9 @@ proof or a span calibration).
 The rule, for every pool ttbsim starts: a worker lives while its parent does and while it has work.
 
 - loky keeps its workers for reuse and by default gives an idle one 300 s before it exits, whether
-  its parent lives or not; ttbsim's pools give it :data:`IDLE_WORKER_TIMEOUT_S` (an idle worker of a
-  killed proof used to live on for minutes).
+  its parent lives or not; ttbsim's pools give it :data:`IDLE_WORKER_TIMEOUT_S`, long enough that a
+  sweep keeps its workers from its time-step proof to its last round (their compiled loop, records,
+  profiles and shared first steps loaded once), short enough that a notebook's idle pool goes.
 - A worker in the middle of a 45-s job does not notice that its sweep was killed. :func:`die_with`,
   called at the start of the work a worker is handed, starts a daemon thread that ends the worker
   within a second of its parent's death (SIGKILL, SIGTERM, a crash), so that a resumed sweep does not
@@ -19,9 +20,12 @@ import threading
 import time
 
 #: Seconds an idle worker of ttbsim's pools waits for more work before it exits (loky's default: 300).
-#: A sweep hands its workers batch after batch, so they are idle only between a proof and the jobs, or
-#: after the last batch; a new worker costs a second or two (an interpreter and the cached loop).
-IDLE_WORKER_TIMEOUT_S = 10
+#: A sweep's worker waits for the other at the end of each round and of each phase of the proof: up to
+#: a long batch, about a minute on the far-field sweep. A new worker costs several seconds of its first
+#: batch (an interpreter, the cached loop, the records, its seeds' profiles and shared first steps: 6-12 s
+#: on the far-field sweep when this was 10 s and seven workers served one sweep; docs/explanation/durations.md).
+#: A worker whose sweep died exits within a second regardless (:func:`die_with`).
+IDLE_WORKER_TIMEOUT_S = 120
 
 _WATCHING: list[int] = []  # the sweep process this worker process watches (at most one)
 

@@ -97,8 +97,10 @@ def test_batches_hold_jobs_expected_to_end_about_the_same_time_and_those_without
     shaking = {**runs, "A_0.6g_seed2": {**row(1.1, 2.2), "shaking_end_s": 2.2}}  # a job's own floor, later
     assert expected_ends_s(plan, [jobs["A_0.2g_seed2"]], shaking, floors)["A_0.2g_seed2"] == 2.2
     batches = batches_by_end(todo, 2, ends)
-    assert [[j.key for j in b] for b in batches] == [["baseline_0g_seed1"], ["B_0.2g_seed1", "B_0.4g_seed2"],
-                                                     ["A_0.2g_seed2", "A_0.4g_seed1"], ["A_0.2g_seed1"]]
+    # latest ends first, within the batches and between them: the longest batch starts first, and the batch
+    # not full is the shortest
+    assert [[j.key for j in b] for b in batches] == [["baseline_0g_seed1"], ["A_0.2g_seed1", "A_0.2g_seed2"],
+                                                     ["A_0.4g_seed1", "B_0.2g_seed1"], ["B_0.4g_seed2"]]
     assert record_floors(plan) == {(r, 300.0): pytest.approx(significant_end_s(ground_motion(
         next(j for j in plan.jobs if j.record.label == r).scenario, *_entry(plan))[2], 4e-4)) for r in "AB"}
     # the jobs of a batch differ in the batch's fields only (ttbsim.pipeline.run_batch takes them)

@@ -173,17 +173,22 @@ def expected_ends_s(plan: SweepPlan, jobs: list[Job], runs: Mapping[str, Mapping
 
 def batches_by_end(jobs: list[Job], batch_size: int, ends_s: Mapping[str, float]) -> list[list[Job]]:
     """Batches of up to ``batch_size`` jobs of one batch signature, the jobs sorted by their expected ends
-    (``ends_s``, :func:`expected_ends_s`; stable: the plan's order among equal ends), so that a batch, which
-    runs until its last job may end, holds jobs that end about the same time. The jobs without earthquake,
-    which run in full, have batches of their own."""
+    (``ends_s``, :func:`expected_ends_s`), latest first, so that a batch, which runs until its last job may
+    end, holds jobs that end about the same time. The jobs without earthquake, which run in full, have
+    batches of their own.
+
+    The batches come latest end first, in the order the workers should take them: the longest start
+    first, and a round ends on short batches, so that one worker waits less for the other at the round's
+    end (the longest-processing-time-first rule of scheduling). A group's last batch, the one not full, is
+    then its shortest. Stable: the plan's order among equal ends."""
     groups: dict[tuple[str, bool], list[Job]] = {}
     for job in jobs:
         groups.setdefault((batch_signature(job.scenario), job.record.label == BASELINE), []).append(job)
     out: list[list[Job]] = []
     for group in groups.values():
-        group = sorted(group, key=lambda j: ends_s[j.key])
+        group = sorted(group, key=lambda j: -ends_s[j.key])
         out += [group[i:i + batch_size] for i in range(0, len(group), batch_size)]
-    return out
+    return sorted(out, key=lambda b: -max(ends_s[j.key] for j in b))
 
 
 def durations_attribute(plan: SweepPlan) -> str:
