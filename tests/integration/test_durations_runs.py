@@ -10,6 +10,7 @@ import warnings
 from pathlib import Path
 
 import h5py
+import numpy as np
 import pytest
 
 from tests.integration.conftest import write_case
@@ -243,6 +244,40 @@ def test_a_settled_sweeps_proof_runs_every_candidate_to_its_jobs_ends_and_keeps_
 
     assert f"at the coarsest ({end:g}–{end:g} s), the windows the jobs run" in _time_step_text(
         read_sweep_file(tmp_path / "proof.h5"))
+
+
+def test_a_searching_sweeps_first_round_runs_beside_its_proof_and_changes_no_job(case: Path, tmp_path: Path,
+                                                                                   monkeypatch) -> None:
+    from ttbsim.sweep import time_step
+    from ttbsim.sweep.time_step import resolve_time_step
+
+    spec = load_sweep_spec(case, seeds=[1, 2], amplitudes_g=[1.0, 2.0, 3.0], durations="settled",
+                           settle_margin_s=MARGIN_S, amplitude_search="bracket", time_step_s="auto",
+                           convergence_time_steps_s=[2e-4, 4e-4], convergence_tolerance=0.05, convergence_refine=True)
+    plan = plan_sweep(spec, case)
+
+    def swept(name: str) -> tuple[set[str], dict]:
+        with SweepStore(tmp_path / name) as store:
+            proven = resolve_time_step(plan, store, n_jobs=2)
+            kept = store.completed()
+            rows = run_sweep(proven, store, n_jobs=2)
+        return kept, {r.key: (r.duration_s, r.settled_s, r.peaks) for r in rows}
+
+    kept, rows = swept("beside.h5")
+    # the proof's runs and the round the sweep runs first after them: the highest amplitude of the other seed,
+    # the jobs without earthquake, and the next amplitude of the chains the proof began
+    assert kept == {"A_3g_seed1", "B_3g_seed1", "A_3g_seed2", "B_3g_seed2", "baseline_0g_seed1", "baseline_0g_seed2",
+                    "A_2g_seed1", "B_2g_seed1"}
+    monkeypatch.setattr(time_step, "first_round", lambda *args: [])
+    alone, again = swept("after.h5")
+    assert alone == {"A_3g_seed1", "B_3g_seed1"}
+    # the same jobs, batches and ends: every value to the bit
+    assert rows.keys() == again.keys() and len(rows) > len(kept)
+    for key, (duration, settled, peaks) in rows.items():
+        other = again[key]
+        assert duration == other[0] and np.array_equal(settled, other[1], equal_nan=True), key
+        assert peaks.keys() == other[2].keys()
+        assert all(np.array_equal(peaks[k], other[2][k], equal_nan=True) for k in peaks), key
 
 
 def test_a_settled_sweeps_proof_keeps_no_job_when_the_coarsest_candidate_is_not_proven(case: Path,

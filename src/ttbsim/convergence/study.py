@@ -270,10 +270,10 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
         Called with the (first) scenario, the candidates, ``duration_s``, ``jobs`` and ``refine`` once the
         input is checked, before any run.
     given
-        Candidates already run, by their index in ``time_steps`` (not the finest): their runs as
-        :func:`run_candidate` would give them, on these very scenarios (a settled sweep's proof runs its
-        coarsest candidate as the sweep's jobs: ttbsim.sweep.time_step). Scenarios of other durations then
-        come in batches of PROOF_BATCH of one duration each, as those runs had them.
+        Candidates already run, by their index in ``time_steps``: their runs as :func:`run_candidate` would
+        give them, on these very scenarios (a settled sweep's proof runs its coarsest candidate as the
+        sweep's jobs, and the others beside the sweep's first round: ttbsim.sweep.time_step). Scenarios of
+        other durations then come in batches of PROOF_BATCH of one duration each, as those runs had them.
 
     Returns
     -------
@@ -286,7 +286,7 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
         For bad candidates or tolerance, bad input of the scenario, and when the run at the finest step
         fails (there is then nothing to compare to).
     """
-    from joblib import Parallel, delayed
+    from joblib import Parallel
 
     from ttbsim.pipeline import prepare
 
@@ -299,11 +299,11 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
     time_steps = tuple(float(t) for t in time_steps)
     check_candidates(time_steps, tolerance)
     given = dict(given or {})
-    if 0 in given or any(not 0 <= k < len(time_steps) for k in given):
-        raise TtbsimError("converge: a given run must be of a candidate coarser than the finest")
+    if any(not 0 <= k < len(time_steps) for k in given):
+        raise TtbsimError("converge: a given run must be of one of the candidates")
     if refine:
         check_refinable(time_steps)
-    fines = [None] + [time_steps[0] if refine else None] * (len(time_steps) - 1)
+    fines = candidate_fines(time_steps, refine)
     if duration_s is not None and not (math.isfinite(duration_s) and duration_s > 0):
         raise TtbsimError(f"--duration {duration_s:g} must be a positive number of seconds")
     if duration_s is not None and duration_s > scenarios[0].simulation.duration_s:
@@ -318,24 +318,22 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
     if on_plan is not None:
         on_plan(scenarios[0], time_steps, duration_s, jobs, refine)
     # each candidate's scenarios in batches of one lane group, every candidate's batches on the workers
-    # together, the finest (the costliest) first: the workers share the reference instead of one of them
-    # running it alone while the other waits (docs/explanation/kernel.md, the far-field sweep)
+    # together (candidate_tasks)
     chunks = [list(range(i, min(i + PROOF_BATCH, len(scenarios)))) for i in range(0, len(scenarios), PROOF_BATCH)]
     if given and any(len({scenarios[i].simulation.duration_s for i in chunk}) > 1 for chunk in chunks):
         raise TtbsimError(f"converge: with runs given, each batch of {PROOF_BATCH} scenarios must share one duration, "
                           "as the given runs' batches did")
-    tasks = [(c, dt, fine, chunk) for c, (dt, fine) in enumerate(zip(time_steps, fines)) for chunk in chunks
-             if c not in given]
-    with warnings.catch_warnings():
-        # a worker done with its last batch exits after IDLE_WORKER_TIMEOUT_S while the other still runs one
-        # (ttbsim.workers asks that of it); loky warns of it as if it were lost work
-        warnings.filterwarnings("ignore", message="A worker stopped while some jobs were given", category=UserWarning)
-        parts = Parallel(n_jobs=min(jobs, len(tasks)), backend="loky", idle_worker_timeout=IDLE_WORKER_TIMEOUT_S)(
-            delayed(run_candidate)([scenarios[i] for i in chunk], [labels[i] for i in chunk] if labels else labels,
-                                   dt, duration_s, os.getpid(), fine)
-            for _, dt, fine, chunk in tasks)
-    runs = [given[k] if k in given else _merged([r for (c, *_), r in zip(tasks, parts) if c == k])
-            for k in range(len(time_steps))]
+    tasks = candidate_tasks(scenarios, labels, time_steps, refine, duration_s, skip=set(given))
+    if tasks:
+        with warnings.catch_warnings():
+            # a worker done with its last batch exits after IDLE_WORKER_TIMEOUT_S while the other still runs
+            # one (ttbsim.workers asks that of it); loky warns of it as if it were lost work
+            warnings.filterwarnings("ignore", message="A worker stopped while some jobs were given",
+                                    category=UserWarning)
+            parts = Parallel(n_jobs=min(jobs, len(tasks)), backend="loky",
+                             idle_worker_timeout=IDLE_WORKER_TIMEOUT_S)(task for _, task in tasks)
+        given.update(merged_runs(tasks, parts))
+    runs = [given[k] for k in range(len(time_steps))]
     if runs[0].status != "done" and all(math.isnan(x) for x in runs[0].values.values()):
         raise TtbsimError(f"the run at the finest time step, {time_steps[0]:g} s, stopped ({runs[0].message}); "
                           "there is nothing to compare the others with")
@@ -349,6 +347,37 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
     return Convergence(tuple(runs), tolerance, changes, agrees, best, duration,
                        duration_s is not None and duration_s < scenarios[0].simulation.duration_s,
                        scenarios[0].model_dump_json(), labels, force_scale)
+
+
+def candidate_fines(time_steps: Sequence[float], refine: bool) -> list[float | None]:
+    """Each candidate's fine step: none for the finest (the reference runs every step at itself); the finest
+    for the others with ``refine``."""
+    return [None] + [time_steps[0] if refine else None] * (len(time_steps) - 1)
+
+
+def candidate_tasks(scenarios: Sequence[Scenario], labels: Sequence[str], time_steps: Sequence[float], refine: bool,
+                    duration_s: float | None = None, skip: set[int] | frozenset[int] = frozenset()) -> list:
+    """The runs of :func:`converge` as joblib tasks, (candidate index, delayed :func:`run_candidate`): every
+    candidate not in ``skip``, in batches of PROOF_BATCH scenarios, the finest (the costliest) first, so
+    that the workers share the reference instead of one of them running it alone while the other waits
+    (docs/explanation/kernel.md, the far-field sweep). :func:`merged_runs` makes their outcomes the
+    candidates' runs."""
+    from joblib import delayed
+
+    labels = tuple(labels)
+    chunks = [list(range(i, min(i + PROOF_BATCH, len(scenarios)))) for i in range(0, len(scenarios), PROOF_BATCH)]
+    return [(c, delayed(run_candidate)([scenarios[i] for i in chunk], [labels[i] for i in chunk] if labels else labels,
+                                       dt, duration_s, os.getpid(), fine))
+            for c, (dt, fine) in enumerate(zip(time_steps, candidate_fines(time_steps, refine))) if c not in skip
+            for chunk in chunks]
+
+
+def merged_runs(tasks: list, parts: Sequence[CandidateRun]) -> dict[int, CandidateRun]:
+    """The outcomes ``parts`` of :func:`candidate_tasks`' ``tasks`` (in their order) as one run a candidate."""
+    out: dict[int, list[CandidateRun]] = {}
+    for (c, _), run in zip(tasks, parts):
+        out.setdefault(c, []).append(run)
+    return {c: _merged(runs) for c, runs in out.items()}
 
 
 def check_refinable(time_steps: Sequence[float], what: str = "--time-steps") -> None:

@@ -145,7 +145,7 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     finished = {j.record.label for j in plan.jobs if j.key in done and j.record.label != BASELINE}
     store.claim(plan_fingerprint(plan), record_hashes(plan), finished)
     runs = store.summary_rows(done & {j.key for j in plan.jobs}) if search or settled else {}
-    todo = _next_round(plan, runs, done, search)
+    todo = next_round(plan, runs, done, search)
     resumed = len(done & {j.key for j in plan.jobs})
     again = sum(1 for j in todo if j.key in done)  # settled: jobs that ended early unsettled, to run again longer
     progress = Progress(total=resumed + len(todo) if search else len(plan.jobs) + again, skipped=resumed - again,
@@ -166,7 +166,7 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
                       batch_size, progress, on_progress, runs, joblib, floors)
             if not (search or settled):
                 break
-            todo = _next_round(plan, runs, set(runs), search)
+            todo = next_round(plan, runs, set(runs), search)
             progress.total += len(todo) if search else sum(1 for j in todo if j.key in runs)  # + the runs again
             progress.round += 1 if todo and search else 0
     finally:
@@ -194,11 +194,23 @@ def run_sweep(plan: SweepPlan, store: SweepStore, n_jobs: int = 2, backend: str 
     return rows
 
 
-def _next_round(plan: SweepPlan, runs: dict[str, dict | None], done: set[str], search: bool) -> list:
+def next_round(plan: SweepPlan, runs: dict[str, dict | None], done: set[str], search: bool) -> list:
     """The jobs to run next: the search's next round (ttbsim.sweep.search) or the grid's jobs not done; with
     ``durations = "settled"`` with the jobs that must run again for longer (ttbsim.sweep.durations)."""
     wanted = next_jobs(plan, runs) if search else [j for j in plan.jobs if j.key not in done]
     return settled_round(plan, wanted, runs) if plan.durations == "settled" else wanted
+
+
+def round_batches(plan: SweepPlan, todo: list, runs: dict[str, dict | None], floors: dict,
+                  batch_size: int) -> tuple[list[list], dict[str, Settling | None]]:
+    """A round's batches, in the order the workers take them, and each job's rule to end early (None: in
+    full): by expected end with ``durations = "settled"`` (ttbsim.sweep.durations), else the plan's order.
+    The batches a sweep runs depend on the plan and on ``runs`` alone, not on when or where they run."""
+    settled = plan.durations == "settled"
+    rules = {j.key: settling(plan, j, runs) if settled else None for j in todo}
+    if settled:
+        return batches_by_end(todo, batch_size, expected_ends_s(plan, todo, runs, floors)), rules
+    return make_batches(todo, batch_size), rules
 
 
 def _run_jobs(todo: list, plan: SweepPlan, store: SweepStore, n_jobs: int, backend: str, scheduler: str | None,
@@ -214,12 +226,7 @@ def _run_jobs(todo: list, plan: SweepPlan, store: SweepStore, n_jobs: int, backe
     todo = [j for j in todo if j.key not in unreadable]  # earlier failures are retried
     if on_progress:
         on_progress(progress)
-    settled = plan.durations == "settled"
-    rules = {j.key: settling(plan, j, runs) if settled else None for j in todo}
-    if settled:
-        batches = batches_by_end(todo, batch_size, expected_ends_s(plan, todo, runs, floors))
-    else:
-        batches = make_batches(todo, batch_size)
+    batches, rules = round_batches(plan, todo, runs, floors, batch_size)
     run_one = functools.partial(execute_batch, histories=plan.histories, started_dir=str(store.jobs_dir),
                                 parent_pid=os.getpid() if backend == "loky" else None)
     pending = {j.key for j in todo}
@@ -347,7 +354,7 @@ def sweep(spec: SweepSpec, *, output: str | Path | None = None, source: str | Pa
     with SweepStore(out) as store:
         keep_or_drop(plan, store, drop_unplanned)  # before a proof runs
         if plan.time_step is not None:
-            plan = resolve_time_step(plan, store, n_jobs, on_proof_status)
+            plan = resolve_time_step(plan, store, n_jobs, on_proof_status, batch_size)
             if on_proof:
                 on_proof(plan, time_estimate_s(plan, store, n_jobs, batch_size))
         rows = run_sweep(plan, store, n_jobs=n_jobs, backend=backend, scheduler=scheduler, batch_size=batch_size,

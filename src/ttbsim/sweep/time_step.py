@@ -7,7 +7,10 @@ the plan at the recommended step with the proof attached (:func:`resolve_time_st
 A settled sweep (``durations = "settled"``, ttbsim.sweep.durations) proves the step over the runs its jobs
 make: the coarsest candidate runs first, as the sweep's own jobs (ending once settled, by the sweep's rule),
 and the others then run to the same ends. When that candidate is the one proven, those runs are the sweep's
-jobs and are kept as such (:func:`settled_proof`).
+jobs and are kept as such (:func:`settled_proof`). A searching sweep's first round runs beside the finer
+candidates, at the coarsest, and is kept too when it is proven (:func:`first_round`): the workers run it while
+they would wait for each other's reference batches, and the sweep then runs the rounds after it, with the
+same jobs and batches as without.
 """
 
 from __future__ import annotations
@@ -27,7 +30,15 @@ from ttbsim.io.atomic import write_text
 from ttbsim.result import Result
 from ttbsim.sweep.durations import cuts_keep_profile
 from ttbsim.sweep.file import BASELINE
-from ttbsim.sweep.plan import Job, SweepPlan, check_records, make_batches, plan_fingerprint, record_hashes
+from ttbsim.sweep.plan import (
+    DEFAULT_BATCH_SIZE,
+    Job,
+    SweepPlan,
+    check_records,
+    make_batches,
+    plan_fingerprint,
+    record_hashes,
+)
 from ttbsim.sweep.store import SweepStore
 
 
@@ -56,7 +67,8 @@ def proof_jobs(plan: SweepPlan) -> list[Job]:
 
 
 def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
-                      on_status: Callable[[str], None] | None = None) -> SweepPlan:
+                      on_status: Callable[[str], None] | None = None,
+                      batch_size: int = DEFAULT_BATCH_SIZE) -> SweepPlan:
     """A plan with ``time_step_s = "auto"`` -> the same plan at the proven time step, its proof attached.
 
     The proof is kept in the output's jobs folder (and file), so a resumed sweep does not repeat it.
@@ -86,7 +98,7 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
         if on_status:
             on_status(f"proving the time step on {len(jobs)} job(s) at {len(rule.candidates_s)} candidates")
         if plan.durations == "settled" and cuts_keep_profile(plan):
-            proof, kept = settled_proof(plan, jobs, n_jobs)
+            proof, kept = settled_proof(plan, jobs, n_jobs, batch_size)
         else:
             proof, kept = converge([j.scenario for j in jobs], time_steps=rule.candidates_s, tolerance=rule.tolerance,
                                    jobs=n_jobs, labels=[j.key for j in jobs], refine=rule.refine).to_json(), {}
@@ -96,8 +108,10 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
         for job_key, result in kept.items():  # after the proof: a job kept is one at the proven step
             store.save(job_key, result)
         if kept and on_status:
-            on_status(f"the proof's {len(kept)} run(s) at the proven step are kept as their jobs (they count as "
-                      "resumed)")
+            first = len(kept) - len(jobs)
+            on_status(f"the proof's {len(jobs)} run(s) at the proven step"
+                      + (f" and the {first} of the first round run beside it" if first else "")
+                      + " are kept as their jobs (they count as resumed)")
     if proof.get("recommended_s") is None:
         raise TtbsimError("--time-step auto: the proof computed no indicator at the finest candidate; give "
                           "--time-step in seconds")
@@ -112,7 +126,8 @@ def _at(plan: SweepPlan, proof: dict, key: str) -> SweepPlan:
                                base=at_time_step(plan.base, dt, fine_s=fine)[0], time_step_proof={**proof, "key": key})
 
 
-def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2) -> tuple[dict, dict]:
+def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2,
+                  batch_size: int = DEFAULT_BATCH_SIZE) -> tuple[dict, dict]:
     """A settled sweep's proof (module docstring) on ``jobs``: the proof (Convergence.to_json, with each job's
     end in ``ends_s``) and, when the coarsest candidate is the one proven, its runs as the sweep's jobs (key ->
     Result, trimmed to the sweep's histories; none otherwise).
@@ -124,11 +139,15 @@ def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2) -> tuple[di
     that run given), so every candidate covers the same window: the one the jobs run when the coarsest is
     proven. When a finer one is proven instead (of three or more candidates), its jobs end by their own
     settling at that step, which the proof's windows need not reach; with two candidates the finer is the
-    reference itself."""
+    reference itself.
+
+    A searching sweep's first round (:func:`first_round`, in batches of up to ``batch_size``) runs at the
+    coarsest beside the finer candidates, on the same workers after them; it is kept with the proof's runs
+    when the coarsest is proven, and thrown away otherwise."""
     import joblib
 
     from ttbsim.channels import summary_values
-    from ttbsim.convergence.study import PROOF_BATCH, CandidateRun
+    from ttbsim.convergence.study import PROOF_BATCH, CandidateRun, candidate_tasks, merged_runs
     from ttbsim.pipeline import Settling
     from ttbsim.sweep.durations import full_duration_s, record_floors
     from ttbsim.sweep.runner import execute_batch
@@ -150,6 +169,7 @@ def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2) -> tuple[di
             joblib.delayed(execute_batch)([(j.key, j.retimed(coarse, fine).scenario, settle) for j in g],
                                           plan.histories, None, os.getpid()) for g in groups)
     full = full_duration_s(plan)
+    steps = rule.candidates_s
     results: dict[str, Result] = {}
     messages: list[str] = []
     wall = 0.0
@@ -178,14 +198,50 @@ def settled_proof(plan: SweepPlan, jobs: list[Job], n_jobs: int = 2) -> tuple[di
                          max((int(r.info.steps_done) for r in runs), default=0),
                          sorted({w for r in runs for w in r.warnings}), fine,
                          max((int(r.info.refined_steps or 0) for r in runs), default=0))
+    scenarios, labels = [j.scenario for j in cut], [j.key for j in cut]
+    candidates: dict[int, CandidateRun] = {}
+    beside: dict[str, Result] = {}
+    if together:
+        # the finer candidates, and beside them on the same workers the sweep's first round at the coarsest:
+        # its batches fill the time a worker would wait for the other's last reference batch
+        tasks = candidate_tasks(scenarios, labels, steps, rule.refine, skip={len(steps) - 1})
+        first = first_round(plan, coarse, fine, results, batch_size) if plan.amplitude_search == "bracket" else []
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="A worker stopped while some jobs were given",
+                                    category=UserWarning)
+            outs = joblib.Parallel(n_jobs=min(n_jobs, len(tasks) + len(first)), backend="loky",
+                                   idle_worker_timeout=IDLE_WORKER_TIMEOUT_S)(
+                [task for _, task in tasks] + [joblib.delayed(execute_batch)(batch, plan.histories, None, os.getpid())
+                                              for batch in first])
+        candidates = {**merged_runs(tasks, outs[:len(tasks)]), len(steps) - 1: given}
+        beside = {key: value for out in outs[len(tasks):] for key, kind, value in out if kind == "result"}
     # a batch that did not run as one (its jobs one by one, to their own ends): the coarsest runs again in
     # converge, to the batch's end as the others, and nothing is kept
-    conv = converge([j.scenario for j in cut], time_steps=rule.candidates_s, tolerance=rule.tolerance, jobs=n_jobs,
-                    labels=[j.key for j in cut], refine=rule.refine,
-                    given={len(rule.candidates_s) - 1: given} if together else None)
+    conv = converge(scenarios, time_steps=steps, tolerance=rule.tolerance, jobs=n_jobs, labels=labels,
+                    refine=rule.refine, given=candidates or None)
     proof = {**conv.to_json(), "ends_s": {j.key: j.scenario.simulation.duration_s for j in cut}}
     proven = together and conv.recommended_s == coarse and conv.recommended_fine_s == fine
-    return proof, (results if proven else {})
+    return proof, ({**results, **beside} if proven else {})
+
+
+def first_round(plan: SweepPlan, coarse: float, fine: float | None, results: dict[str, Result],
+                batch_size: int) -> list[list[tuple[str, object, object]]]:
+    """The batches (execute_batch's payloads) of the round a searching sweep runs first once ``results``, its
+    proof's runs at the coarsest candidate, are its jobs: the same jobs, batches and rules as that round
+    (ttbsim.sweep.runner.round_batches), at that candidate. Jobs of records that do not read are left to the
+    sweep, which fails them."""
+    from ttbsim.sweep.durations import record_floors
+    from ttbsim.sweep.file import job_values
+    from ttbsim.sweep.runner import next_round, round_batches
+
+    at = _at(plan, {"recommended_s": coarse, "fine_time_step_s": fine}, "")
+    runs = {key: job_values(r) if r.success else None for key, r in results.items()}
+    todo = [j for j in next_round(at, runs, set(runs), search=True) if j.key not in runs]
+    unreadable = check_records(todo)
+    todo = [j for j in todo if j.key not in unreadable]
+    batches, rules = round_batches(at, todo, runs, record_floors(at) if at.durations == "settled" else {},
+                                   batch_size)
+    return [[(j.key, j.scenario, rules[j.key]) for j in b] for b in batches]
 
 
 def carried_proof(plan: SweepPlan, store: SweepStore) -> tuple[dict | None, bool]:
