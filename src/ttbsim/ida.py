@@ -112,11 +112,13 @@ def first_crossing(amplitudes_g: Sequence[float], values: Sequence[float], limit
 def _censored_nll(params: np.ndarray, x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[float, np.ndarray]:
     """−ln L of a normal (μ, ln σ) on exact values ``x`` and intervals (lo, hi] (±inf allowed), with
     its gradient."""
+    # called some 14 times a fit and 1000 fits a bootstrap: array methods, not np.sum's dispatch, and one
+    # errstate (the report's IDA section spent most of its time here)
     mu, ln_s = params
     s = math.exp(ln_s)
     z = (x - mu) / s
-    nll = float(np.sum(0.5 * z * z + ln_s))
-    g_mu, g_ls = float(-np.sum(z) / s), float(np.sum(1.0 - z * z))
+    nll = float((0.5 * z * z + ln_s).sum())
+    g_mu, g_ls = float(-z.sum() / s), float((1.0 - z * z).sum())
     if lo.size:
         a, b = (lo - mu) / s, (hi - mu) / s
         # ln(Φ(b) − Φ(a)) in the better-conditioned tail
@@ -125,20 +127,23 @@ def _censored_nll(params: np.ndarray, x: np.ndarray, lo: np.ndarray, hi: np.ndar
         lb = np.where(upper, special.log_ndtr(-b), special.log_ndtr(a))
         with np.errstate(divide="ignore", invalid="ignore"):
             log_p = la + np.log1p(-np.exp(lb - la))
-        nll -= float(np.sum(log_p))
-        with np.errstate(invalid="ignore"):
-            pa = np.where(np.isinf(a), 0.0, np.exp(-0.5 * a * a - 0.5 * math.log(2 * math.pi) - log_p))
-            pb = np.where(np.isinf(b), 0.0, np.exp(-0.5 * b * b - 0.5 * math.log(2 * math.pi) - log_p))
-            fa, fb = np.where(np.isinf(a), 0.0, a * pa), np.where(np.isinf(b), 0.0, b * pb)
+            inf_a, inf_b = np.isinf(a), np.isinf(b)
+            pa = np.where(inf_a, 0.0, np.exp(-0.5 * a * a - 0.5 * math.log(2 * math.pi) - log_p))
+            pb = np.where(inf_b, 0.0, np.exp(-0.5 * b * b - 0.5 * math.log(2 * math.pi) - log_p))
+            fa, fb = np.where(inf_a, 0.0, a * pa), np.where(inf_b, 0.0, b * pb)
+        nll -= float(log_p.sum())
         # d ln P / d mu = (φ(a) − φ(b)) / (s P); d ln P / d ln s = (a φ(a) − b φ(b)) / P
-        g_mu -= float(np.sum(pa - pb)) / s
-        g_ls -= float(np.sum(fa - fb))
+        g_mu -= float((pa - pb).sum()) / s
+        g_ls -= float((fa - fb).sum())
     return nll, np.array([g_mu, g_ls])
 
 
-def censored_normal_fit(low: np.ndarray, high: np.ndarray) -> tuple[float, float]:
+def censored_normal_fit(low: np.ndarray, high: np.ndarray,
+                        start: tuple[float, float] | None = None) -> tuple[float, float]:
     """(μ, σ) of a normal on values given as intervals (low == high: exact), by the module's rule:
-    the moments (σ with n − 1) when nothing is censored, else maximum likelihood with σ × √(n/(n−1))."""
+    the moments (σ with n − 1) when nothing is censored, else maximum likelihood with σ × √(n/(n−1)),
+    the search started from ``start`` (μ, σ) where given (a bootstrap's resamples: the whole sample's fit),
+    else from the moments of the values with the censored ones at their finite ends."""
     low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
     n = low.size
     exact = low == high
@@ -148,9 +153,10 @@ def censored_normal_fit(low: np.ndarray, high: np.ndarray) -> tuple[float, float
         return float(np.mean(low)), float(np.std(low, ddof=1))
     x, lo, hi = low[exact], low[~exact], high[~exact]
     # start: the censored values at their finite end
-    guess = np.concatenate([x, np.where(np.isfinite(lo), lo, hi)])
-    spread = max(float(np.std(guess)), 0.05)
-    res = optimize.minimize(_censored_nll, np.array([float(np.mean(guess)), math.log(spread)]), args=(x, lo, hi),
+    if start is None or not all(math.isfinite(v) for v in start) or not start[1] > 0:
+        guess = np.concatenate([x, np.where(np.isfinite(lo), lo, hi)])
+        start = (float(np.mean(guess)), max(float(np.std(guess)), 0.05))
+    res = optimize.minimize(_censored_nll, np.array([start[0], math.log(start[1])]), args=(x, lo, hi),
                             jac=True, method="SLSQP", bounds=[(-50.0, 50.0), (math.log(1e-4), math.log(50.0))],
                             options={"ftol": 1e-12, "maxiter": 500})
     return float(res.x[0]), float(math.exp(res.x[1]) * math.sqrt(n / (n - 1)))
@@ -364,7 +370,7 @@ def fit_ida(c: RecordCrossings, measure: str = "pga", log_im: dict[str, float] |
         k = kinds[rows]
         if np.all(k == "not-reached") or np.all(k == "at-or-below"):
             return np.array([math.nan, math.nan, math.nan])
-        m, b = censored_normal_fit(low[rows], high[rows])
+        m, b = censored_normal_fit(low[rows], high[rows], start=(mu, beta))
         draw_of = np.repeat(np.arange(len(picked)), sizes[picked])
         return np.array([m, b, dispersion_split(draw_of, low[rows], high[rows], b)[0]])
 
