@@ -246,10 +246,18 @@ def test_a_settled_sweeps_proof_runs_every_candidate_to_its_jobs_ends_and_keeps_
         read_sweep_file(tmp_path / "proof.h5"))
 
 
+@pytest.mark.parametrize("strict", [False, True], ids=["as-is", "proof-runs-again"])
 def test_a_searching_sweeps_first_round_runs_beside_its_proof_and_changes_no_job(case: Path, tmp_path: Path,
-                                                                                   monkeypatch) -> None:
+                                                                                   monkeypatch, strict: bool) -> None:
     from ttbsim.sweep import time_step
     from ttbsim.sweep.time_step import resolve_time_step
+
+    if strict:  # the proof's coarse runs end 0.45 s before their margin: unsettled, they must run again
+        import ttbsim.pipeline
+
+        def early(margin_s: float, not_before_s: float = 0.0) -> Settling:
+            return Settling(margin_s - 0.45, not_before_s)
+        monkeypatch.setattr(ttbsim.pipeline, "Settling", early)  # what settled_proof takes, not the sweep's rounds
 
     spec = load_sweep_spec(case, seeds=[1, 2], amplitudes_g=[1.0, 2.0, 3.0], durations="settled",
                            settle_margin_s=MARGIN_S, amplitude_search="bracket", time_step_s="auto",
@@ -268,6 +276,9 @@ def test_a_searching_sweeps_first_round_runs_beside_its_proof_and_changes_no_job
     # the jobs without earthquake, and the next amplitude of the chains the proof began
     assert kept == {"A_3g_seed1", "B_3g_seed1", "A_3g_seed2", "B_3g_seed2", "baseline_0g_seed1", "baseline_0g_seed2",
                     "A_2g_seed1", "B_2g_seed1"}
+    proof_end = max(plan_end for plan_end in _proof_ends(tmp_path / "beside.h5").values())
+    # ended early: the proof's runs that ended unsettled ran again beside the proof, for longer, and are kept so
+    assert (max(rows[k][0] for k in ("A_3g_seed1", "B_3g_seed1")) > proof_end) == strict
     monkeypatch.setattr(time_step, "first_round", lambda *args: [])
     alone, again = swept("after.h5")
     assert alone == {"A_3g_seed1", "B_3g_seed1"}
@@ -278,6 +289,11 @@ def test_a_searching_sweeps_first_round_runs_beside_its_proof_and_changes_no_job
         assert duration == other[0] and np.array_equal(settled, other[1], equal_nan=True), key
         assert peaks.keys() == other[2].keys()
         assert all(np.array_equal(peaks[k], other[2][k], equal_nan=True) for k in peaks), key
+
+
+def _proof_ends(path: Path) -> dict[str, float]:
+    with h5py.File(path, "r") as f:
+        return json.loads(f.attrs["time_step_proof"])["ends_s"]
 
 
 def test_a_settled_sweeps_proof_keeps_no_job_when_the_coarsest_candidate_is_not_proven(case: Path,

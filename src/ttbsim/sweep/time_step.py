@@ -108,7 +108,7 @@ def resolve_time_step(plan: SweepPlan, store: SweepStore, n_jobs: int = 2,
         for job_key, result in kept.items():  # after the proof: a job kept is one at the proven step
             store.save(job_key, result)
         if kept and on_status:
-            first = len(kept) - len(jobs)
+            first = len(kept.keys() - {j.key for j in jobs})
             on_status(f"the proof's {len(jobs)} run(s) at the proven step"
                       + (f" and the {first} of the first round run beside it" if first else "")
                       + " are kept as their jobs (they count as resumed)")
@@ -228,15 +228,16 @@ def first_round(plan: SweepPlan, coarse: float, fine: float | None, results: dic
                 batch_size: int) -> list[list[tuple[str, object, object]]]:
     """The batches (execute_batch's payloads) of the round a searching sweep runs first once ``results``, its
     proof's runs at the coarsest candidate, are its jobs: the same jobs, batches and rules as that round
-    (ttbsim.sweep.runner.round_batches), at that candidate. Jobs of records that do not read are left to the
-    sweep, which fails them."""
+    (ttbsim.sweep.runner.round_batches), at that candidate, a proof's run that ended unsettled among them (its
+    run again replaces it, as in the sweep). Jobs of records that do not read are left to the sweep, which
+    fails them."""
     from ttbsim.sweep.durations import record_floors
     from ttbsim.sweep.file import job_values
     from ttbsim.sweep.runner import next_round, round_batches
 
     at = _at(plan, {"recommended_s": coarse, "fine_time_step_s": fine}, "")
     runs = {key: job_values(r) if r.success else None for key, r in results.items()}
-    todo = [j for j in next_round(at, runs, set(runs), search=True) if j.key not in runs]
+    todo = next_round(at, runs, set(runs), search=True)  # with the proof's runs that must run again for longer
     unreadable = check_records(todo)
     todo = [j for j in todo if j.key not in unreadable]
     batches, rules = round_batches(at, todo, runs, record_floors(at) if at.durations == "settled" else {},
