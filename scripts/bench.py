@@ -352,6 +352,7 @@ def fragility_case(jobs: int, out_dir: Path | None, config: str = "fragility") -
             status = list(summary["status"])
             proof = json.loads(f.attrs["time_step_proof"]) if f.attrs.get("time_step_proof") else {}
             batches = batch_medians(f)
+            batches_s = batch_wall_sum(f)
             refined = refined_share(f)
             search = str(f.attrs.get("amplitude_search", "grid"))
             grid_jobs = int(f.attrs.get("grid_jobs", -1))
@@ -371,7 +372,20 @@ def fragility_case(jobs: int, out_dir: Path | None, config: str = "fragility") -
                  "sweep_s": round(sweep_s, 1), "report_s": round(report_s, 1),
                  "total_min": round((sweep_s + report_s) / 60, 1), "target_min": 20,
                  "core_s_per_job": round(jobs * sweep_s / max(len(status), 1), 2),
-                 "per_batch_median": batches}]
+                 "per_batch_median": batches, **busy_share(batches_s, proof, jobs * sweep_s)}]
+
+
+def busy_share(batches_s: float, proof: dict, core_s: float) -> dict[str, float]:
+    """The core-seconds the sweep's batches and its time-step proof kept busy, of the ``core_s`` its
+    workers had (workers × the sweep's wall time), and the share idle: the jobs' batches (``batches_s``,
+    their wall times summed) and the proof's candidates whose runs are not jobs (all of them, but the
+    coarsest where a settled proof kept its runs as the jobs: the proof's ``ends_s``)."""
+    walls = list(proof.get("wall_time_s") or [])
+    steps = list(proof.get("time_steps_s") or [])
+    kept = "ends_s" in proof and steps and proof.get("recommended_s") == steps[-1]
+    busy = batches_s + sum(walls) - (walls[-1] if kept and walls else 0.0)
+    return {"busy_core_s": round(busy, 1), "of_core_s": round(core_s, 1),
+            "idle_share": round(1.0 - busy / core_s, 3) if core_s > 0 else None}
 
 
 def batch_medians(f: h5py.File) -> dict[str, float]:
@@ -395,6 +409,17 @@ def batch_medians(f: h5py.File) -> dict[str, float]:
     return {"batches": len(rows), "loop_steps": float(np.median(steps)),
             "loop_us_per_step": round(float(np.median(1e6 * loop[done] / steps[done])), 1),
             "outside_loop_s": round(float(np.median(wall - loop)), 2), "batch_s": round(float(np.median(wall)), 2)}
+
+
+def batch_wall_sum(f: h5py.File) -> float:
+    """A sweep file's jobs' batches' wall times, summed (a batch counted once: its jobs share its loop and
+    wall times)."""
+    batches = set()
+    for job in f["jobs"].values():
+        solver = json.loads(job.attrs["solver"])
+        if "loop_s" in solver and "batch_wall_time_s" in solver:
+            batches.add((solver["batch_wall_time_s"], solver["loop_s"]))
+    return float(sum(wall for wall, _ in batches))
 
 
 def refined_share(f: h5py.File) -> float | None:
