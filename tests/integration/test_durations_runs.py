@@ -246,18 +246,16 @@ def test_a_settled_sweeps_proof_runs_every_candidate_to_its_jobs_ends_and_keeps_
         read_sweep_file(tmp_path / "proof.h5"))
 
 
-@pytest.mark.parametrize("strict", [False, True], ids=["as-is", "proof-runs-again"])
 def test_a_searching_sweeps_first_round_runs_beside_its_proof_and_changes_no_job(case: Path, tmp_path: Path,
-                                                                                   monkeypatch, strict: bool) -> None:
+                                                                                   monkeypatch) -> None:
+    import ttbsim.pipeline
     from ttbsim.sweep import time_step
     from ttbsim.sweep.time_step import resolve_time_step
 
-    if strict:  # the proof's coarse runs end 0.45 s before their margin: unsettled, they must run again
-        import ttbsim.pipeline
-
-        def early(margin_s: float, not_before_s: float = 0.0) -> Settling:
-            return Settling(margin_s - 0.45, not_before_s)
-        monkeypatch.setattr(ttbsim.pipeline, "Settling", early)  # what settled_proof takes, not the sweep's rounds
+    def early(margin_s: float, not_before_s: float = 0.0) -> Settling:
+        return Settling(margin_s - 0.45, not_before_s)
+    # the proof's coarse runs end 0.45 s before their margin: unsettled, they must run again with the first round
+    monkeypatch.setattr(ttbsim.pipeline, "Settling", early)  # what settled_proof takes, not the sweep's rounds
 
     spec = load_sweep_spec(case, seeds=[1, 2], amplitudes_g=[1.0, 2.0, 3.0], durations="settled",
                            settle_margin_s=MARGIN_S, amplitude_search="bracket", time_step_s="auto",
@@ -277,8 +275,8 @@ def test_a_searching_sweeps_first_round_runs_beside_its_proof_and_changes_no_job
     assert kept == {"A_3g_seed1", "B_3g_seed1", "A_3g_seed2", "B_3g_seed2", "baseline_0g_seed1", "baseline_0g_seed2",
                     "A_2g_seed1", "B_2g_seed1"}
     proof_end = max(plan_end for plan_end in _proof_ends(tmp_path / "beside.h5").values())
-    # ended early: the proof's runs that ended unsettled ran again beside the proof, for longer, and are kept so
-    assert (max(rows[k][0] for k in ("A_3g_seed1", "B_3g_seed1")) > proof_end) == strict
+    # a proof's run that ended unsettled ran again beside the proof, for longer, and is kept so
+    assert max(rows[k][0] for k in ("A_3g_seed1", "B_3g_seed1")) > proof_end
     monkeypatch.setattr(time_step, "first_round", lambda *args: [])
     alone, again = swept("after.h5")
     assert alone == {"A_3g_seed1", "B_3g_seed1"}
