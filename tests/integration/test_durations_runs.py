@@ -277,6 +277,11 @@ def test_a_searching_sweeps_first_round_runs_beside_its_proof_and_changes_no_job
     proof_end = max(plan_end for plan_end in _proof_ends(tmp_path / "beside.h5").values())
     # a proof's run that ended unsettled ran again beside the proof, for longer, and is kept so
     assert max(rows[k][0] for k in ("A_3g_seed1", "B_3g_seed1")) > proof_end
+    from ttbsim.report.markdown import _time_step_text  # the report does not claim the proof covered its window
+
+    longer = sorted(k for k in ("A_3g_seed1", "B_3g_seed1") if rows[k][0] > proof_end)
+    assert f"ran again for longer, past the window the proof covered: {', '.join(longer)}" in _time_step_text(
+        read_sweep_file(tmp_path / "beside.h5"))
     monkeypatch.setattr(time_step, "first_round", lambda *args: [])
     alone, again = swept("after.h5")
     assert alone == {"A_3g_seed1", "B_3g_seed1"}

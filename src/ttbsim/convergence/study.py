@@ -319,8 +319,7 @@ def converge(sc: Scenario | Sequence[Scenario], *, time_steps: Sequence[float] =
         on_plan(scenarios[0], time_steps, duration_s, jobs, refine)
     # each candidate's scenarios in batches of one lane group, every candidate's batches on the workers
     # together (candidate_tasks)
-    chunks = [list(range(i, min(i + PROOF_BATCH, len(scenarios)))) for i in range(0, len(scenarios), PROOF_BATCH)]
-    if given and any(len({scenarios[i].simulation.duration_s for i in chunk}) > 1 for chunk in chunks):
+    if given and any(len({scenarios[i].simulation.duration_s for i in chunk}) > 1 for chunk in proof_chunks(scenarios)):
         raise TtbsimError(f"converge: with runs given, each batch of {PROOF_BATCH} scenarios must share one duration, "
                           "as the given runs' batches did")
     tasks = candidate_tasks(scenarios, labels, time_steps, refine, duration_s, skip=set(given))
@@ -365,11 +364,15 @@ def candidate_tasks(scenarios: Sequence[Scenario], labels: Sequence[str], time_s
     from joblib import delayed
 
     labels = tuple(labels)
-    chunks = [list(range(i, min(i + PROOF_BATCH, len(scenarios)))) for i in range(0, len(scenarios), PROOF_BATCH)]
     return [(c, delayed(run_candidate)([scenarios[i] for i in chunk], [labels[i] for i in chunk] if labels else labels,
                                        dt, duration_s, os.getpid(), fine))
             for c, (dt, fine) in enumerate(zip(time_steps, candidate_fines(time_steps, refine))) if c not in skip
-            for chunk in chunks]
+            for chunk in proof_chunks(scenarios)]
+
+
+def proof_chunks(scenarios: Sequence[Scenario]) -> list[list[int]]:
+    """The indices of a proof's scenarios in batches of PROOF_BATCH (one lane group), in their order."""
+    return [list(range(i, min(i + PROOF_BATCH, len(scenarios)))) for i in range(0, len(scenarios), PROOF_BATCH)]
 
 
 def merged_runs(tasks: list, parts: Sequence[CandidateRun]) -> dict[int, CandidateRun]:

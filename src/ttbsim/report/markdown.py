@@ -87,9 +87,13 @@ def _time_step_text(data: SweepData) -> str:
     ends = proof.get("ends_s") or {}
     if ends:
         coarsest = proof["recommended_s"] == proof["time_steps_s"][-1]
+        ran = {str(r["job"]): float(r.get("duration_s", math.nan)) for r in data.rows}
+        longer = sorted(k for k, end in ends.items() if ran.get(k, end) > end + 1e-9)  # run again, unsettled
         text += (f"; the candidates ran each job to the end the sweep's rule gave it at the coarsest "
                  f"({min(ends.values()):g}–{max(ends.values()):g} s), "
-                 + ("the windows the jobs run" if coarsest else "which the jobs, at a finer step, may run past"))
+                 + ("the windows the jobs run" if coarsest else "which the jobs, at a finer step, may run past")
+                 + (f", but for {len(longer)} that ended unsettled and ran again for longer, past the window the "
+                    f"proof covered: {', '.join(longer)}" if coarsest and longer else ""))
     fine = proof.get("fine_time_step_s")
     if proof.get("refine"):
         margin = data.scenario.get("simulation", {}).get("refine_margin", 0.25)

@@ -240,8 +240,7 @@ def first_round(plan: SweepPlan, coarse: float, fine: float | None, results: dic
     todo = next_round(at, runs, set(runs), search=True)  # with the proof's runs that must run again for longer
     unreadable = check_records(todo)
     todo = [j for j in todo if j.key not in unreadable]
-    batches, rules = round_batches(at, todo, runs, record_floors(at) if at.durations == "settled" else {},
-                                   batch_size)
+    batches, rules = round_batches(at, todo, runs, record_floors(at), batch_size)  # a settled plan's
     return [[(j.key, j.scenario, rules[j.key]) for j in b] for b in batches]
 
 
